@@ -1,0 +1,50 @@
+# envshade: `make demo` sets everything up and renders the demo; `make test` runs every check.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+CORE := src/envshade/conventions.py src/envshade/envmap src/envshade/light \
+        src/envshade/shade src/envshade/geom src/envshade/subdiv
+# Debian/Ubuntu packages that give headless OpenGL through EGL (Mesa's llvmpipe on CPU-only machines).
+GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri
+
+.PHONY: demo test lint typecheck pytest gl-libs setup bench clean
+
+setup: $(VENV)/.installed gl-libs
+
+$(VENV)/.installed: pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	@touch $@
+
+gl-libs:
+	@if ldconfig -p | grep -q 'libEGL.so.1 ' && ldconfig -p | grep -q 'libEGL_mesa.so.0' \
+	    && ldconfig -p | grep -q 'libGL.so.1 '; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing the system OpenGL libraries: $(GL_PACKAGES)"; \
+	    DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(GL_PACKAGES) >/dev/null; \
+	else \
+	    echo "envshade needs headless OpenGL; run: sudo apt-get install -y $(GL_PACKAGES)"; exit 1; \
+	fi
+
+demo: setup
+	$(BIN)/envshade demo
+
+lint: $(VENV)/.installed
+	$(BIN)/ruff check src tests bench
+	$(BIN)/ruff format --check src tests bench
+
+typecheck: $(VENV)/.installed
+	$(BIN)/mypy $(CORE)
+
+pytest: setup
+	$(BIN)/pytest
+
+test: lint typecheck pytest
+
+bench: setup
+	@for f in bench/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+
+clean:
+	rm -rf $(VENV) out .mypy_cache .ruff_cache .pytest_cache

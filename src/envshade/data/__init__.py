@@ -1,0 +1,1 @@
+"""Embedded data: the Utah teapot patches and the default studio environment (CC0)."""

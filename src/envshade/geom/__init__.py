@@ -1,0 +1,26 @@
+"""Geometry: meshes, Bézier curves and patches, tessellation, the Utah teapot."""
+
+from .bezier import bernstein_matrix, bezier_curve, bezier_patch_grid, bezier_patch_points
+from .mesh import Mesh, face_normals, triangulate_faces, vertex_normals, weld
+from .patches import orient_patches_outward, patch_grid_normals, tessellate_patches
+from .shapes import uv_sphere
+from .teapot import TEAPOT_GROUPS, teapot, teapot_patches
+
+__all__ = [
+    "Mesh",
+    "TEAPOT_GROUPS",
+    "bernstein_matrix",
+    "bezier_curve",
+    "bezier_patch_grid",
+    "bezier_patch_points",
+    "face_normals",
+    "orient_patches_outward",
+    "patch_grid_normals",
+    "teapot",
+    "teapot_patches",
+    "tessellate_patches",
+    "triangulate_faces",
+    "uv_sphere",
+    "vertex_normals",
+    "weld",
+]

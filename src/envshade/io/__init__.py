@@ -1,0 +1,28 @@
+"""File I/O: images (OpenImageIO), environment maps, meshes; tone mapping for LDR output."""
+
+from .._imaging import TONEMAPS, png_bytes, srgb_decode, srgb_encode, to_uint8, tonemap
+from .atomic import atomic_path
+from .envfiles import default_env_path, load_env
+from .images import IMAGE_EXTENSIONS, read_image, write_image
+from .meshes import read_mesh, read_obj, read_ply, write_mesh, write_obj, write_ply
+
+__all__ = [
+    "IMAGE_EXTENSIONS",
+    "TONEMAPS",
+    "atomic_path",
+    "default_env_path",
+    "load_env",
+    "png_bytes",
+    "read_image",
+    "read_mesh",
+    "read_obj",
+    "read_ply",
+    "srgb_decode",
+    "srgb_encode",
+    "to_uint8",
+    "tonemap",
+    "write_image",
+    "write_mesh",
+    "write_obj",
+    "write_ply",
+]

@@ -1,0 +1,115 @@
+"""Image files through OpenImageIO: float32 linear RGB in, tone-mapped sRGB or float out.
+
+Readable and writable: .hdr (Radiance RGBE), .exr (OpenEXR, float32), .png, .jpg/.jpeg,
+.tif/.tiff. 8-bit and 16-bit integer files are decoded from sRGB to linear on read; .png and .jpg
+outputs are exposed, tone-mapped and sRGB-encoded on write; .hdr, .exr and float .tif keep linear
+radiance untouched.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._imaging import srgb_decode, to_uint8, tonemap
+from ..errors import EnvshadeError
+from .atomic import atomic_path
+
+__all__ = ["read_image", "write_image", "IMAGE_EXTENSIONS", "FLOAT_EXTENSIONS"]
+
+FLOAT_EXTENSIONS = (".hdr", ".exr", ".tif", ".tiff")
+LDR_EXTENSIONS = (".png", ".jpg", ".jpeg")
+IMAGE_EXTENSIONS = FLOAT_EXTENSIONS + LDR_EXTENSIONS
+
+
+def _oiio():  # type: ignore[no-untyped-def]
+    import OpenImageIO as oiio
+
+    return oiio
+
+
+def read_image(path: str | os.PathLike[str], keep_alpha: bool = False) -> NDArray[np.float32]:
+    """Read an image as float32 linear RGB, (H, W, 3) (or (H, W, 4) with ``keep_alpha``).
+
+    Greyscale becomes three equal channels. Integer-valued files (8/16-bit PNG, JPEG, TIFF)
+    are decoded from sRGB. Raises EnvshadeError naming the file on any read problem.
+    """
+    oiio = _oiio()
+    p = Path(path)
+    if not p.is_file():
+        raise EnvshadeError(f"{p}: no such file")
+    inp = oiio.ImageInput.open(str(p))
+    if inp is None:
+        msg = oiio.geterror().strip().splitlines()
+        raise EnvshadeError(f"{p}: not a readable image ({msg[-1] if msg else 'unknown format'})")
+    try:
+        spec = inp.spec()
+        integer = spec.format.basetype not in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE)
+        data = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
+        err = inp.geterror()
+    finally:
+        inp.close()
+    if data is None or err or not isinstance(data, np.ndarray):
+        raise EnvshadeError(f"{p}: could not decode the image data ({err.strip() or 'truncated?'})")
+    img = np.asarray(data, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
+    alpha = img[..., 3:4] if spec.nchannels >= 4 else None
+    if spec.nchannels == 1 or spec.nchannels == 2:
+        rgb = np.repeat(img[..., :1], 3, axis=-1)
+    else:
+        rgb = img[..., :3]
+    if integer:
+        rgb = srgb_decode(rgb)
+    if keep_alpha:
+        a = alpha if alpha is not None else np.ones(rgb.shape[:2] + (1,), np.float32)
+        rgb = np.concatenate([rgb, a], axis=-1)
+    return np.ascontiguousarray(rgb, dtype=np.float32)
+
+
+def write_image(
+    path: str | os.PathLike[str],
+    image: ArrayLike,
+    exposure: float = 0.0,
+    tonemap_op: str = "aces",
+) -> Path:
+    """Write an (H, W, C) linear image atomically; returns the path written.
+
+    .hdr/.exr/.tif store linear float radiance (exposure and tone map are ignored); .png/.jpg
+    store ``tonemap(image, exposure, tonemap_op)`` sRGB-encoded in 8 bits.
+    """
+    oiio = _oiio()
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in IMAGE_EXTENSIONS:
+        raise EnvshadeError(
+            f"{p}: unsupported image extension {ext or '(none)'}; use one of "
+            + ", ".join(IMAGE_EXTENSIONS)
+        )
+    img = np.asarray(image, dtype=np.float32)
+    if img.ndim == 2:
+        img = img[..., None]
+    if ext == ".hdr" and img.shape[-1] != 3:
+        img = np.repeat(img[..., :1], 3, -1) if img.shape[-1] == 1 else img[..., :3]
+    h, w, c = img.shape
+    if ext in LDR_EXTENSIONS:
+        if ext != ".png" and c == 4:
+            img, c = img[..., :3], 3
+        pix = to_uint8(tonemap(img, exposure, tonemap_op))
+        spec = oiio.ImageSpec(w, h, c, oiio.UINT8)
+    else:
+        pix = np.ascontiguousarray(img)
+        spec = oiio.ImageSpec(w, h, c, oiio.FLOAT)
+    if ext in (".exr",):
+        spec.attribute("compression", "zip")
+    with atomic_path(p) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None or not out.open(str(tmp), spec):
+            raise EnvshadeError(f"{p}: cannot write ({oiio.geterror().strip()})")
+        ok = out.write_image(pix)
+        err = out.geterror()
+        out.close()
+        if not ok:
+            raise EnvshadeError(f"{p}: write failed ({err.strip()})")
+    return p

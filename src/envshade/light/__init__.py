@@ -1,0 +1,1 @@
+"""Environment light: spherical harmonics, irradiance, specular prefilter, light extraction."""

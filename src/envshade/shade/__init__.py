@@ -1,0 +1,1 @@
+"""NumPy reference shading: the CPU twin of every GLSL formula."""

@@ -1,0 +1,1 @@
+"""Subdivision surfaces: topology, Catmull-Clark, Loop, creases, limit evaluation."""

@@ -1,0 +1,22 @@
+"""Shared test fixtures and switches."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+HDRI = SHARED / "data" / "hdri"
+
+requires_gl = pytest.mark.skipif(
+    os.environ.get("ENVSHADE_SKIP_GL") == "1", reason="ENVSHADE_SKIP_GL=1"
+)
+
+
+def shared_panoramas() -> list[Path]:
+    """The six CC0 panoramas in ../shared/data/hdri (required: tests fail if missing)."""
+    paths = sorted(HDRI.glob("*.hdr"))
+    assert paths, f"missing shared panoramas in {HDRI}"
+    return paths

@@ -1,0 +1,5 @@
+import envshade
+
+
+def test_version() -> None:
+    assert envshade.__version__
