@@ -20,3 +20,12 @@ def shared_panoramas() -> list[Path]:
     paths = sorted(HDRI.glob("*.hdr"))
     assert paths, f"missing shared panoramas in {HDRI}"
     return paths
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--regen-golden",
+        action="store_true",
+        default=False,
+        help="rewrite the golden images of tests/render instead of comparing with them",
+    )

@@ -1,4 +1,8 @@
-"""Rendering: cameras and the moderngl renderer, with a one-call :func:`render`."""
+"""Rendering: cameras, scenes and the moderngl renderer, with a one-call :func:`render`.
+
+``envshade.render(mesh_or_scene, env=..., shader=..., size=..., camera=..., msaa=...)`` returns
+linear radiance as a float32 (H, W, 3) array that displays itself in Jupyter (tone-mapped).
+"""
 
 from __future__ import annotations
 
@@ -10,8 +14,28 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .camera import Camera, look_at, orbit_camera, perspective
+from .params import SHADER_PARAMS, SHADERS, resolve_params
+from .scene import Material, Scene, SceneObject, fit_camera, load_model, load_scene, torus
 
-__all__ = ["Camera", "look_at", "orbit_camera", "perspective", "render", "get_renderer"]
+__all__ = [
+    "Camera",
+    "Material",
+    "RenderedImage",
+    "SHADERS",
+    "SHADER_PARAMS",
+    "Scene",
+    "SceneObject",
+    "fit_camera",
+    "get_renderer",
+    "load_model",
+    "load_scene",
+    "look_at",
+    "orbit_camera",
+    "perspective",
+    "render",
+    "resolve_params",
+    "torus",
+]
 
 _RENDERERS: dict[tuple[int, int, int], Any] = {}
 
@@ -26,26 +50,69 @@ def get_renderer(size: tuple[int, int] = (1024, 768), msaa: int = 4) -> Any:
     return _RENDERERS[key]
 
 
+class RenderedImage(np.ndarray):
+    """A float32 (H, W, 3) linear image that Jupyter shows tone-mapped (ACES, sRGB)."""
+
+    exposure: float = 0.0
+
+    def _repr_png_(self) -> bytes:
+        from .._imaging import png_bytes, tonemap
+
+        return png_bytes(tonemap(np.asarray(self), getattr(self, "exposure", 0.0), "aces"))
+
+
+def _camera(camera: Any, bounds: NDArray[np.float64], aspect: float) -> Camera | None:
+    if camera is None or isinstance(camera, Camera):
+        return camera
+    vals = [float(x) for x in camera]
+    if len(vals) not in (2, 3):
+        raise ValueError("camera must be a Camera or (azimuth_deg, elevation_deg[, distance])")
+    return fit_camera(
+        bounds,
+        np.radians(vals[0]),
+        np.radians(vals[1]),
+        vals[2] if len(vals) == 3 else None,
+        aspect=aspect,
+    )
+
+
 def render(
-    mesh: Any,
+    scene: Any,
     env: Any = None,
     shader: str = "mirror",
     size: tuple[int, int] = (1024, 768),
-    camera: Camera | None = None,
+    camera: Any = None,
     msaa: int = 4,
-    background: bool = True,
+    background: Any = True,
+    params: dict[str, Any] | None = None,
+    exposure: float = 0.0,
 ) -> NDArray[np.float32]:
-    """Render ``mesh`` under ``env`` (default: the embedded studio) to linear RGB (H, W, 3).
+    """Render a Mesh or Scene under ``env`` (default: the scene's, else the embedded studio).
 
-    Repeated calls with the same mesh, environment and size reuse the context, buffers and
-    cube texture.
+    shader : one of :data:`SHADERS` (for a Mesh); params : its parameters (see
+    :data:`SHADER_PARAMS`); camera : a Camera, (azimuth, elevation[, distance]) in degrees
+    around the scene's centre, or None to frame the scene; background : True (environment),
+    False (black) or a colour; exposure only affects the Jupyter preview. Returns linear
+    radiance (H, W, 3) float32. Repeated calls with the same mesh, environment and size reuse
+    the context, buffers and textures.
     """
-    if env is None:
-        from ..io.envfiles import load_env
+    from .scene import load_environment
 
-        env = load_env()
-    cam = camera if camera is not None else orbit_camera(0.0, 0.0, 5.0)
-    return get_renderer(size, msaa).render(mesh, env, cam, shader=shader, background=background)
+    r = get_renderer(size, msaa)
+    sc = scene if isinstance(scene, Scene) else None
+    env_map = load_environment(env if env is not None else (sc.env if sc else None))
+    if isinstance(scene, Scene):
+        bounds = scene.bounds()
+        cam = _camera(camera, bounds, size[0] / size[1]) or scene.camera
+    else:
+        bounds = scene.bounds() if scene is not None else np.array([[-1.0] * 3, [1.0] * 3])
+        cam = _camera(camera, bounds, size[0] / size[1])
+    if cam is None:
+        cam = fit_camera(bounds, aspect=size[0] / size[1])
+    img = r.render(scene, env_map, cam, shader=shader, background=background, params=params)
+    out = img.view(RenderedImage)
+    out.exposure = float(exposure)
+    return out
 
 
 class _CallableModule(types.ModuleType):

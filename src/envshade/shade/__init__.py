@@ -1,1 +1,31 @@
-"""NumPy reference shading: the CPU twin of every GLSL formula."""
+"""NumPy reference shading: the CPU twin of every GLSL formula.
+
+Each function here mirrors one shader of ``render/gl/shaders`` line by line, so a G-buffer
+(positions, normals, view directions) shaded on the CPU matches the GPU image to float
+precision; the tests in ``tests/render`` hold the two together.
+"""
+
+from .lambert import SH9_CONSTANTS, lambert_irradiance, lambert_lights, lambert_sh, sh9_basis
+from .pbr import pbr_split_sum, sample_mips
+from .reflect import f0_from_ior, glass, mirror, reflect, refract, schlick
+from .toon import ramp, sample_ramp, screen_edges, toon
+
+__all__ = [
+    "SH9_CONSTANTS",
+    "f0_from_ior",
+    "glass",
+    "lambert_irradiance",
+    "lambert_lights",
+    "lambert_sh",
+    "mirror",
+    "pbr_split_sum",
+    "ramp",
+    "reflect",
+    "refract",
+    "sample_mips",
+    "sample_ramp",
+    "schlick",
+    "screen_edges",
+    "sh9_basis",
+    "toon",
+]

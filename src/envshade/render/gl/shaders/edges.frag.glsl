@@ -1,0 +1,35 @@
+#version 330 core
+// Screen-space edges from the G-buffer: coverage changes, relative depth jumps and normal
+// bends against the four neighbours u_width pixels away. Twin: envshade.shade.toon.screen_edges.
+uniform sampler2D u_gnormal;    // xyz normal, w eye depth
+uniform sampler2D u_gposition;  // w coverage
+uniform int u_width;
+uniform float u_depth_threshold;
+uniform float u_normal_threshold;
+uniform vec3 u_color;
+
+out vec4 frag_color;
+
+bool differs(ivec2 p, ivec2 q) {
+    ivec2 size = textureSize(u_gnormal, 0);
+    q = clamp(q, ivec2(0), size - 1);
+    float cp = texelFetch(u_gposition, p, 0).w;
+    float cq = texelFetch(u_gposition, q, 0).w;
+    if ((cp > 0.5) != (cq > 0.5)) return true;
+    if (cp < 0.5) return false;
+    vec4 a = texelFetch(u_gnormal, p, 0);
+    vec4 b = texelFetch(u_gnormal, q, 0);
+    if (abs(a.w - b.w) > u_depth_threshold * min(a.w, b.w)) return true;
+    return 1.0 - dot(a.xyz, b.xyz) > u_normal_threshold;
+}
+
+void main() {
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    int k = max(u_width, 1);
+    if (differs(p, p + ivec2(k, 0)) || differs(p, p - ivec2(k, 0))
+        || differs(p, p + ivec2(0, k)) || differs(p, p - ivec2(0, k))) {
+        frag_color = vec4(u_color, 1.0);
+    } else {
+        discard;
+    }
+}

@@ -1,0 +1,9 @@
+#version 330 core
+// One triangle covering the screen at the far plane; v_ndc is the pixel's NDC position.
+out vec2 v_ndc;
+
+void main() {
+    vec2 p = vec2((gl_VertexID << 1) & 2, gl_VertexID & 2) * 2.0 - 1.0;
+    v_ndc = p;
+    gl_Position = vec4(p, 1.0, 1.0);
+}

@@ -1,0 +1,14 @@
+#version 330 core
+// Lambert from 9 SH irradiance coefficients (Ramamoorthi & Hanrahan 2001): (albedo/pi) E(n).
+// Twin: envshade.shade.lambert.lambert_sh.
+#include "common.glsl"
+#include "sh.glsl"
+uniform vec3 u_sh[9];
+uniform vec3 u_albedo;
+
+out vec4 frag_color;
+
+void main() {
+    vec3 n = surface_normal();
+    frag_color = vec4(u_albedo * 0.3183098861837907 * sh9_eval(u_sh, n), 1.0);
+}
