@@ -44,8 +44,17 @@ def _lut() -> np.ndarray:
 
 
 SH = np.array(
-    [[1.5, 1.2, 1.0], [0.3, 0.2, 0.1], [-0.1, 0.2, 0.3], [0.25, -0.1, 0.05], [0.05, 0.02, 0.0],
-     [-0.04, 0.03, 0.06], [0.1, 0.05, -0.05], [0.02, -0.03, 0.04], [-0.06, 0.01, 0.02]]
+    [
+        [1.5, 1.2, 1.0],
+        [0.3, 0.2, 0.1],
+        [-0.1, 0.2, 0.3],
+        [0.25, -0.1, 0.05],
+        [0.05, 0.02, 0.0],
+        [-0.04, 0.03, 0.06],
+        [0.1, 0.05, -0.05],
+        [0.02, -0.03, 0.04],
+        [-0.06, 0.01, 0.02],
+    ]
 )
 LIGHT_DIRS = np.array([[0.3, 0.9, 0.3], [-0.8, 0.2, 0.5], [0.1, -0.6, 0.8], [0.0, 0.0, 1.0]])
 LIGHT_DIRS /= np.linalg.norm(LIGHT_DIRS, axis=1, keepdims=True)
@@ -101,8 +110,14 @@ def _twin(shader: str, p: dict, gb, r) -> np.ndarray:  # type: ignore[no-untyped
     if shader == "toon":
         ramps = toon_ramps(p)
         return shade.toon(
-            n, v, np.asarray(p["light"]), ramps["diffuse_ramp"], ramps["specular_ramp"],
-            ramps["edge_ramp"], p["shininess"], p["ramp_filter"],
+            n,
+            v,
+            np.asarray(p["light"]),
+            ramps["diffuse_ramp"],
+            ramps["specular_ramp"],
+            ramps["edge_ramp"],
+            p["shininess"],
+            p["ramp_filter"],
         )
     raise AssertionError(shader)
 
@@ -132,13 +147,15 @@ CASES = [
 
 
 @requires_gl
-@pytest.mark.parametrize(("shader", "params"), CASES, ids=[f"{s}-{k}" for k, (s, _) in
-                                                           enumerate(CASES)])
+@pytest.mark.parametrize(
+    ("shader", "params"), CASES, ids=[f"{s}-{k}" for k, (s, _) in enumerate(CASES)]
+)
 def test_glsl_matches_numpy_twin(rig, env_smooth, pot, shader, params) -> None:  # type: ignore[no-untyped-def]
     r, gb = rig
     p = resolve_params(shader, params)
-    img = r.render(pot, env_smooth, CAMERA, shader=shader, model=MODEL, background=False,
-                   params=params)
+    img = r.render(
+        pot, env_smooth, CAMERA, shader=shader, model=MODEL, background=False, params=params
+    )
     want = _twin(shader, p, gb, r)
     mask = _interior(gb)
     assert mask.sum() > 3000
@@ -153,8 +170,9 @@ def test_toon_nearest_ramps_match_twin_off_band_edges(rig, env_smooth, pot) -> N
     r, gb = rig
     params = {"light": "0.3,0.9,0.4", "outline": 0, "edges": 0}
     p = resolve_params("toon", params)
-    img = r.render(pot, env_smooth, CAMERA, shader="toon", model=MODEL, background=False,
-                   params=params)
+    img = r.render(
+        pot, env_smooth, CAMERA, shader="toon", model=MODEL, background=False, params=params
+    )
     want = _twin("toon", p, gb, r)
     n = gb.normal.astype(np.float64)
     light = np.asarray(p["light"])
@@ -180,14 +198,19 @@ def test_screen_space_edges_match_twin(rig, env_smooth, pot) -> None:  # type: i
     r, gb = rig
     white = "#ffffff"
     params = {
-        "diffuse_ramp": white, "specular_ramp": "#000000", "edge_ramp": white,
-        "outline": 0, "edges": 1, "edge_color": "red", "light": "0,1,0",
+        "diffuse_ramp": white,
+        "specular_ramp": "#000000",
+        "edge_ramp": white,
+        "outline": 0,
+        "edges": 1,
+        "edge_color": "red",
+        "light": "0,1,0",
     }
-    img = r.render(pot, env_smooth, CAMERA, shader="toon", model=MODEL, background=False,
-                   params=params)
+    img = r.render(
+        pot, env_smooth, CAMERA, shader="toon", model=MODEL, background=False, params=params
+    )
     gpu = (img[..., 0] > 0.5) & (img[..., 1] < 0.5)
     p = resolve_params("toon", params)
-    cpu = shade.screen_edges(gb.normal, gb.depth, gb.covered, 1, p["edge_depth"],
-                             p["edge_normal"])
+    cpu = shade.screen_edges(gb.normal, gb.depth, gb.covered, 1, p["edge_depth"], p["edge_normal"])
     assert cpu.sum() > 200
     assert np.mean(gpu != cpu) < 1e-3, f"{int((gpu != cpu).sum())} pixels differ"

@@ -15,7 +15,16 @@ from numpy.typing import NDArray
 
 from .camera import Camera, look_at, orbit_camera, perspective
 from .params import SHADER_PARAMS, SHADERS, resolve_params
-from .scene import Material, Scene, SceneObject, fit_camera, load_model, load_scene, torus
+from .scene import (
+    Material,
+    Scene,
+    SceneObject,
+    fit_camera,
+    load_model,
+    load_scene,
+    torus,
+    transform_matrix,
+)
 
 __all__ = [
     "Camera",
@@ -35,6 +44,7 @@ __all__ = [
     "render",
     "resolve_params",
     "torus",
+    "transform_matrix",
 ]
 
 _RENDERERS: dict[tuple[int, int, int], Any] = {}
@@ -61,14 +71,13 @@ class RenderedImage(np.ndarray):
         return png_bytes(tonemap(np.asarray(self), getattr(self, "exposure", 0.0), "aces"))
 
 
-def _camera(camera: Any, bounds: NDArray[np.float64], aspect: float) -> Camera | None:
+def _camera(camera: Any, scene: Scene, aspect: float) -> Camera | None:
     if camera is None or isinstance(camera, Camera):
         return camera
     vals = [float(x) for x in camera]
     if len(vals) not in (2, 3):
         raise ValueError("camera must be a Camera or (azimuth_deg, elevation_deg[, distance])")
-    return fit_camera(
-        bounds,
+    return scene.framing_camera(
         np.radians(vals[0]),
         np.radians(vals[1]),
         vals[2] if len(vals) == 3 else None,
@@ -102,13 +111,13 @@ def render(
     sc = scene if isinstance(scene, Scene) else None
     env_map = load_environment(env if env is not None else (sc.env if sc else None))
     if isinstance(scene, Scene):
-        bounds = scene.bounds()
-        cam = _camera(camera, bounds, size[0] / size[1]) or scene.camera
+        frame = scene
+        cam = _camera(camera, scene, size[0] / size[1]) or scene.camera
     else:
-        bounds = scene.bounds() if scene is not None else np.array([[-1.0] * 3, [1.0] * 3])
-        cam = _camera(camera, bounds, size[0] / size[1])
+        frame = Scene([SceneObject(scene)] if scene is not None else [])
+        cam = _camera(camera, frame, size[0] / size[1])
     if cam is None:
-        cam = fit_camera(bounds, aspect=size[0] / size[1])
+        cam = frame.framing_camera(aspect=size[0] / size[1])
     img = r.render(scene, env_map, cam, shader=shader, background=background, params=params)
     out = img.view(RenderedImage)
     out.exposure = float(exposure)

@@ -196,8 +196,10 @@ def resolve_params(shader: str, params: dict[str, Any] | None = None) -> dict[st
     if shader not in SHADER_PARAMS:
         raise EnvshadeError(f"unknown shader {shader!r}: use one of {', '.join(SHADERS)}")
     spec = SHADER_PARAMS[shader]
-    out = {k: (_convert(shader, k, p, p.default) if p.default is not None else None)
-           for k, p in spec.items()}
+    out = {
+        k: (_convert(shader, k, p, p.default) if p.default is not None else None)
+        for k, p in spec.items()
+    }
     for k, v in (params or {}).items():
         if k not in spec:
             raise EnvshadeError(

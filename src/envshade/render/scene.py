@@ -76,8 +76,9 @@ class SceneObject:
     def world_bounds(self) -> NDArray[np.float64]:
         """(2, 3) world-space box of the transformed corners of the mesh bounds."""
         b = self.mesh.bounds()
-        corners = np.array([[b[i, 0], b[j, 1], b[k, 2]] for i in (0, 1) for j in (0, 1)
-                            for k in (0, 1)])
+        corners = np.array(
+            [[b[i, 0], b[j, 1], b[k, 2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)]
+        )
         w = corners @ self.transform[:3, :3].T + self.transform[:3, 3]
         return np.stack([w.min(0), w.max(0)])
 
@@ -98,6 +99,30 @@ class Scene:
             return np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
         b = np.stack([o.world_bounds() for o in self.objects])
         return np.stack([b[:, 0].min(0), b[:, 1].max(0)])
+
+    def radius(self, centre: ArrayLike) -> float:
+        """Largest distance of any (transformed) vertex from ``centre``."""
+        c = np.asarray(centre, float)
+        r = 0.0
+        for o in self.objects:  # one vectorized pass per object
+            v = o.mesh.vertices @ o.transform[:3, :3].T + o.transform[:3, 3]
+            r = max(r, float(np.sqrt(((v - c) ** 2).sum(1).max())))
+        return r or 1.0
+
+    def framing_camera(
+        self,
+        azimuth: float = np.radians(25.0),
+        elevation: float = np.radians(18.0),
+        distance: float | None = None,
+        fov_y: float = np.radians(40.0),
+        target: ArrayLike | None = None,
+        aspect: float = 4.0 / 3.0,
+    ) -> Camera:
+        """Orbit camera (radians) around ``target`` (default: bounds centre) framing the scene."""
+        b = self.bounds()
+        t = b.mean(0) if target is None else np.asarray(target, float)
+        rad = self.radius(t) if distance is None else None
+        return fit_camera(b, azimuth, elevation, distance, fov_y, t, aspect, rad)
 
     def add(
         self,
@@ -155,9 +180,7 @@ def load_model(model: str | Path | Mesh, detail: int = 16) -> Mesh:
     p = Path(s)
     ext = p.suffix.lower()
     if not p.exists():
-        raise EnvshadeError(
-            f"{p}: no such model file (built-in models: {', '.join(MODELS)})"
-        )
+        raise EnvshadeError(f"{p}: no such model file (built-in models: {', '.join(MODELS)})")
     if ext in (".gltf", ".glb"):
         from ..io.gltf import read_gltf
 
@@ -174,7 +197,9 @@ def load_model(model: str | Path | Mesh, detail: int = 16) -> Mesh:
         if mesh.n_faces == 0:
             raise EnvshadeError(f"{p}: the mesh has no faces")
         return mesh
-    raise EnvshadeError(f"{p}: unsupported model format {ext or '(none)'}; use .obj .ply .gltf .glb")
+    raise EnvshadeError(
+        f"{p}: unsupported model format {ext or '(none)'}; use .obj .ply .gltf .glb"
+    )
 
 
 def load_environment(spec: str | Path | EnvMap | None) -> EnvMap:
@@ -223,14 +248,19 @@ def fit_camera(
     fov_y: float = np.radians(40.0),
     target: ArrayLike | None = None,
     aspect: float = 4.0 / 3.0,
+    radius: float | None = None,
 ) -> Camera:
-    """Orbit camera around ``target`` (default: the box centre) that frames the box."""
+    """Orbit camera around ``target`` (default: the box centre) that frames the box.
+
+    radius : of the bounding sphere about the target (default: half the box diagonal).
+    """
     b = np.asarray(bounds, float)
     t = b.mean(0) if target is None else np.asarray(target, float)
     if distance is None:
-        radius = 0.5 * float(np.linalg.norm(b[1] - b[0]))
+        if radius is None:
+            radius = 0.5 * float(np.linalg.norm(b[1] - b[0]))
         half = min(fov_y, 2 * np.arctan(np.tan(fov_y / 2) * aspect)) / 2
-        distance = 1.08 * radius / np.sin(half)
+        distance = 1.05 * radius / np.sin(half)
     return orbit_camera(azimuth, elevation, float(distance), target=t, fov_y=fov_y)
 
 
@@ -316,7 +346,7 @@ def load_scene(path: str | Path, detail: int = 16) -> Scene:
         except (TypeError, ValueError):
             raise EnvshadeError(f"{p}: [camera] values must be numbers") from None
         tgt = _vec(cam["target"], 3, "camera target", p) if "target" in cam else None
-        scene.camera = fit_camera(
-            scene.bounds(), np.radians(az), np.radians(el), dist, np.radians(fov), tgt
+        scene.camera = scene.framing_camera(
+            np.radians(az), np.radians(el), dist, np.radians(fov), tgt
         )
     return scene

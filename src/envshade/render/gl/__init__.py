@@ -3,5 +3,12 @@
 from .context import get_context, load_shader
 from .renderer import SHADERS, GBuffer, Renderer, cube_face_view, toon_ramps
 
-__all__ = ["GBuffer", "Renderer", "SHADERS", "cube_face_view", "get_context", "load_shader",
-           "toon_ramps"]
+__all__ = [
+    "GBuffer",
+    "Renderer",
+    "SHADERS",
+    "cube_face_view",
+    "get_context",
+    "load_shader",
+    "toon_ramps",
+]

@@ -39,6 +39,10 @@ def _vec3(v: Any) -> tuple[float, float, float]:
     return (float(a[0]), float(a[1]), float(a[2]))
 
 
+#: Clip-space Y flip: images come out of the framebuffer top row first (no copy to flip).
+_FLIP_Y = np.diag([1.0, -1.0, 1.0, 1.0])
+
+
 def _set(prog: Any, name: str, value: Any) -> None:
     """Set a uniform; ones the GLSL compiler optimised away are skipped."""
     if name in prog:
@@ -123,9 +127,7 @@ class Renderer:
         self._meshes: weakref.WeakKeyDictionary[Mesh, tuple[Any, Any, dict[int, Any]]] = (
             weakref.WeakKeyDictionary()
         )
-        self._envs: weakref.WeakKeyDictionary[EnvMap, _EnvResources] = (
-            weakref.WeakKeyDictionary()
-        )
+        self._envs: weakref.WeakKeyDictionary[EnvMap, _EnvResources] = weakref.WeakKeyDictionary()
         self._ramps: dict[tuple[bytes, int, str], Any] = {}
         self._lut: Any = None
         self._dynamic: dict[int, tuple[Any, Any, Any, Any]] = {}
@@ -133,6 +135,7 @@ class Renderer:
         self._make_framebuffers()
         self._empty_vao = self.ctx.vertex_array(self.program("fullscreen", "skybox"), [])
         self._gbuf: tuple[Any, ...] | None = None
+        self._edgebuf: tuple[Any, ...] | None = None
 
     # -- resources -----------------------------------------------------------------------
     def _make_framebuffers(self) -> None:
@@ -361,7 +364,9 @@ class Renderer:
             res.brightest = ibl.brightest_direction(env)
         return res.brightest
 
-    def _set_transform(self, prog: Any, model: NDArray[np.float64], vp: NDArray[np.float64]) -> None:
+    def _set_transform(
+        self, prog: Any, model: NDArray[np.float64], vp: NDArray[np.float64]
+    ) -> None:
         _write(prog, "u_model", _mat4(model))
         _write(prog, "u_normal_matrix", _mat3(np.linalg.inv(model[:3, :3]).T))
         _write(prog, "u_view_proj", _mat4(vp))
@@ -492,9 +497,7 @@ class Renderer:
         if camera is None:
             camera = scene.camera
         if camera is None:
-            from ..scene import fit_camera
-
-            camera = fit_camera(scene.bounds(), aspect=self.size[0] / self.size[1])
+            camera = scene.framing_camera(aspect=self.size[0] / self.size[1])
         return self.render_scene(scene, env_map, camera, background)
 
     def _as_scene(
@@ -537,11 +540,33 @@ class Renderer:
             if p["dynamic"]:
                 self._update_dynamic(obj, p, objects, env)
         view = camera.view()
-        proj = camera.projection(w / h)
+        proj = _FLIP_Y @ camera.projection(w / h)  # row 0 of the framebuffer is the top row
         eye = np.asarray(camera.eye, float)
         edge_objs = [p for _, p in objects if p["edges"] > 0]
+        ctx.front_face = "cw"  # the flip mirrors the winding
+        try:
+            self._draw_view(objects, env, view, proj, eye, background, edge_objs)
+        finally:
+            ctx.front_face = "ccw"
+        if self.resolve_fbo is not self.fbo:
+            ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
+        raw = self.resolve_fbo.read(components=3, dtype="f4")
+        return np.frombuffer(raw, dtype=np.float32).reshape(h, w, 3)
+
+    def _draw_view(
+        self,
+        objects: list[tuple[SceneObject, dict[str, Any]]],
+        env: EnvMap,
+        view: NDArray[np.float64],
+        proj: NDArray[np.float64],
+        eye: NDArray[np.float64],
+        background: Any,
+        edge_objs: list[dict[str, Any]],
+    ) -> None:
+        ctx = self.ctx
+        w, h = self.size
         if edge_objs:
-            self._draw_gbuffer(objects, view, proj, eye)
+            self._draw_edge_buffer(objects, view, proj, eye)
         self.fbo.use()
         ctx.viewport = (0, 0, w, h)
         clear = (0.0, 0.0, 0.0)
@@ -554,11 +579,6 @@ class Renderer:
         self._draw_objects(objects, env, view, proj, eye, (w, h))
         if edge_objs:
             self._draw_edges(edge_objs[0])
-        if self.resolve_fbo is not self.fbo:
-            ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
-        raw = self.resolve_fbo.read(components=3, dtype="f4")
-        img = np.frombuffer(raw, dtype=np.float32).reshape(h, w, 3)
-        return np.ascontiguousarray(img[::-1])
 
     def _draw_gbuffer(
         self,
@@ -584,13 +604,40 @@ class Renderer:
             self.mesh_buffers(obj.mesh, prog).render()
         ctx.disable(ctx.DEPTH_TEST)
 
+    def _draw_edge_buffer(
+        self,
+        objects: list[tuple[SceneObject, dict[str, Any]]],
+        view: NDArray[np.float64],
+        proj: NDArray[np.float64],
+        eye: NDArray[np.float64],
+    ) -> None:
+        ctx = self.ctx
+        if self._edgebuf is None:
+            import moderngl
+
+            tex = ctx.texture(self.size, 4, dtype="f4")
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            depth = ctx.depth_renderbuffer(self.size)
+            self._edgebuf = (ctx.framebuffer([tex], depth), tex, depth)
+        fbo = self._edgebuf[0]
+        fbo.use()
+        ctx.viewport = (0, 0, *self.size)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        prog = self.program("edgebuf")
+        vp = proj @ view
+        _set(prog, "u_camera_pos", _vec3(eye))
+        _set(prog, "u_forward", _vec3(-view[2, :3]))
+        ctx.enable(ctx.DEPTH_TEST)
+        for obj, _ in objects:
+            self._set_transform(prog, obj.transform, vp)
+            self.mesh_buffers(obj.mesh, prog).render()
+        ctx.disable(ctx.DEPTH_TEST)
+
     def _draw_edges(self, p: dict[str, Any]) -> None:
-        _, gpos, gnrm, _, _ = self._gbuffer_targets()
+        assert self._edgebuf is not None
         prog = self.program("fullscreen", "edges")
-        gnrm.use(8)
-        gpos.use(9)
+        self._edgebuf[1].use(8)
         _set(prog, "u_gnormal", 8)
-        _set(prog, "u_gposition", 9)
         _set(prog, "u_width", int(round(p["edges"])))
         _set(prog, "u_depth_threshold", float(p["edge_depth"]))
         _set(prog, "u_normal_threshold", float(p["edge_normal"]))
@@ -616,12 +663,15 @@ class Renderer:
         proj = camera.projection(w / h)
         eye = np.asarray(camera.eye, float)
         objects = [(o, {}) for o in scene.objects]
-        self._draw_gbuffer(objects, view, proj, eye)  # type: ignore[arg-type]
+        self.ctx.front_face = "cw"
+        try:  # the same flipped projection as render(), so the fragments are identical
+            self._draw_gbuffer(objects, view, _FLIP_Y @ proj, eye)  # type: ignore[arg-type]
+        finally:
+            self.ctx.front_face = "ccw"
         _, gpos, gnrm, gview, _ = self._gbuffer_targets()
 
         def rd(t: Any) -> NDArray[np.float32]:
-            a = np.frombuffer(t.read(), dtype=np.float32).reshape(h, w, 4)
-            return np.ascontiguousarray(a[::-1])
+            return np.frombuffer(t.read(), dtype=np.float32).reshape(h, w, 4)
 
         pos, nrm, vw = rd(gpos), rd(gnrm), rd(gview)
         covered = pos[..., 3] > 0.5
@@ -663,10 +713,10 @@ class Renderer:
         if self.resolve_fbo is not self.fbo:
             self.resolve_fbo.release()
             self._resolve_color.release()
-        if self._gbuf is not None:
-            for o in self._gbuf:
+        for buf in (self._gbuf, self._edgebuf):
+            for o in buf or ():
                 o.release()
-            self._gbuf = None
+        self._gbuf = self._edgebuf = None
 
 
 def toon_ramps(p: dict[str, Any]) -> dict[str, NDArray[np.float32]]:

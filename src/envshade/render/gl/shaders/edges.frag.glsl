@@ -1,8 +1,7 @@
 #version 330 core
 // Screen-space edges from the G-buffer: coverage changes, relative depth jumps and normal
 // bends against the four neighbours u_width pixels away. Twin: envshade.shade.toon.screen_edges.
-uniform sampler2D u_gnormal;    // xyz normal, w eye depth
-uniform sampler2D u_gposition;  // w coverage
+uniform sampler2D u_gnormal;    // xyz normal, w eye depth (0: not covered)
 uniform int u_width;
 uniform float u_depth_threshold;
 uniform float u_normal_threshold;
@@ -13,12 +12,10 @@ out vec4 frag_color;
 bool differs(ivec2 p, ivec2 q) {
     ivec2 size = textureSize(u_gnormal, 0);
     q = clamp(q, ivec2(0), size - 1);
-    float cp = texelFetch(u_gposition, p, 0).w;
-    float cq = texelFetch(u_gposition, q, 0).w;
-    if ((cp > 0.5) != (cq > 0.5)) return true;
-    if (cp < 0.5) return false;
     vec4 a = texelFetch(u_gnormal, p, 0);
     vec4 b = texelFetch(u_gnormal, q, 0);
+    if ((a.w > 0.0) != (b.w > 0.0)) return true;
+    if (a.w <= 0.0) return false;
     if (abs(a.w - b.w) > u_depth_threshold * min(a.w, b.w)) return true;
     return 1.0 - dot(a.xyz, b.xyz) > u_normal_threshold;
 }

@@ -1,0 +1,216 @@
+"""Frame times of ``envshade.render`` per shader at 1920x1080 on a ~100k-triangle teapot.
+
+Peers, in the same run and on the same driver (Mesa llvmpipe here):
+* floor: a minimal hand-written moderngl program drawing the same triangles with a bare
+  per-pixel cube-reflection shader into the same float framebuffer, with readback;
+* pyrender (PyOpenGL, PYOPENGL_PLATFORM=egl) drawing the same mesh with one directional
+  light (its default 4x MSAA offscreen pipeline, colour + depth readback), compared with our
+  ``lights`` shader with one light. pyrender runs in a subprocess (its own EGL context).
+
+Usage: python bench/render.py [--frames N] [--size WxH] [--n TEAPOT_N]
+Every time is the median over N frames after one warm-up frame, readback included.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+import envshade
+from envshade.geom import teapot, uv_sphere
+from envshade.io import load_env
+from envshade.render import Scene, get_renderer, orbit_camera, transform_matrix
+from envshade.render.gl import get_context
+
+CAMERA = orbit_camera(np.radians(25.0), np.radians(18.0), 8.0, target=(0.0, 1.45, 0.0))
+
+FLOOR_VERT = """#version 330 core
+uniform mat4 mvp; uniform vec3 eye;
+in vec3 p; in vec3 n; out vec3 vp; out vec3 vn;
+void main() { vp = p; vn = n; gl_Position = mvp * vec4(p, 1.0); }
+"""
+FLOOR_FRAG = """#version 330 core
+uniform samplerCube env; uniform vec3 eye;
+in vec3 vp; in vec3 vn; out vec4 c;
+void main() { c = vec4(texture(env, reflect(normalize(vp - eye), normalize(vn))).rgb, 1.0); }
+"""
+
+
+def race(contenders: dict[str, Any], frames: int) -> dict[str, float]:
+    """Median ms per contender; frames are interleaved round-robin, so load on the shared
+    machine hits every contender alike. Each gets one warm-up frame (uploads, compiling)."""
+    for fn in contenders.values():
+        fn()
+    ts: dict[str, list[float]] = {k: [] for k in contenders}
+    for _ in range(frames):
+        for k, fn in contenders.items():
+            t0 = time.perf_counter()
+            fn()
+            ts[k].append(time.perf_counter() - t0)
+    return {k: float(np.median(v)) * 1000.0 for k, v in ts.items()}
+
+
+def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
+    """The minimal moderngl program: one VAO, one cube texture, one float FBO, readback."""
+    import moderngl
+
+    ctx = get_context()
+    prog = ctx.program(vertex_shader=FLOOR_VERT, fragment_shader=FLOOR_FRAG)
+    m = mesh.with_normals()
+    vbo = ctx.buffer(np.hstack([m.vertices, m.normals]).astype("f4").tobytes())
+    ibo = ctx.buffer(m.triangles().astype("i4").tobytes())
+    vao = ctx.vertex_array(prog, [(vbo, "3f 3f", "p", "n")], ibo)
+    cube = env.to_cube(256)
+    tex = ctx.texture_cube((256, 256), 3, cube.data.astype("f4").tobytes(), dtype="f4")
+    tex.build_mipmaps()
+    tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+    col = ctx.renderbuffer(size, 4, samples=msaa, dtype="f4")
+    dep = ctx.depth_renderbuffer(size, samples=msaa)
+    fbo = ctx.framebuffer([col], dep)
+    res = ctx.framebuffer([ctx.renderbuffer(size, 4, dtype="f4")]) if msaa else fbo
+    w, h = size
+    mvp = CAMERA.projection(w / h) @ CAMERA.view()
+    prog["mvp"].write(np.ascontiguousarray(mvp.T, "f4").tobytes())
+    prog["eye"].value = tuple(float(x) for x in CAMERA.eye)
+    prog["env"].value = 0
+
+    def frame() -> np.ndarray:
+        fbo.use()
+        ctx.viewport = (0, 0, w, h)
+        fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+        ctx.enable(moderngl.DEPTH_TEST)
+        tex.use(0)
+        vao.render()
+        ctx.disable(moderngl.DEPTH_TEST)
+        if msaa:
+            ctx.copy_framebuffer(res, fbo)
+        return np.frombuffer(res.read(components=3, dtype="f4"), np.float32).reshape(h, w, 3)
+
+    return frame
+
+
+PYRENDER_SCRIPT = r"""
+import json, sys, time
+import numpy as np, pyrender, trimesh
+from envshade.geom import teapot
+n, w, h, frames = (int(x) for x in sys.argv[1:5])
+eye = np.array(json.loads(sys.argv[5])); view = np.array(json.loads(sys.argv[6]))
+m = teapot(n)
+tm = trimesh.Trimesh(m.vertices, m.triangles(), vertex_normals=m.vertex_normals(), process=False)
+scene = pyrender.Scene(ambient_light=[0, 0, 0], bg_color=[0, 0, 0, 1])
+mat = pyrender.MetallicRoughnessMaterial(baseColorFactor=[0.8, 0.8, 0.8, 1.0], metallicFactor=0.0,
+                                         roughnessFactor=1.0)
+scene.add(pyrender.Mesh.from_trimesh(tm, material=mat, smooth=True))
+light = np.eye(4); light[:3, 2] = np.array([0.3, 0.8, 0.5]) / np.linalg.norm([0.3, 0.8, 0.5])
+light[:3, 0] = np.cross([0, 1, 0], light[:3, 2]); light[:3, 0] /= np.linalg.norm(light[:3, 0])
+light[:3, 1] = np.cross(light[:3, 2], light[:3, 0])
+scene.add(pyrender.DirectionalLight(color=[1, 1, 1], intensity=3.0), pose=light)
+cam = np.linalg.inv(view)
+scene.add(pyrender.PerspectiveCamera(yfov=np.radians(40.0), aspectRatio=w / h), pose=cam)
+r = pyrender.OffscreenRenderer(w, h)
+r.render(scene)
+ts = []
+for _ in range(frames):
+    t0 = time.perf_counter(); c, d = r.render(scene); ts.append(time.perf_counter() - t0)
+print(json.dumps({"ms": float(np.median(ts)) * 1000.0, "mean": float(c.mean())}))
+"""
+
+
+def pyrender_ms(n: int, size: tuple[int, int], frames: int) -> tuple[float | None, str]:
+    env = dict(os.environ, PYOPENGL_PLATFORM="egl")
+    args = [
+        sys.executable,
+        "-c",
+        PYRENDER_SCRIPT,
+        str(n),
+        str(size[0]),
+        str(size[1]),
+        str(frames),
+        json.dumps(list(CAMERA.eye)),
+        json.dumps(CAMERA.view().tolist()),
+    ]
+    try:
+        out = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
+    except subprocess.TimeoutExpired:
+        return None, "timed out"
+    if out.returncode != 0:
+        last = (out.stderr.strip().splitlines() or ["?"])[-1]
+        return None, f"failed: {last}"
+    return float(json.loads(out.stdout.strip().splitlines()[-1])["ms"]), "ok"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=5)
+    ap.add_argument("--size", default="1920x1080")
+    ap.add_argument("--n", type=int, default=40, help="teapot(n): 64 n^2 triangles")
+    a = ap.parse_args()
+    size = tuple(int(x) for x in a.size.split("x"))
+    assert len(size) == 2
+    mesh = teapot(a.n)
+    env = load_env()
+    ntri = len(mesh.triangles())
+    ctx = get_context()
+    print(f"# {ctx.info['GL_RENDERER']}; {size[0]}x{size[1]}; teapot({a.n}) = {ntri} triangles")
+    print(f"# median of {a.frames} frames after a warm-up, readback included; times in ms")
+    print("| what | MSAA 0 | MSAA 4 | vs floor (0 / 4) |")
+    print("|---|---:|---:|---:|")
+    cases: list[tuple[str, Any]] = [
+        ("floor: minimal moderngl cube reflection", None),
+        ("envshade.render mirror", ("mirror", None, False)),
+        ("envshade.render mirror + skybox", ("mirror", None, True)),
+        ("envshade.render glass", ("glass", None, False)),
+        ("envshade.render diffuse", ("diffuse", None, False)),
+        ("envshade.render sh", ("sh", None, False)),
+        ("envshade.render lights (1 light)", ("lights", {"lights": 1}, False)),
+        ("envshade.render lights (16 lights)", ("lights", {"lights": 16}, False)),
+        ("envshade.render pbr", ("pbr", None, False)),
+        ("envshade.render toon (no outlines)", ("toon", {"outline": 0, "edges": 0}, False)),
+        ("envshade.render toon + hull outline + screen edges", ("toon", None, False)),
+        ("dynamic cube map (mirror teapot + sphere, 6 x 256^2)", "dynamic", None),
+    ]
+    scene = Scene(env=env)
+    scene.add(mesh, "mirror", {"dynamic": 1, "cube_size": 256})
+    scene.add(
+        uv_sphere(1.0, 48, 96), "sh", {"albedo": (0.9, 0.1, 0.1)}, transform_matrix((3.2, 1.2, 0.6))
+    )
+    results: dict[int, dict[str, float]] = {}
+    for s in (0, 4):
+        contenders: dict[str, Any] = {}
+        for name, spec in cases:
+            if spec is None:
+                contenders[name] = floor_program(mesh, env, size, s)
+            elif spec == "dynamic":
+                contenders[name] = lambda s=s: get_renderer(size, s).render(
+                    scene, env, CAMERA, background=False
+                )
+            else:
+                sh, p, bg = spec
+                contenders[name] = lambda s=s, sh=sh, p=p, bg=bg: envshade.render(
+                    mesh, env, sh, size, CAMERA, s, background=bg, params=p
+                )
+        results[s] = race(contenders, a.frames)
+    floor = {s: results[s][cases[0][0]] for s in (0, 4)}
+    for name, _ in cases:
+        t0, t4 = results[0][name], results[4][name]
+        print(f"| {name} | {t0:.0f} | {t4:.0f} | {t0 / floor[0]:.2f} / {t4 / floor[4]:.2f} |")
+    py, why = pyrender_ms(a.n, size, a.frames)
+    lights4 = results[4]["envshade.render lights (1 light)"]
+    if py is None:
+        print(f"| pyrender (1 directional light, MSAA 4) | - | {why} | - |")
+    else:
+        print(
+            f"| pyrender (1 directional light, its MSAA 4) | - | {py:.0f} | "
+            f"- / {py / floor[4]:.2f} (envshade lights: {lights4 / py:.2f}x pyrender) |"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,98 @@
+"""Off-line toon rendering: a supersampled float G-buffer from GL, shaded on the CPU.
+
+For print-quality stills: the G-buffer is rendered at ``supersample`` times the resolution in
+each direction, every pixel is shaded with :func:`envshade.shade.toon` (the twin of the GLSL
+toon program), silhouettes and creases come from :func:`envshade.shade.screen_edges` (the
+outline and edge widths scale with the supersampling), and the result is box-filtered down.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..envmap import EnvMap
+from ..errors import EnvshadeError
+from ..shade import screen_edges, toon
+from .camera import Camera
+from .params import resolve_params
+from .scene import Scene
+
+__all__ = ["render_toon_offline"]
+
+MAX_PIXELS = 40_000_000
+
+
+def render_toon_offline(
+    scene: Scene,
+    env: EnvMap,
+    camera: Camera,
+    size: tuple[int, int] = (1024, 768),
+    supersample: int = 4,
+    background: Any = True,
+) -> NDArray[np.float32]:
+    """Linear (H, W, 3) float32 image of a scene whose objects all use the toon shader."""
+    from .gl import Renderer, toon_ramps
+
+    ss = max(1, int(supersample))
+    w, h = int(size[0]), int(size[1])
+    if w * h * ss * ss > MAX_PIXELS:
+        raise EnvshadeError(
+            f"supersampled G-buffer of {w * ss}x{h * ss} is too large; lower --supersample"
+        )
+    for o in scene.objects:
+        if o.material.shader != "toon":
+            raise EnvshadeError(
+                f"the off-line renderer shades toon objects only (got {o.material.shader!r})"
+            )
+    r = Renderer((w * ss, h * ss), msaa=0)
+    try:
+        gb = r.gbuffer(scene, camera)
+        params = [resolve_params("toon", o.material.params) for o in scene.objects]
+        lights = [r.toon_light(p, env) for p in params]
+    finally:
+        r.release()
+    out = np.zeros((h * ss, w * ss, 3))
+    use_env = background is True or background == "env"
+    if use_env:
+        out[:] = env.sample(gb.ray)[..., :3]
+    elif background is not None and background is not False:
+        from .params import parse_color
+
+        out[:] = parse_color(background)
+    for k, p in enumerate(params):  # one vectorized pass per object
+        m = gb.object == k
+        if not m.any():
+            continue
+        ramps = toon_ramps(p)
+        out[m] = toon(
+            gb.normal[m],
+            gb.view[m],
+            lights[k],
+            ramps["diffuse_ramp"],
+            ramps["specular_ramp"],
+            ramps["edge_ramp"],
+            p["shininess"],
+            p["ramp_filter"],
+        )
+    for k, p in enumerate(params):
+        width = max(p["outline"], p["edges"])
+        if width <= 0:
+            continue
+        mine = gb.object == k
+        near = np.zeros_like(mine)
+        rad = int(round(width * ss))
+        for dy in range(-rad, rad + 1):  # dilate the object's mask by the edge width
+            near |= np.roll(mine, dy, axis=0)
+        grown = near.copy()
+        for dx in range(-rad, rad + 1):
+            grown |= np.roll(near, dx, axis=1)
+        e = screen_edges(gb.normal, gb.depth, gb.covered, rad, p["edge_depth"], p["edge_normal"])
+        if p["edges"] <= 0:  # outlines only: keep the silhouette (coverage) part
+            e &= ~gb.covered | ~mine
+        colour = np.asarray(p["outline_color"] if p["outline"] > 0 else p["edge_color"])
+        out[e & grown] = colour
+    img = out.reshape(h, ss, w, ss, 3).mean(axis=(1, 3))
+    return img.astype(np.float32)
