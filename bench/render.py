@@ -174,7 +174,7 @@ def main() -> None:
         ("envshade.render pbr", ("pbr", None, False)),
         ("envshade.render toon (no outlines)", ("toon", {"outline": 0, "edges": 0}, False)),
         ("envshade.render toon + hull outline + screen edges", ("toon", None, False)),
-        ("dynamic cube map (mirror teapot + sphere, 6 x 256^2)", "dynamic", None),
+        ("dynamic cube map (mirror teapot + sphere, 6 x 256^2)", "dynamic"),
     ]
     scene = Scene(env=env)
     scene.add(mesh, "mirror", {"dynamic": 1, "cube_size": 256})

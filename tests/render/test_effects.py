@@ -105,6 +105,8 @@ def test_cube_face_views_reproduce_the_cube_layout() -> None:
         np.testing.assert_allclose((ndc[..., 0] + 1) / 2, s, atol=1e-12)
         np.testing.assert_allclose((ndc[..., 1] + 1) / 2, t, atol=1e-12)  # row 0 = bottom
         assert clip[..., 3].min() > 0  # in front of the eye
+        # A proper rotation: front faces keep their counter-clockwise winding.
+        assert np.linalg.det(cube_face_view((0.0, 0.0, 0.0), f)[:3, :3]) > 0
         ax = CUBE_MAJOR_AXIS[f]
         assert np.all(np.sign(d[..., ax]) == CUBE_MAJOR_SIGN[f])
 
@@ -114,9 +116,10 @@ def test_dynamic_cube_map_reflects_a_neighbouring_sphere(pot) -> None:  # type: 
     grey = CubeMap(np.full((6, 16, 16, 3), 0.3, np.float32))
     scene = Scene(env=grey)
     tp = scene.add(pot, "mirror", {"dynamic": 1, "cube_size": 64})
-    scene.add(
-        uv_sphere(1.0, 24, 48), "sh", {"albedo": (1.0, 0.0, 0.0)}, transform_matrix((3.4, 1.4, 0.5))
-    )
+    # A flat red toon sphere; drawn with the wrong facing in the cube passes its normals
+    # would point away from the eye and the edge ramp (n.v < 0.2) would make it nearly black.
+    toon_red = {"diffuse_ramp": "red", "specular_ramp": "black", "outline": 0, "edges": 0}
+    scene.add(uv_sphere(1.0, 24, 48), "toon", toon_red, transform_matrix((3.4, 1.4, 0.5)))
     r = Renderer(SIZE, msaa=0)
     try:
         cam = envshade.render.orbit_camera(
@@ -125,11 +128,11 @@ def test_dynamic_cube_map_reflects_a_neighbouring_sphere(pot) -> None:  # type: 
         gb = r.gbuffer(scene, cam)
         on_pot = gb.object == 0
         img = r.render(scene, grey, cam)
-        red = (img[..., 0] > 0.15) & (img[..., 1] < 0.05)
+        red = (img[..., 0] > 0.5) & (img[..., 1] < 0.05)
         assert (red & on_pot).sum() > 30, "the sphere does not appear in the reflection"
         tp.material.params["dynamic"] = 0
         img_static = r.render(scene, grey, cam)
-        red_static = (img_static[..., 0] > 0.15) & (img_static[..., 1] < 0.05)
+        red_static = (img_static[..., 0] > 0.5) & (img_static[..., 1] < 0.05)
         assert (red_static & on_pot).sum() == 0
     finally:
         r.release()

@@ -59,8 +59,8 @@ def cube_face_view(centre: Any, face: int) -> NDArray[np.float64]:
 
     Eye x is the face's sc axis, eye y its tc axis and the eye looks down the major axis, so
     with a 90 degree square projection the framebuffer (row 0 at the bottom, as read back) is
-    exactly the face array of :mod:`envshade.conventions`. The matrix is a reflection
-    (determinant -1): draw with clockwise front faces.
+    exactly the face array of :mod:`envshade.conventions`. The rotation is proper
+    (determinant +1), so front faces stay counter-clockwise.
     """
     from ...conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
 
@@ -456,17 +456,14 @@ class Renderer:
         env_tex = self.env_texture(env)
         fbo.use()
         ctx.viewport = (0, 0, n, n)
-        ctx.front_face = "cw"  # the face views are reflections
-        try:
-            for face in range(6):
-                view = cube_face_view(centre, face)
-                fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
-                self._draw_background(env_tex, view, proj)
-                self._draw_objects(objects, env, view, proj, centre, (n, n), skip=obj)
-                fbo.read_into(pbo, components=3, dtype="f4")
-                cube.write(face, pbo)
-        finally:
-            ctx.front_face = "ccw"
+        ctx.front_face = "ccw"
+        for face in range(6):
+            view = cube_face_view(centre, face)
+            fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+            self._draw_background(env_tex, view, proj)
+            self._draw_objects(objects, env, view, proj, centre, (n, n), skip=obj)
+            fbo.read_into(pbo, components=3, dtype="f4")
+            cube.write(face, pbo)
         cube.build_mipmaps()
         cube.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
 
