@@ -1,16 +1,36 @@
-"""Environment-map containers: radiance images with their layout's direction maps."""
+"""Environment-map containers: radiance images with their layout's direction maps.
+
+Every map type holds linear radiance ``data`` (float32, read-only) in its layout's array shape
+and knows its geometry (:mod:`envshade.envmap.layouts`): texel directions, solid angles,
+seamless sampling (:mod:`envshade.envmap.sampling`), mips, conversion and rotation
+(:mod:`envshade.envmap.convert`).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .cube import cube_lookup, cube_solid_angles, cube_texel_directions
-from .latlong import latlong_solid_angles, latlong_texel_directions, sample_latlong
+from .layouts import LAYOUTS, Layout, Shape
+from .sampling import mip_chain, sample_flat
 
-__all__ = ["EnvMap", "LatLongMap", "CubeMap"]
+__all__ = [
+    "EnvMap",
+    "LatLongMap",
+    "CubeMap",
+    "MirrorBallMap",
+    "AngularMap",
+    "SphereMap",
+    "ParaboloidMap",
+    "OctahedralMap",
+    "MAP_TYPES",
+    "make_env",
+]
+
+E = TypeVar("E", bound="EnvMap")
 
 
 @dataclass(frozen=True, eq=False)
@@ -18,48 +38,126 @@ class EnvMap:
     """Base class: ``data`` is linear RGB radiance, float32, in the layout's array shape."""
 
     data: NDArray[np.float32] = field(repr=False)
-    layout = "abstract"
+    layout: ClassVar[str] = "abstract"
 
     def __post_init__(self) -> None:
         arr = np.ascontiguousarray(self.data, dtype=np.float32)
         arr.setflags(write=False)
         object.__setattr__(self, "data", arr)
+        geo = LAYOUTS.get(self.layout)
+        if geo is not None:
+            want = 4 if geo.planes > 1 else 3
+            if arr.ndim != want:
+                raise ValueError(
+                    f"a {self.layout} map is {'(6, N, N, C)' if want == 4 else '(H, W, C)'}, "
+                    f"got {arr.shape}"
+                )
+            geo.check_shape(self.plane_shape)
+
+    # -- geometry ----------------------------------------------------------------------------
+    @property
+    def geometry(self) -> Layout:
+        """The layout's geometry object."""
+        return LAYOUTS[self.layout]
+
+    @property
+    def plane_shape(self) -> Shape:
+        """(P, H, W): planes and their texel rows and columns."""
+        s = self.data.shape
+        return (1, s[0], s[1]) if self.data.ndim == 3 else (s[0], s[1], s[2])
+
+    @property
+    def size(self) -> int:
+        """The ``size`` argument of :func:`~envshade.envmap.convert` that gives this map."""
+        return self.geometry.size_of(self.plane_shape)
+
+    @property
+    def width(self) -> int:
+        return int(self.data.shape[-2])
+
+    @property
+    def height(self) -> int:
+        return int(self.data.shape[-3])
 
     @property
     def channels(self) -> int:
         return int(self.data.shape[-1])
 
+    def flat(self) -> NDArray[np.float32]:
+        """The texels as (P*H*W, C), in the flat order of the layout tables."""
+        return self.data.reshape(-1, self.channels)
+
     def directions(self) -> NDArray[np.float64]:
         """Unit direction of every texel centre, shape ``data.shape[:-1] + (3,)``."""
-        raise NotImplementedError
+        return self.geometry.texel_directions(self.plane_shape).reshape(self.data.shape[:-1] + (3,))
 
     def solid_angles(self) -> NDArray[np.float64]:
-        """Solid angle (sr) of every texel, shape ``data.shape[:-1]``."""
-        raise NotImplementedError
+        """Solid angle (sr) of every texel, shape ``data.shape[:-1]`` (0 where masked)."""
+        return self.geometry.solid_angles(self.plane_shape).reshape(self.data.shape[:-1])
+
+    def valid(self) -> NDArray[np.bool_]:
+        """Texels that hold data, shape ``data.shape[:-1]`` (False outside a probe's disc)."""
+        return self.geometry.valid(self.plane_shape).reshape(self.data.shape[:-1])
 
     def sample(self, dirs: ArrayLike, filter: str = "bilinear") -> NDArray[np.float32]:
-        """Radiance in directions (..., 3) -> (..., C)."""
-        raise NotImplementedError
+        """Radiance in directions (..., 3) -> (..., C); bilinear filtering is seamless."""
+        return sample_flat(self.geometry, self.plane_shape, self.flat(), dirs, filter)
 
     def power(self) -> NDArray[np.float64]:
         """Total power: integral of L over the sphere, (C,) in W/m^2-ish radiance units x sr."""
         w = self.solid_angles()
         return (w[..., None] * self.data).reshape(-1, self.channels).sum(axis=0, dtype=np.float64)
 
+    # -- derived maps --------------------------------------------------------------------------
+    def with_data(self: E, data: ArrayLike) -> E:
+        """A map of the same type holding ``data``."""
+        return type(self)(np.asarray(data, dtype=np.float32))
+
+    def mips(self: E, min_size: int = 1) -> list[E]:
+        """Mip chain (level 0 first) by 2 x 2 solid-angle-weighted box filtering; power-exact
+        for lat-long and cube maps (see :func:`~envshade.envmap.sampling.mip_chain`)."""
+        ps = self.plane_shape
+        levels = mip_chain(self.geometry, ps, self.data.reshape(ps + (self.channels,)), min_size)
+        out = [self]
+        for lev in levels[1:]:
+            out.append(self.with_data(lev if self.data.ndim == 4 else lev[0]))
+        return out
+
+    def convert(self, layout: str, size: int | None = None, **kw: Any) -> EnvMap:
+        """This map in another layout; see :func:`envshade.envmap.convert`."""
+        from .convert import convert
+
+        return convert(self, layout, size, **kw)
+
+    def rotated(self: E, rotation: ArrayLike) -> E:
+        """The environment turned by a 3x3 rotation: radiance from d moves to R d."""
+        from .convert import convert
+
+        out = convert(self, self.layout, self.size, rotation=rotation)
+        assert isinstance(out, type(self))
+        return out
+
+    def to_latlong(self, height: int | None = None) -> LatLongMap:
+        """Resample to a lat-long map of ``height`` rows (default: about this map's detail)."""
+        from .convert import convert, default_size
+
+        out = convert(self, "latlong", height or default_size(self, "latlong"))
+        assert isinstance(out, LatLongMap)
+        return out
+
     def to_cube(self, size: int, supersample: int = 2) -> CubeMap:
-        """Resample to an OpenGL cube of ``size``^2 faces; each texel averages ss x ss samples."""
-        ss = max(1, int(supersample))
-        c = (np.arange(size * ss) + 0.5) / (size * ss)
-        t, s = np.meshgrid(c, c, indexing="ij")
-        from .cube import cube_direction
+        """Resample to an OpenGL cube of ``size``^2 faces (anti-aliased, power-preserving).
 
-        out = np.empty((6, size, size, self.channels), dtype=np.float32)
-        for f in range(6):  # six faces, vectorized within each
-            d = cube_direction(np.full(s.shape, f), s, t)
-            v = self.sample(d, "bilinear").reshape(size, ss, size, ss, -1)
-            out[f] = v.mean(axis=(1, 3))
-        return CubeMap(out)
+        ``supersample`` is kept for compatibility; the resampler picks the sub-sample count
+        per texel from the ratio of solid angles (see :mod:`envshade.envmap.convert`).
+        """
+        from .convert import convert
 
+        out = convert(self, "cube", size)
+        assert isinstance(out, CubeMap)
+        return out
+
+    # -- display -------------------------------------------------------------------------------
     def _repr_png_(self) -> bytes:
         from .._imaging import png_bytes, tonemap
 
@@ -69,72 +167,32 @@ class EnvMap:
         """A displayable float image of the map (its own array for 2-D layouts)."""
         return self.data
 
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({'x'.join(map(str, self.data.shape))})"
 
-@dataclass(frozen=True, eq=False)
+
+@dataclass(frozen=True, eq=False, repr=False)
 class LatLongMap(EnvMap):
     """Equirectangular map, data (H, W, C); see :mod:`envshade.conventions`."""
 
-    layout = "latlong"
-
-    def directions(self) -> NDArray[np.float64]:
-        h, w = self.data.shape[:2]
-        return latlong_texel_directions(h, w)
-
-    def solid_angles(self) -> NDArray[np.float64]:
-        h, w = self.data.shape[:2]
-        return latlong_solid_angles(h, w)
-
-    def sample(self, dirs: ArrayLike, filter: str = "bilinear") -> NDArray[np.float32]:
-        return sample_latlong(self.data, dirs, filter)
+    layout: ClassVar[str] = "latlong"
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class CubeMap(EnvMap):
     """OpenGL cube map, data (6, N, N, C): [face, row (t), column (s)]."""
 
-    layout = "cube"
+    layout: ClassVar[str] = "cube"
 
     def __post_init__(self) -> None:
+        arr = np.asarray(self.data)
+        if arr.ndim != 4 or arr.shape[0] != 6 or arr.shape[1] != arr.shape[2]:
+            raise ValueError(f"a cube map is (6, N, N, C), got {arr.shape}")
         super().__post_init__()
-        if (
-            self.data.ndim != 4
-            or self.data.shape[0] != 6
-            or self.data.shape[1] != self.data.shape[2]
-        ):
-            raise ValueError(f"a cube map is (6, N, N, C), got {self.data.shape}")
 
     @property
     def size(self) -> int:
         return int(self.data.shape[1])
-
-    def directions(self) -> NDArray[np.float64]:
-        return cube_texel_directions(self.size)
-
-    def solid_angles(self) -> NDArray[np.float64]:
-        return cube_solid_angles(self.size)
-
-    def sample(self, dirs: ArrayLike, filter: str = "bilinear") -> NDArray[np.float32]:
-        face, s, t = cube_lookup(dirs)
-        n = self.size
-        if filter == "nearest":
-            i = np.minimum((s * n).astype(np.intp), n - 1)
-            j = np.minimum((t * n).astype(np.intp), n - 1)
-            return self.data[face, j, i]
-        if filter != "bilinear":
-            raise ValueError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
-        # Bilinear within the face, clamped at its edges.
-        x = np.clip(s * n - 0.5, 0, n - 1)
-        y = np.clip(t * n - 0.5, 0, n - 1)
-        x0 = np.minimum(np.floor(x).astype(np.intp), n - 2 if n > 1 else 0)
-        y0 = np.minimum(np.floor(y).astype(np.intp), n - 2 if n > 1 else 0)
-        x1 = np.minimum(x0 + 1, n - 1)
-        y1 = np.minimum(y0 + 1, n - 1)
-        fx = (x - x0)[..., None]
-        fy = (y - y0)[..., None]
-        d = self.data
-        top = d[face, y0, x0] * (1 - fx) + d[face, y0, x1] * fx
-        bot = d[face, y1, x0] * (1 - fx) + d[face, y1, x1] * fx
-        return (top * (1 - fy) + bot * fy).astype(np.float32)
 
     def to_cube(self, size: int, supersample: int = 2) -> CubeMap:
         if size == self.size:
@@ -143,11 +201,73 @@ class CubeMap(EnvMap):
 
     def preview(self) -> NDArray[np.float32]:
         """Horizontal cross (4:3) view of the faces, black where there is no face."""
-        n, c = self.size, self.channels
-        img = np.zeros((3 * n, 4 * n, c), dtype=np.float32)
-        # (face, cross row, cross column): -X +Z +X -Z across, +Y above and -Y below +Z. With
-        # the OpenGL array order every shared edge lines up without flipping any face.
-        slots = {0: (1, 2), 1: (1, 0), 2: (0, 1), 3: (2, 1), 4: (1, 1), 5: (1, 3)}
-        for f, (r, q) in slots.items():
-            img[r * n : (r + 1) * n, q * n : (q + 1) * n] = self.data[f]
-        return img
+        from .cubelayouts import pack_cube
+
+        return pack_cube(self.data, "hcross")
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class MirrorBallMap(EnvMap):
+    """Mirror-ball probe (N, N, C), Debevec's orientation; zero outside the disc."""
+
+    layout: ClassVar[str] = "mirrorball"
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class AngularMap(EnvMap):
+    """Debevec angular map (N, N, C); zero outside the disc."""
+
+    layout: ClassVar[str] = "angular"
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class SphereMap(EnvMap):
+    """OpenGL GL_SPHERE_MAP (N, N, C), row 0 at t = 0 (bottom); zero outside the disc."""
+
+    layout: ClassVar[str] = "spheremap"
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class ParaboloidMap(EnvMap):
+    """Dual paraboloid (N, 2N, C): front (z >= 0) left, back right; zero outside the discs."""
+
+    layout: ClassVar[str] = "paraboloid"
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class OctahedralMap(EnvMap):
+    """Octahedral map (N, N, C): centre +Z, corners -Z."""
+
+    layout: ClassVar[str] = "octahedral"
+
+
+MAP_TYPES: dict[str, type[EnvMap]] = {
+    t.layout: t
+    for t in (
+        LatLongMap,
+        CubeMap,
+        MirrorBallMap,
+        AngularMap,
+        SphereMap,
+        ParaboloidMap,
+        OctahedralMap,
+    )
+}
+
+
+def make_env(layout: str, data: ArrayLike) -> EnvMap:
+    """A map of type ``layout`` (cube arrangements give a CubeMap of ``data``'s faces)."""
+    from .cubelayouts import CUBE_ARRANGEMENTS, unpack_cube
+
+    if layout in CUBE_ARRANGEMENTS:
+        return CubeMap(unpack_cube(data, layout))
+    if layout == "faces":
+        return CubeMap(np.asarray(data))
+    try:
+        return MAP_TYPES[layout](np.asarray(data))
+    except KeyError:
+        from .layouts import ALL_LAYOUTS
+
+        raise ValueError(
+            f"unknown layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}"
+        ) from None

@@ -1,19 +1,44 @@
-"""Environment-map files: load a panorama (or the embedded default) as an EnvMap."""
+"""Environment-map files: load any layout (detected from the aspect ratio) and save any layout.
+
+Layouts on disk (see :mod:`envshade.envmap.layouts` and :mod:`envshade.envmap.cubelayouts`):
+``latlong`` (2:1), ``hcross`` (4:3), ``vcross`` (3:4), ``hstrip`` (6:1), ``vstrip`` (1:6),
+``faces`` (six files ``NAME_px.EXT`` ... ``NAME_nz.EXT``), ``mirrorball``, ``angular``,
+``spheremap``, ``octahedral`` (1:1, need ``layout=``), ``paraboloid`` (2:1, needs ``layout=``).
+Radiance is read and written untouched (linear float for .hdr/.exr/.tif).
+"""
 
 from __future__ import annotations
 
 import functools
 import os
+from contextlib import ExitStack
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
-from ..envmap import EnvMap, LatLongMap
+from ..conventions import CUBE_FACE_NAMES, CUBE_FACE_SUFFIXES
+from ..envmap import CubeMap, EnvMap, LatLongMap
+from ..envmap.cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
+from ..envmap.layouts import ALL_LAYOUTS, CUBE_FILE_LAYOUTS
+from ..envmap.maps import MAP_TYPES
 from ..errors import EnvshadeError
-from .images import read_image
+from .atomic import atomic_path
+from .images import IMAGE_EXTENSIONS, read_image, write_image
 
-__all__ = ["load_env", "default_env_path"]
+__all__ = [
+    "load_env",
+    "load_env_layout",
+    "save_env",
+    "detect_layout",
+    "face_paths",
+    "default_env_path",
+]
+
+#: Aspect (width, height) -> layout for ``layout="auto"``.
+AUTO_ASPECTS = {(2, 1): "latlong", (4, 3): "hcross", (3, 4): "vcross", (6, 1): "hstrip",
+                (1, 6): "vstrip"}  # fmt: skip
 
 
 def default_env_path() -> Path:
@@ -26,37 +51,173 @@ def _default_env() -> LatLongMap:
     return LatLongMap(read_image(default_env_path()))
 
 
+def _check_layout_name(layout: str) -> None:
+    if layout != "auto" and layout not in ALL_LAYOUTS:
+        raise EnvshadeError(
+            f"unknown environment layout {layout!r}: use one of auto, {', '.join(ALL_LAYOUTS)}"
+        )
+
+
+def detect_layout(path: str | os.PathLike[str], width: int, height: int) -> str:
+    """Layout of a width x height image from its aspect ratio (2:1, 4:3, 3:4, 6:1, 1:6)."""
+    for (aw, ah), name in AUTO_ASPECTS.items():
+        if width * ah == height * aw and (name == "latlong" or width % aw == 0):
+            return name
+    hint = (
+        "pass layout= (mirrorball, angular, spheremap, octahedral)"
+        if width == height
+        else ("expected 2:1 (latlong), 4:3 (hcross), 3:4 (vcross), 6:1 (hstrip) or 1:6 (vstrip)")
+    )
+    raise EnvshadeError(f"{path}: cannot detect the layout of a {width}x{height} image; {hint}")
+
+
+def face_paths(stem: str | os.PathLike[str], ext: str = ".hdr") -> list[Path]:
+    """The six file names of the ``faces`` layout: STEM_px.EXT ... STEM_nz.EXT."""
+    s = Path(stem)
+    return [s.with_name(f"{s.name}_{suf}{ext}") for suf in CUBE_FACE_SUFFIXES]
+
+
+def _find_faces(path: Path) -> list[Path] | None:
+    # PATH may be the stem ("sky"), a stem with extension ("sky.hdr") or one face ("sky_px.hdr").
+    ext = path.suffix
+    stem = path.with_suffix("") if ext.lower() in IMAGE_EXTENSIONS else path
+    for suf in CUBE_FACE_SUFFIXES:
+        if stem.name.endswith("_" + suf):
+            stem = stem.with_name(stem.name[: -len(suf) - 1])
+            break
+    exts = [ext] if ext.lower() in IMAGE_EXTENSIONS else list(IMAGE_EXTENSIONS)
+    for e in exts:
+        paths = face_paths(stem, e)
+        if all(p.is_file() for p in paths):
+            return paths
+    return None
+
+
+def _check_finite(p: Path, img: NDArray[np.float32], fix: bool, where: str = "") -> NDArray:
+    bad = ~np.isfinite(img)
+    if not bad.any():
+        return img
+    texels = bad.any(axis=-1)
+    loc = np.argwhere(texels)[0]
+    at = ", ".join(f"{k} {v}" for k, v in zip(("row", "column"), loc[-2:], strict=True))
+    if where:
+        at = f"{where}, {at}"
+    if not fix:
+        raise EnvshadeError(
+            f"{p}: {int(texels.sum())} non-finite texels (NaN or Inf; first at {at}); "
+            "pass fix_nonfinite=True (--fix-nonfinite) to replace them with 0"
+        )
+    import warnings
+
+    warnings.warn(
+        f"{p}: replaced {int(texels.sum())} non-finite texels with 0 (first at {at})",
+        stacklevel=3,
+    )
+    return np.where(bad, 0.0, img).astype(np.float32)
+
+
+def load_env_layout(
+    path: str | os.PathLike[str] | None = None,
+    layout: str = "auto",
+    fix_nonfinite: bool = False,
+) -> tuple[EnvMap, str]:
+    """Like :func:`load_env`, also returning the layout name the file was read as."""
+    if path is None:
+        return _default_env(), "latlong"
+    _check_layout_name(layout)
+    p = Path(path)
+    if layout == "faces" or (layout == "auto" and not p.is_file() and _find_faces(p)):
+        paths = _find_faces(p)
+        if paths is None:
+            raise EnvshadeError(
+                f"{p}: the faces layout needs six files {p.name}_px.EXT ... {p.name}_nz.EXT"
+            )
+        faces = []
+        for q, fname in zip(paths, CUBE_FACE_NAMES, strict=True):
+            img = read_image(q)
+            if img.shape[0] != img.shape[1] or (faces and img.shape != faces[0].shape):
+                raise EnvshadeError(
+                    f"{q}: face {fname} is {img.shape[1]}x{img.shape[0]}; the six faces must be "
+                    "equal squares"
+                )
+            faces.append(_check_finite(q, img, fix_nonfinite))
+        return CubeMap(np.stack(faces)), "faces"
+    img = read_image(p)
+    h, w = img.shape[:2]
+    if layout == "auto":
+        layout = detect_layout(p, w, h)
+    img = _check_finite(p, img, fix_nonfinite)
+    try:
+        if layout in CUBE_ARRANGEMENTS:
+            return CubeMap(unpack_cube(img, layout)), layout
+        if layout == "cube":
+            raise EnvshadeError(
+                f"{p}: 'cube' is the in-memory layout; a cube file is hcross, vcross, hstrip, "
+                "vstrip or faces"
+            )
+        return MAP_TYPES[layout](img), layout
+    except ValueError as exc:
+        if isinstance(exc, EnvshadeError):
+            raise
+        raise EnvshadeError(f"{p}: {exc}") from exc
+
+
 def load_env(
     path: str | os.PathLike[str] | None = None,
     layout: str = "auto",
     fix_nonfinite: bool = False,
 ) -> EnvMap:
-    """Load an environment map; with no path, the embedded ``studio.hdr``.
+    """Load an environment map in any layout; with no path, the embedded ``studio.hdr``.
 
-    Supported here: lat-long panoramas (2:1). Non-finite texels are an error naming how many
-    and the first one, unless ``fix_nonfinite`` replaces them with 0.
+    layout : ``auto`` detects it from the aspect ratio (2:1 latlong, 4:3 hcross, 3:4 vcross,
+        6:1 hstrip, 1:6 vstrip; six ``PATH_px.EXT`` ... files are ``faces``); 1:1 probes and
+        the 2:1 paraboloid need the name. Cube arrangements load as a :class:`CubeMap`.
+    fix_nonfinite : non-finite texels are an error naming how many and where, unless this
+        replaces them with 0 (with a warning saying so).
     """
-    if path is None:
-        return _default_env()
+    return load_env_layout(path, layout, fix_nonfinite)[0]
+
+
+def _layout_image(env: EnvMap, layout: str, size: int | None) -> EnvMap:
+    from ..envmap import convert
+
+    target = "cube" if layout in CUBE_FILE_LAYOUTS else layout
+    if size is None and env.layout == target:
+        return env
+    return convert(env, target, size)
+
+
+def save_env(
+    env: EnvMap,
+    path: str | os.PathLike[str],
+    layout: str | None = None,
+    size: int | None = None,
+) -> list[Path]:
+    """Write ``env`` to ``path`` in ``layout`` (default: its own; cubes default to hcross).
+
+    Converts first when the layout or ``size`` differs (:func:`envshade.envmap.convert`). For
+    ``faces``, ``path`` is a name stem (an image extension on it picks the format, default
+    .hdr) and six files are written. All files are written atomically: on any error none is
+    left behind. Returns the paths written.
+    """
     p = Path(path)
-    img = read_image(p)
-    h, w = img.shape[:2]
-    if layout == "auto":
-        if w != 2 * h:
-            raise EnvshadeError(
-                f"{p}: cannot detect the layout of a {w}x{h} image (lat-long needs 2:1); "
-                "pass layout="
-            )
-        layout = "latlong"
-    if layout != "latlong":
-        raise EnvshadeError(f"{p}: unknown environment layout {layout!r}")
-    bad = ~np.isfinite(img)
-    if bad.any():
-        rows, cols = np.nonzero(bad.any(axis=-1))
-        if not fix_nonfinite:
-            raise EnvshadeError(
-                f"{p}: {int(bad.any(axis=-1).sum())} non-finite texels "
-                f"(first at row {rows[0]}, column {cols[0]}); pass fix_nonfinite=True to zero them"
-            )
-        img = np.where(bad, 0.0, img).astype(np.float32)
-    return LatLongMap(img)
+    if layout is None:
+        layout = "hcross" if env.layout == "cube" else env.layout
+    if layout == "cube":
+        layout = "hcross"
+    if layout not in ALL_LAYOUTS:
+        raise EnvshadeError(
+            f"unknown environment layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}"
+        )
+    out = _layout_image(env, layout, size)
+    if layout == "faces":
+        ext = p.suffix if p.suffix.lower() in IMAGE_EXTENSIONS else ".hdr"
+        stem = p.with_suffix("") if p.suffix.lower() in IMAGE_EXTENSIONS else p
+        paths = face_paths(stem, ext)
+        with ExitStack() as stack:
+            tmps = [stack.enter_context(atomic_path(q)) for q in paths]
+            for tmp, face in zip(tmps, out.data, strict=True):
+                write_image(tmp, face)
+        return paths
+    img = pack_cube(out.data, layout) if layout in CUBE_ARRANGEMENTS else out.data
+    return [write_image(p, img)]

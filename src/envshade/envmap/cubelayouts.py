@@ -1,0 +1,132 @@
+"""File arrangements of a cube map: crosses and strips (one image), ``faces`` (six images).
+
+Every arrangement places the OpenGL faces (array order of :mod:`envshade.conventions`, row 0 at
+t = 0) unflipped, so each face can be uploaded to glTexImage2D as it is; the only exception is
+-Z in the vertical cross, turned by half a turn so that its edges touch +/-Y and +/-X::
+
+    hcross (4:3)        vcross (3:4)       hstrip (6:1)          vstrip (1:6)
+       . +Y .  .           . +Y .          +X -X +Y -Y +Z -Z     +X, -X, +Y, -Y, +Z, -Z
+      -X +Z +X -Z         -X +Z +X                               from top to bottom
+       . -Y .  .           . -Y .
+                           . -Z .  (rotated 180 degrees)
+
+With this placement every edge shared by two faces in the cross lines up texel for texel.
+Cells marked ``.`` hold no data (zero radiance, zero solid angle).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..conventions import CUBE_FACE_SUFFIXES
+from .cube import cube_lookup, cube_solid_angles, cube_texel_directions
+
+__all__ = [
+    "CUBE_ARRANGEMENTS",
+    "FACE_SUFFIXES",
+    "pack_cube",
+    "unpack_cube",
+    "arrangement_face_size",
+    "arrangement_texel_directions",
+    "arrangement_solid_angles",
+    "arrangement_valid",
+    "arrangement_lookup",
+]
+
+FACE_SUFFIXES = CUBE_FACE_SUFFIXES
+
+#: name -> (grid rows, grid columns, {face: (cell row, cell column, quarter turns)}).
+CUBE_ARRANGEMENTS: dict[str, tuple[int, int, dict[int, tuple[int, int, int]]]] = {
+    "hcross": (
+        3,
+        4,
+        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (1, 3, 0)},
+    ),
+    "vcross": (
+        4,
+        3,
+        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (3, 1, 2)},
+    ),
+    "hstrip": (1, 6, {f: (0, f, 0) for f in range(6)}),
+    "vstrip": (6, 1, {f: (f, 0, 0) for f in range(6)}),
+}
+
+
+def _arr(name: str) -> tuple[int, int, dict[int, tuple[int, int, int]]]:
+    try:
+        return CUBE_ARRANGEMENTS[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown cube arrangement {name!r}: use one of {', '.join(CUBE_ARRANGEMENTS)}"
+        ) from None
+
+
+def arrangement_face_size(name: str, height: int, width: int) -> int | None:
+    """Face edge N if an image of height x width is ``name``'s aspect, else None."""
+    rows, cols, _ = _arr(name)
+    if height % rows or width % cols or height // rows != width // cols or height == 0:
+        return None
+    return height // rows
+
+
+def pack_cube(faces: ArrayLike, name: str) -> NDArray[Any]:
+    """(6, N, N, C) faces -> one image (rows N, cols N, C) in arrangement ``name``."""
+    f = np.asarray(faces)
+    rows, cols, slots = _arr(name)
+    n = f.shape[1]
+    img = np.zeros((rows * n, cols * n) + f.shape[3:], dtype=f.dtype)
+    for face, (r, c, rot) in slots.items():
+        img[r * n : (r + 1) * n, c * n : (c + 1) * n] = np.rot90(f[face], rot)
+    return img
+
+
+def unpack_cube(image: ArrayLike, name: str) -> NDArray[Any]:
+    """One image in arrangement ``name`` -> (6, N, N, C) faces (ValueError on a wrong aspect)."""
+    img = np.asarray(image)
+    rows, cols, slots = _arr(name)
+    n = arrangement_face_size(name, img.shape[0], img.shape[1])
+    if n is None:
+        raise ValueError(
+            f"a {name} image is {cols}:{rows} (N*{cols} x N*{rows}), "
+            f"got {img.shape[1]}x{img.shape[0]}"
+        )
+    out = np.empty((6, n, n) + img.shape[2:], dtype=img.dtype)
+    for face, (r, c, rot) in slots.items():
+        out[face] = np.rot90(img[r * n : (r + 1) * n, c * n : (c + 1) * n], -rot)
+    return out
+
+
+def arrangement_texel_directions(name: str, n: int) -> NDArray[np.float64]:
+    """Unit directions of the texel centres of an arrangement image, (rows N, cols N, 3); 0 in
+    the empty cells."""
+    return pack_cube(cube_texel_directions(n), name)
+
+
+def arrangement_solid_angles(name: str, n: int) -> NDArray[np.float64]:
+    """Exact solid angles of the texels of an arrangement image; 0 in the empty cells."""
+    return pack_cube(cube_solid_angles(n)[..., None], name)[..., 0]
+
+
+def arrangement_valid(name: str, n: int) -> NDArray[np.bool_]:
+    """(rows N, cols N) bool: the texels that belong to a face."""
+    return pack_cube(np.ones((6, n, n, 1), bool), name)[..., 0]
+
+
+def arrangement_lookup(
+    dirs: ArrayLike, name: str, n: int
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Row and column of the arrangement texel that contains each direction, (...) each."""
+    rows, cols, slots = _arr(name)
+    f, s, t = cube_lookup(dirs)
+    i = np.minimum((s * n).astype(np.intp), n - 1)
+    j = np.minimum((t * n).astype(np.intp), n - 1)
+    cell_r = np.array([slots[k][0] for k in range(6)])[f]
+    cell_c = np.array([slots[k][1] for k in range(6)])[f]
+    rot = np.array([slots[k][2] for k in range(6)])[f]
+    # np.rot90(a, 2) maps (j, i) to (n-1-j, n-1-i); only 0 and 2 quarter turns are used.
+    j = np.where(rot == 2, n - 1 - j, j)
+    i = np.where(rot == 2, n - 1 - i, i)
+    return cell_r * n + j, cell_c * n + i

@@ -1,0 +1,135 @@
+"""Layouts: direction <-> texel identity, solid angles, the OpenGL cube table, arrangements."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from envshade.envmap import (
+    CUBE_ARRANGEMENTS,
+    LAYOUTS,
+    arrangement_lookup,
+    arrangement_solid_angles,
+    arrangement_texel_directions,
+    cube_direction,
+    cube_lookup,
+    pack_cube,
+    unpack_cube,
+)
+from envshade.envmap.cubelayouts import arrangement_valid
+
+EXACT = ("latlong", "cube")
+
+
+@pytest.mark.parametrize("name", list(LAYOUTS))
+@pytest.mark.parametrize("size", [8, 33, 64])
+def test_texel_direction_identity_and_solid_angles(name: str, size: int) -> None:
+    geo = LAYOUTS[name]
+    shape = geo.shape(size)
+    d = geo.texel_directions(shape)
+    ok = geo.valid(shape)
+    assert np.allclose(np.linalg.norm(d, axis=-1), 1.0)
+    p, x, y = geo.dir_to_texel(d, shape)
+    pc, xc, yc = geo.centres(shape)
+    # direction -> texel -> direction: lands on the same texel centre
+    assert np.array_equal(p[ok], pc[ok])
+    assert np.allclose(x[ok], xc[ok], atol=1e-7) and np.allclose(y[ok], yc[ok], atol=1e-7)
+    d2, ok2 = geo.texel_to_dir(p, x, y, shape)
+    assert np.allclose(d2[ok], d[ok], atol=1e-9) and ok2[ok].all()
+    w = geo.solid_angles(shape)
+    assert (w >= 0).all() and (w[~ok] == 0).all()
+    tol = 1e-6 if name in EXACT else (5e-3 if size < 32 else 1e-3)
+    assert abs(w.sum() / (4 * np.pi) - 1) < tol, w.sum() / (4 * np.pi)
+
+
+@pytest.mark.parametrize("name", [n for n in LAYOUTS if n not in EXACT])
+def test_approximate_solid_angles_match_jacobian_integral(name: str) -> None:
+    # Per texel, the stored solid angle agrees with a much finer integration of the Jacobian
+    # for texels away from the rim.
+    geo = LAYOUTS[name]
+    shape = geo.shape(16)
+    w = geo.solid_angles(shape)
+    p, x, y = geo.centres(shape)
+    k = 32
+    off = (np.arange(k) + 0.5) / k - 0.5
+    fine = sum(geo.jacobian(p, x + ox, y + oy, shape) for oy in off for ox in off) / k**2
+    interior = geo.valid(shape) & (fine > 0)
+    from scipy.ndimage import binary_erosion
+
+    interior &= binary_erosion(geo.valid(shape), iterations=2)
+    assert np.allclose(w[interior], fine[interior], rtol=2e-3)
+
+
+def _spec_table_lookup(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Table 8.19 of the OpenGL 4.6 spec written out literally, one direction at a time."""
+    faces, ss, ts = [], [], []
+    for rx, ry, rz in d:
+        ax, ay, az = abs(rx), abs(ry), abs(rz)
+        if ax >= ay and ax >= az:
+            f, sc, tc, ma = (0, -rz, -ry, ax) if rx >= 0 else (1, rz, -ry, ax)
+        elif ay >= az:
+            f, sc, tc, ma = (2, rx, rz, ay) if ry >= 0 else (3, rx, -rz, ay)
+        else:
+            f, sc, tc, ma = (4, rx, -ry, az) if rz >= 0 else (5, -rx, -ry, az)
+        faces.append(f)
+        ss.append(0.5 * (sc / ma + 1))
+        ts.append(0.5 * (tc / ma + 1))
+    return np.array(faces), np.array(ss), np.array(ts)
+
+
+def test_cube_lookup_matches_spec_table() -> None:
+    rng = np.random.default_rng(1)
+    d = rng.normal(size=(4000, 3))
+    # add exact ties and axis directions
+    d = np.vstack([d, [[1, 1, 0], [-1, 1, 1], [0, -2, 2], [0, 0, -1], [1, -1, -1], [-3, 0, 3]]])
+    f, s, t = cube_lookup(d)
+    f2, s2, t2 = _spec_table_lookup(d)
+    assert np.array_equal(f, f2)
+    assert np.allclose(s, s2) and np.allclose(t, t2)
+    back = cube_direction(f, s, t)
+    assert np.allclose(back, d / np.linalg.norm(d, axis=1, keepdims=True))
+
+
+@pytest.mark.parametrize("name", list(CUBE_ARRANGEMENTS))
+def test_arrangements_identity_and_solid_angles(name: str) -> None:
+    n = 16
+    d = arrangement_texel_directions(name, n)
+    ok = arrangement_valid(name, n)
+    r, c = arrangement_lookup(d[ok], name, n)
+    rr, cc = np.nonzero(ok)
+    assert np.array_equal(r, rr) and np.array_equal(c, cc)
+    w = arrangement_solid_angles(name, n)
+    assert abs(w.sum() / (4 * np.pi) - 1) < 1e-9 and (w[~ok] == 0).all()
+    faces = np.random.default_rng(0).random((6, n, n, 3)).astype(np.float32)
+    assert np.array_equal(unpack_cube(pack_cube(faces, name), name), faces)
+
+
+@pytest.mark.parametrize("name", ["hcross", "vcross"])
+def test_cross_edges_line_up(name: str) -> None:
+    # Any two texels next to each other in the cross image (both on faces) are neighbours on
+    # the sphere: about one texel apart. A flipped or turned face would put them far apart.
+    n = 16
+    d = arrangement_texel_directions(name, n)
+    ok = arrangement_valid(name, n)
+    step = 2.0 / n * 1.01  # the largest texel pitch (at a face centre), in radians
+    for axis in (0, 1):
+        a = np.moveaxis(d, axis, 0)
+        m = np.moveaxis(ok, axis, 0)
+        both = m[1:] & m[:-1]
+        ang = np.arccos(np.clip(np.sum(a[1:] * a[:-1], axis=-1), -1, 1))
+        assert ang[both].max() < step
+
+
+def test_disc_layout_orientation() -> None:
+    # Debevec: image centre +Z, up +Y, right +X; spheremap counts rows upwards.
+    for name in ("mirrorball", "angular", "octahedral"):
+        geo = LAYOUTS[name]
+        sh = geo.shape(65)
+        d = geo.texel_directions(sh)[0]
+        assert np.allclose(d[32, 32], [0, 0, 1], atol=1e-9)
+        assert d[32, 60, 0] > 0.3 and d[4, 32, 1] > 0.3
+    d = LAYOUTS["spheremap"].texel_directions((1, 65, 65))[0]
+    assert d[4, 32, 1] < -0.3
+    geo = LAYOUTS["paraboloid"]
+    d = geo.texel_directions(geo.shape(33))[0]
+    assert np.allclose(d[16, 16], [0, 0, 1]) and np.allclose(d[16, 49], [0, 0, -1])
