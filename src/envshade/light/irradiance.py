@@ -1,0 +1,304 @@
+"""Diffuse irradiance: E(n) = integral of max(0, d.n) L(d) dOmega over the sphere.
+
+Three methods, all through the :class:`~envshade.envmap.EnvMap` interface (any layout):
+
+``brute``
+    The sum over every input texel, max(0, d.n) L(d) dOmega(d) (texel centres, exact solid
+    angles), as a blocked matrix product. Source texels are cut into spatially coherent tiles of
+    1024 and normals into groups of 16 (both ordered by a coarse cube cell); for each
+    (group, tile) pair the cones bounding their directions decide whether every d.n is >= 0
+    (then the tile's sum is exactly n . sum(d w), its first moment), every d.n <= 0 (then it is
+    0), or the pair straddles the horizon, in which case the clamped product is formed
+    explicitly, max(0, N D^T) W, in float32 blocks of at most 16 x 65536 (4 MiB) with float64
+    accumulation. Nothing is approximated: the moment shortcut is the same sum, reordered.
+    Memory: a float32 copy of the texel directions and weights (24 bytes per texel for RGB),
+    the (groups x tiles) classification, and the 4 MiB working block.
+
+``sh``
+    The order-2 projection (9 coefficients) and the band factors A0 = pi, A1 = 2 pi / 3,
+    A2 = pi / 4 (Ramamoorthi & Hanrahan 2001).
+
+``fast`` (default)
+    Brute force over an energy-preserving reduction of the source. The texels are binned into
+    the cells of a 16 x 16-per-face cube (1536 cells, about 5.6 degrees wide); each cell keeps
+    its exact per-channel first moment M_c = sum d w_c. A cell entirely above the horizon of n
+    contributes n . M_c exactly (the clamped cosine is linear there), one entirely below
+    contributes 0; only cells cut by the horizon are approximated, by max(0, n . M_c), which
+    errs by at most sin(cell radius) times the part of the cell's power below the horizon. The
+    brightest texels (the 1024 with the largest luminance x solid angle, the sun, lamps) are
+    taken out of their cells and summed exactly. Measured on the six shared panoramas against
+    brute force (32^2 cube): mean relative error under 0.1 % and max under 1 % (see
+    ``bench/README.md``); the bound above makes it exact for any map whose cells cut by a
+    horizon carry no more than a few percent of E(n).
+
+Maps store E(n)/pi by default (``scale="radiance"``: the radiance leaving a white Lambertian
+surface, so shading is albedo x lookup) or E(n) (``scale="irradiance"``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..envmap import CubeMap, EnvMap, LatLongMap, cube_lookup
+from .sh import sh_irradiance, sh_project
+
+__all__ = [
+    "METHODS",
+    "SCALES",
+    "irradiance",
+    "irradiance_map",
+    "irradiance_error",
+    "direct_irradiance",
+]
+
+METHODS = ("fast", "sh", "brute")
+SCALES = ("radiance", "irradiance")
+
+#: Rec. 709 luminance weights (used to rank texels and for RGB relative errors).
+_LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+_TILE = 1024  # source texels per tile (brute)
+_BLOCK = 1 << 22  # elements of one explicit (normals x texels) float32 block: 16 MiB
+_FAST_CELLS = 16  # cells per cube-face edge (fast)
+_FAST_BRIGHT = 1024  # texels summed exactly (fast)
+
+Progress = Callable[[int, int], None]
+
+
+def _luma(x: NDArray) -> NDArray:
+    c = x.shape[-1]
+    if c == 3:
+        return x @ _LUMA
+    return x.mean(axis=-1)
+
+
+def _texels(env: EnvMap) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Directions (T, 3) and weights L dOmega (T, C) of the texels with non-zero solid angle."""
+    d = env.directions().reshape(-1, 3)
+    sa = env.solid_angles().reshape(-1)
+    w = env.data.reshape(-1, env.channels).astype(np.float64) * sa[:, None]
+    keep = sa > 0
+    if not keep.all():
+        d, w = d[keep], w[keep]
+    return d, w
+
+
+def _cell_ids(d: NDArray[np.float64], g: int) -> NDArray[np.intp]:
+    face, s, t = cube_lookup(d)
+    i = np.minimum((s * g).astype(np.intp), g - 1)
+    j = np.minimum((t * g).astype(np.intp), g - 1)
+    return (face * g + j) * g + i
+
+
+class _Cells:
+    """Texels grouped by the cells of a g x g-per-face cube: sorted order, offsets and cones."""
+
+    def __init__(self, d: NDArray[np.float64], w: NDArray[np.float64], target: int) -> None:
+        g = max(1, int(round(math.sqrt(d.shape[0] / (6.0 * target)))))
+        ids = _cell_ids(d, g)
+        order = np.argsort(ids, kind="stable")
+        counts = np.bincount(ids, minlength=6 * g * g)
+        nz = counts > 0
+        self.counts = counts[nz]
+        self.offsets = np.concatenate([[0], np.cumsum(self.counts)[:-1]])
+        self.d = d[order]
+        self.w = w[order]
+        sid = np.repeat(np.arange(self.counts.size), self.counts)
+        axis = np.stack([np.bincount(sid, weights=self.d[:, i]) for i in range(3)], axis=1)
+        norm = np.linalg.norm(axis, axis=1, keepdims=True)
+        self.axis = axis / np.where(norm > 0, norm, 1.0)
+        cos = np.einsum("ti,ti->t", self.d, self.axis[sid])
+        cosmin = np.minimum.reduceat(cos, self.offsets)
+        self.half = np.where(norm[:, 0] > 0, np.arccos(np.clip(cosmin, -1.0, 1.0)), np.pi)
+        c = w.shape[1]
+        self.moment = np.stack(
+            [
+                np.bincount(sid, weights=self.d[:, i] * self.w[:, ch], minlength=self.counts.size)
+                for i in range(3)
+                for ch in range(c)
+            ],
+            axis=1,
+        ).reshape(-1, 3, c)
+
+    def __len__(self) -> int:
+        return int(self.counts.size)
+
+
+def _brute(
+    d: NDArray[np.float64],
+    w: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    progress: Progress | None = None,
+) -> NDArray[np.float64]:
+    c = w.shape[1]
+    nrm = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    n_out = nrm.shape[0]
+    if n_out == 0 or d.shape[0] == 0:
+        return np.zeros((n_out, c))
+    cells = _Cells(d, w, _TILE)
+    nt = len(cells)
+    # Angle between each normal and each tile axis, against the tile's half-angle.
+    beta = np.arccos(np.clip(nrm @ cells.axis.T, -1.0, 1.0))
+    eps = 1e-6
+    pos = beta + cells.half[None, :] < 0.5 * np.pi - eps
+    neg = beta - cells.half[None, :] > 0.5 * np.pi + eps
+    mid = ~(pos | neg)
+    mom = pos.astype(np.float64) @ cells.moment.reshape(nt, 3 * c)
+    out = np.einsum("ni,nic->nc", nrm, mom.reshape(n_out, 3, c))
+    d32 = cells.d.astype(np.float32)
+    w32 = cells.w.astype(np.float32)
+    n32 = nrm.astype(np.float32)
+    step = max(1, nt // 100)
+    for t in range(nt):
+        sel = np.flatnonzero(mid[:, t])
+        if sel.size:
+            a = int(cells.offsets[t])
+            cnt = int(cells.counts[t])
+            b = slice(a, a + cnt)
+            per = max(1, _BLOCK // cnt)
+            for k in range(0, sel.size, per):
+                sk = sel[k : k + per]
+                gm = n32[sk] @ d32[b].T
+                np.maximum(gm, 0.0, out=gm)
+                out[sk] += gm @ w32[b]
+        if progress is not None and (t % step == 0 or t == nt - 1):
+            progress(t + 1, nt)
+    return out
+
+
+def _fast(
+    d: NDArray[np.float64], w: NDArray[np.float64], normals: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    c = w.shape[1]
+    nrm = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    g = _FAST_CELLS
+    ncell = 6 * g * g
+    k = min(_FAST_BRIGHT, d.shape[0])
+    lum = np.abs(_luma(w))
+    bright = np.argpartition(lum, -k)[-k:] if k < d.shape[0] else np.arange(d.shape[0])
+    wd = w.copy()
+    wb = w[bright]
+    wd[bright] = 0.0
+    cell = _cell_ids(d, g)
+    mom = np.empty((3, c, ncell))
+    for i in range(3):
+        for ch in range(c):
+            mom[i, ch] = np.bincount(cell, weights=d[:, i] * wd[:, ch], minlength=ncell)
+    n32 = nrm.astype(np.float32)
+    e = np.empty((nrm.shape[0], c))
+    per = max(1, _BLOCK // (ncell * c))
+    m32 = mom.reshape(3, c * ncell).astype(np.float32)
+    for a in range(0, nrm.shape[0], per):
+        dots = n32[a : a + per] @ m32
+        np.maximum(dots, 0.0, out=dots)
+        e[a : a + per] = dots.reshape(-1, c, ncell).sum(axis=-1, dtype=np.float64)
+    e += np.maximum(nrm @ d[bright].T, 0.0) @ wb
+    return e
+
+
+def irradiance(
+    env: EnvMap,
+    normals: ArrayLike,
+    method: str = "fast",
+    progress: Progress | None = None,
+) -> NDArray[np.float64]:
+    """Irradiance E(n) (radiance x sr) at unit normals (..., 3) -> (..., C), float64.
+
+    ``method`` is ``fast``, ``sh`` (order 2) or ``brute``; see the module docstring.
+    ``progress(done, total)`` is called as the brute-force sum advances.
+    """
+    nr = np.asarray(normals, dtype=np.float64)
+    shape = nr.shape[:-1]
+    nr = nr.reshape(-1, 3)
+    if method == "sh":
+        e = sh_irradiance(sh_project(env, 2), nr)
+    elif method in ("brute", "fast"):
+        d, w = _texels(env)
+        e = _brute(d, w, nr, progress) if method == "brute" else _fast(d, w, nr)
+    else:
+        raise ValueError(f"unknown irradiance method {method!r}: use one of {', '.join(METHODS)}")
+    return e.reshape(shape + (env.channels,))
+
+
+def _out_map(size: int, layout: str) -> tuple[NDArray[np.float64], Callable[[NDArray], EnvMap]]:
+    if layout == "cube":
+        return CubeMap(np.zeros((6, size, size, 1), np.float32)).directions(), CubeMap
+    if layout == "latlong":
+        return LatLongMap(np.zeros((size, 2 * size, 1), np.float32)).directions(), LatLongMap
+    raise ValueError(f"unknown irradiance layout {layout!r}: use 'cube' or 'latlong'")
+
+
+def irradiance_map(
+    env: EnvMap,
+    size: int = 32,
+    method: str = "fast",
+    layout: str = "cube",
+    scale: str = "radiance",
+    progress: Progress | None = None,
+) -> EnvMap:
+    """Diffuse irradiance environment map of ``env``.
+
+    size : face edge of the cube (or height of the lat-long, width 2 size);
+    layout : ``cube`` (6, size, size, C) or ``latlong`` (size, 2 size, C);
+    scale : ``radiance`` stores E(n)/pi (albedo x lookup shades a Lambertian surface),
+    ``irradiance`` stores E(n). A constant environment L gives L (resp. pi L) everywhere.
+    """
+    if scale not in SCALES:
+        raise ValueError(f"unknown scale {scale!r}: use one of {', '.join(SCALES)}")
+    if size < 1:
+        raise ValueError(f"irradiance map size must be >= 1, got {size}")
+    dirs, make = _out_map(int(size), layout)
+    e = irradiance(env, dirs, method, progress)
+    if scale == "radiance":
+        e = e / math.pi
+    return make(e.astype(np.float32))
+
+
+def relative_error(approx: ArrayLike, ref: ArrayLike) -> NDArray[np.float64]:
+    """Per-normal relative error: max over channels of |approx - ref| / |ref|, (..., C) -> (...).
+
+    Channels whose reference is exactly 0 count as 0 error if approx is 0 too, else inf.
+    """
+    a = np.asarray(approx, dtype=np.float64)
+    r = np.asarray(ref, dtype=np.float64)
+    diff = np.abs(a - r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(diff == 0, 0.0, diff / np.abs(r))
+    return rel.max(axis=-1)
+
+
+def irradiance_error(
+    env: EnvMap, method: str = "fast", size: int = 32, reference: EnvMap | None = None
+) -> dict[str, float]:
+    """Mean and max per-normal relative error of ``method`` against brute force.
+
+    Evaluated at the texel centres of a ``size``^2 cube; the error of a normal is the largest
+    of its per-channel relative errors. Pass ``reference`` (a brute-force map of that cube,
+    any scale) to avoid recomputing it. Returns {"mean": ..., "max": ...} as fractions.
+    """
+    ref = reference if reference is not None else irradiance_map(env, size, "brute")
+    if not isinstance(ref, CubeMap):
+        raise ValueError("reference must be a cube irradiance map")
+    approx = irradiance_map(env, ref.size, method)
+    scale = 1.0
+    if reference is not None:  # accept either scale
+        s = float(np.sum(ref.data)) / max(float(np.sum(approx.data)), 1e-300)
+        scale = math.pi if abs(s / math.pi - 1.0) < 0.05 else 1.0
+    rel = relative_error(approx.data * scale, ref.data)
+    return {"mean": float(rel.mean()), "max": float(rel.max())}
+
+
+def direct_irradiance(env: EnvMap, normal: ArrayLike) -> NDArray[np.float64]:
+    """E(n) for one normal by direct float64 integration over every texel: (3,) -> (C,).
+
+    The oracle for :func:`irradiance` with ``method="brute"``; cost O(texels).
+    """
+    n = np.asarray(normal, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    d, w = _texels(env)
+    cos = np.maximum(d @ n, 0.0)
+    return np.asarray((cos[:, None] * w).sum(axis=0))
