@@ -63,7 +63,7 @@ _LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 _TILE = 1024  # source texels per tile (brute)
 _BLOCK = 1 << 22  # elements of one explicit (normals x texels) float32 block: 16 MiB
-_FAST_CELLS = 16  # cells per cube-face edge (fast)
+_FAST_CELLS = 32  # cells per cube-face edge (fast)
 _FAST_BRIGHT = 1024  # texels summed exactly (fast)
 
 Progress = Callable[[int, int], None]
@@ -272,23 +272,20 @@ def relative_error(approx: ArrayLike, ref: ArrayLike) -> NDArray[np.float64]:
 
 
 def irradiance_error(
-    env: EnvMap, method: str = "fast", size: int = 32, reference: EnvMap | None = None
+    env: EnvMap, method: str = "fast", size: int = 32, reference: CubeMap | None = None
 ) -> dict[str, float]:
     """Mean and max per-normal relative error of ``method`` against brute force.
 
     Evaluated at the texel centres of a ``size``^2 cube; the error of a normal is the largest
-    of its per-channel relative errors. Pass ``reference`` (a brute-force map of that cube,
-    any scale) to avoid recomputing it. Returns {"mean": ..., "max": ...} as fractions.
+    of its per-channel relative errors (:func:`relative_error`). ``reference``: a brute-force
+    cube of that size with the default scale (E/pi), to avoid recomputing it.
+    Returns {"mean": ..., "max": ...} as fractions.
     """
     ref = reference if reference is not None else irradiance_map(env, size, "brute")
     if not isinstance(ref, CubeMap):
         raise ValueError("reference must be a cube irradiance map")
     approx = irradiance_map(env, ref.size, method)
-    scale = 1.0
-    if reference is not None:  # accept either scale
-        s = float(np.sum(ref.data)) / max(float(np.sum(approx.data)), 1e-300)
-        scale = math.pi if abs(s / math.pi - 1.0) < 0.05 else 1.0
-    rel = relative_error(approx.data * scale, ref.data)
+    rel = relative_error(approx.data, ref.data)
     return {"mean": float(rel.mean()), "max": float(rel.max())}
 
 

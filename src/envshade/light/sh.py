@@ -216,11 +216,11 @@ def sh_rotation_matrices(R: ArrayLike, order: int) -> list[NDArray[np.float64]]:
     pts = _fibonacci(4 * (2 * order + 1) + 16)
     ya = sh_basis(pts, order)
     yb = sh_basis(pts @ rot, order)  # rows are R^T d
-    mats = []
+    mats: list[NDArray[np.float64]] = []
     for l in range(order + 1):
         sl = slice(l * l, (l + 1) * (l + 1))
         mt, *_ = np.linalg.lstsq(ya[:, sl], yb[:, sl], rcond=None)  # ya M^T = yb
-        mats.append(mt)  # c' = M^T c
+        mats.append(np.asarray(mt, dtype=np.float64))  # c' = M^T c
     return mats
 
 

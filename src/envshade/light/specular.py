@@ -25,15 +25,22 @@ continuous across edges in every mip.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..envmap import CubeMap, EnvMap, cube_direction
+from ..envmap import CubeMap, EnvMap, LatLongMap, cube_direction
 
-__all__ = ["MODELS", "prefilter_specular", "brdf_lut", "ggx_reference", "hammersley", "mip_sizes"]
+__all__ = [
+    "MODELS",
+    "prefilter_specular",
+    "brdf_lut",
+    "ggx_reference",
+    "hammersley",
+    "mip_sizes",
+    "cube_to_latlong",
+]
 
 MODELS = ("ggx", "phong", "blinn")
 
@@ -44,10 +51,18 @@ def hammersley(n: int) -> NDArray[np.float64]:
     """The n-point Hammersley set in [0, 1)^2: (i / n, radical inverse base 2 of i), (n, 2)."""
     i = np.arange(n, dtype=np.uint64)
     b = i.copy()
-    b = ((b & np.uint64(0x55555555)) << np.uint64(1)) | ((b & np.uint64(0xAAAAAAAA)) >> np.uint64(1))
-    b = ((b & np.uint64(0x33333333)) << np.uint64(2)) | ((b & np.uint64(0xCCCCCCCC)) >> np.uint64(2))
-    b = ((b & np.uint64(0x0F0F0F0F)) << np.uint64(4)) | ((b & np.uint64(0xF0F0F0F0)) >> np.uint64(4))
-    b = ((b & np.uint64(0x00FF00FF)) << np.uint64(8)) | ((b & np.uint64(0xFF00FF00)) >> np.uint64(8))
+    b = ((b & np.uint64(0x55555555)) << np.uint64(1)) | (
+        (b & np.uint64(0xAAAAAAAA)) >> np.uint64(1)
+    )
+    b = ((b & np.uint64(0x33333333)) << np.uint64(2)) | (
+        (b & np.uint64(0xCCCCCCCC)) >> np.uint64(2)
+    )
+    b = ((b & np.uint64(0x0F0F0F0F)) << np.uint64(4)) | (
+        (b & np.uint64(0xF0F0F0F0)) >> np.uint64(4)
+    )
+    b = ((b & np.uint64(0x00FF00FF)) << np.uint64(8)) | (
+        (b & np.uint64(0xFF00FF00)) >> np.uint64(8)
+    )
     b = ((b << np.uint64(16)) | (b >> np.uint64(16))) & np.uint64(0xFFFFFFFF)
     return np.stack([i.astype(np.float64) / n, b.astype(np.float64) / 2.0**32], axis=1)
 
@@ -110,7 +125,11 @@ class _Chain:
         return out
 
     def sample(
-        self, x: NDArray[np.floating], y: NDArray[np.floating], z: NDArray[np.floating], lod: NDArray
+        self,
+        x: NDArray[np.floating],
+        y: NDArray[np.floating],
+        z: NDArray[np.floating],
+        lod: NDArray,
     ) -> list[NDArray[np.float32]]:
         """Trilinear lookup of directions given as planar x, y, z (k,) at levels of detail (k,).
 
@@ -214,8 +233,8 @@ def prefilter_specular(
 ) -> list[CubeMap]:
     """Prefiltered specular cube mip chain of ``env``: ``mips`` CubeMaps, edges size >> k.
 
-    ``samples`` per texel (default 32 at mip 1, x4 per mip up to 1024); ``progress(done, total)`` counts
-    mips. See the module docstring for the lobes, the sampling and the seam handling.
+    ``samples`` per texel (default 32 at mip 1, x4 per mip up to 1024); ``progress(done,
+    total)`` counts mips. See the module docstring for the lobes, sampling and seams.
     """
     if model not in MODELS:
         raise ValueError(f"unknown specular model {model!r}: use one of {', '.join(MODELS)}")
@@ -272,6 +291,20 @@ def _filter(
         for ch, v in enumerate(vals):
             acc[:, ch] += wj @ v.reshape(ld.shape[0], nrm.shape[0])
     return (acc / float(weight.sum())).reshape(6, n, n, chain.c).astype(np.float32)
+
+
+def cube_to_latlong(cube: CubeMap, height: int | None = None) -> LatLongMap:
+    """Resample a cube to a lat-long (height, 2 height) with seamless bilinear filtering.
+
+    height defaults to 2 x the face edge. Bilinear taps across a face edge read the
+    neighbouring face (see :class:`_Chain`), so the result has no seams.
+    """
+    h = 2 * cube.size if height is None else int(height)
+    d = LatLongMap(np.zeros((h, 2 * h, 1), np.float32)).directions().reshape(-1, 3)
+    chain = _Chain(cube.data)
+    chain.sizes = chain.sizes[:1]
+    vals = chain.sample(d[:, 0], d[:, 1], d[:, 2], np.zeros(d.shape[0]))
+    return LatLongMap(np.stack(vals, axis=-1).reshape(h, 2 * h, cube.channels))
 
 
 def ggx_reference(env: EnvMap, direction: NDArray, roughness: float) -> NDArray[np.float64]:

@@ -1,0 +1,234 @@
+"""Write a :class:`~envshade.light.bake.Bake` to a folder: images, JSON and ``manifest.json``.
+
+Cube maps are written in one of four layouts:
+
+``hcross`` (4:3) / ``vcross`` (3:4)
+    The OpenGL faces unflipped in a cross (+Y above and -Y below +Z; -X +Z +X -Z across in
+    the horizontal cross; in the vertical cross -Z sits below -Y turned by half a turn), so
+    that shared edges line up; empty cells are 0.
+``cube-faces``
+    Six files ``NAME_px``, ``_nx``, ``_py``, ``_ny``, ``_pz``, ``_nz``, each an OpenGL face
+    with row 0 at t = 0 (what glTexImage2D uploads).
+``latlong``
+    An equirectangular map of height 2 x face edge (conventions.py), resampled from the cube
+    with seamless bilinear filtering (irradiance: evaluated directly at lat-long normals).
+
+Every file is written atomically (temporary name, then rename); all results are computed
+before the first file is written, so a failure leaves no partial set of outputs behind.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._imaging import png_bytes, tonemap
+from ..conventions import CUBE_FACE_SUFFIXES, latlong_dir_to_uv
+from ..envmap import CubeMap, EnvMap, LatLongMap
+from ..light.bake import SH_CONVENTION, Bake
+from ..light.irradiance import relative_error
+from ..light.specular import cube_to_latlong, mip_sizes
+from .atomic import atomic_path
+from .images import write_image
+
+__all__ = ["BAKE_LAYOUTS", "BAKE_FORMATS", "write_bake", "report_image", "pack_cross"]
+
+BAKE_LAYOUTS = ("hcross", "vcross", "cube-faces", "latlong")
+BAKE_FORMATS = ("exr", "hdr")
+
+#: (rows, cols, {face: (row, col, quarter turns)}) of the crosses.
+_CROSS = {
+    "hcross": (
+        3,
+        4,
+        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (1, 3, 0)},
+    ),
+    "vcross": (
+        4,
+        3,
+        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (3, 1, 2)},
+    ),
+}
+
+CONVENTION = {
+    "world": "right-handed, +Y up, camera looks down -Z",
+    "cube": "OpenGL face order +X,-X,+Y,-Y,+Z,-Z; face row j at t=(j+0.5)/N",
+    "latlong": "row 0 is +Y, centre column looks at -Z, u=0.75 is +X",
+    "radiance": "linear RGB float32",
+}
+
+
+def pack_cross(faces: NDArray, name: str) -> NDArray:
+    """(6, N, N, C) faces -> one (rows N, cols N, C) cross image (``hcross`` / ``vcross``)."""
+    rows, cols, slots = _CROSS[name]
+    n = faces.shape[1]
+    img = np.zeros((rows * n, cols * n) + faces.shape[3:], dtype=faces.dtype)
+    for f, (r, c, rot) in slots.items():
+        img[r * n : (r + 1) * n, c * n : (c + 1) * n] = np.rot90(faces[f], rot)
+    return img
+
+
+def _write_cube(
+    out: Path, stem: str, cube: CubeMap, layout: str, fmt: str, latlong: EnvMap | None = None
+) -> list[str]:
+    """Write one cube map; returns the file names (relative to ``out``)."""
+    if layout in _CROSS:
+        name = f"{stem}.{fmt}"
+        write_image(out / name, pack_cross(cube.data, layout))
+        return [name]
+    if layout == "cube-faces":
+        names = []
+        for f, suf in enumerate(CUBE_FACE_SUFFIXES):
+            name = f"{stem}_{suf}.{fmt}"
+            write_image(out / name, cube.data[f])
+            names.append(name)
+        return names
+    ll = latlong if latlong is not None else cube_to_latlong(cube)
+    name = f"{stem}.{fmt}"
+    write_image(out / name, ll.data)
+    return [name]
+
+
+def _write_json(path: Path, obj: object) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(obj, indent=1) + "\n")
+
+
+def write_bake(
+    result: Bake,
+    out_dir: str | os.PathLike[str],
+    layout: str = "hcross",
+    fmt: str = "exr",
+    source: str | None = None,
+    irradiance_latlong: EnvMap | None = None,
+    env: EnvMap | None = None,
+) -> list[Path]:
+    """Write every output of ``result`` into ``out_dir`` (created); returns the paths.
+
+    ``irradiance_latlong``: for ``layout="latlong"``, an irradiance map evaluated directly at
+    lat-long normals (otherwise the cube is resampled). ``env``: the input, for report.png.
+    """
+    if layout not in BAKE_LAYOUTS:
+        raise ValueError(f"unknown layout {layout!r}: use one of {', '.join(BAKE_LAYOUTS)}")
+    if fmt not in BAKE_FORMATS:
+        raise ValueError(f"unknown format {fmt!r}: use one of {', '.join(BAKE_FORMATS)}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    opts = result.options
+    files: list[dict[str, object]] = []
+    report_png = report_image(result, env) if opts.report and env is not None else None
+
+    def add(names: list[str], **info: object) -> None:
+        for nm in names:
+            files.append({"path": nm, **info})
+
+    if result.sh is not None:
+        _write_json(out / "sh.json", result.sh_json())
+        add(["sh.json"], kind="sh", order=opts.sh_order, convention=SH_CONVENTION)
+    if result.irradiance is not None:
+        names = _write_cube(out, "irradiance", result.irradiance, layout, fmt, irradiance_latlong)
+        add(
+            names,
+            kind="irradiance",
+            layout=layout,
+            face_size=result.irradiance.size,
+            method=opts.method,
+            scale=opts.scale,
+            meaning="E(n)/pi: radiance of a white Lambertian surface (multiply by albedo)"
+            if opts.scale == "radiance"
+            else "E(n): irradiance (radiance x sr)",
+        )
+    sizes = mip_sizes(opts.specular, opts.mip_count) if result.specular else []
+    for k, cube in enumerate(result.specular):
+        names = _write_cube(out, f"specular_mip{k}", cube, layout, fmt)
+        lobe: dict[str, object] = {"model": opts.model}
+        if opts.model == "ggx":
+            lobe["roughness"] = k / (opts.mip_count - 1) if opts.mip_count > 1 else 0.0
+        else:
+            g = 1.0 - k / (opts.mip_count - 1) if opts.mip_count > 1 else 1.0
+            e = 2.0 ** (10.0 * g + 1.0)
+            lobe["exponent"] = e if opts.model == "phong" else 4.0 * e
+        add(names, kind="specular", mip=k, layout=layout, face_size=sizes[k], **lobe)
+    if result.lights is not None:
+        _write_json(out / "lights.json", result.lights.to_json())
+        add(
+            ["lights.json"],
+            kind="lights",
+            count=len(result.lights),
+            meaning="directions toward the lights; rgb = integral of L over each region "
+            "(radiance x sr); shade with albedo/pi * sum max(0, d.n) rgb",
+        )
+    if result.lut is not None:
+        lut = result.lut
+        img = np.concatenate([lut, np.zeros(lut.shape[:2] + (1,), np.float32)], axis=-1)
+        write_image(out / "brdf_lut.exr", img)
+        add(
+            ["brdf_lut.exr"],
+            kind="brdf_lut",
+            size=int(lut.shape[0]),
+            meaning="GGX split-sum DFG: R = scale, G = bias (specular = F0*R + G); "
+            "column i: n.v = (i+0.5)/size, row j: roughness = (j+0.5)/size",
+        )
+    if report_png is not None:
+        with atomic_path(out / "report.png") as tmp:
+            tmp.write_bytes(report_png)
+        add(["report.png"], kind="report", errors=result.errors)
+    manifest = {
+        "generator": "envshade bake",
+        "source": source,
+        "convention": CONVENTION,
+        "layout": layout,
+        "format": fmt,
+        "files": files,
+    }
+    _write_json(out / "manifest.json", manifest)
+    return [out / str(f["path"]) for f in files] + [out / "manifest.json"]
+
+
+def _heat(x: NDArray) -> NDArray[np.float32]:
+    """Relative error 0 .. 10 % (and above) -> black, red, yellow, white (display-linear)."""
+    t = np.clip(np.asarray(x) / 0.10, 0.0, 1.0)[..., None]
+    r = np.clip(3.0 * t, 0, 1)
+    g = np.clip(3.0 * t - 1.0, 0, 1)
+    b = np.clip(3.0 * t - 2.0, 0, 1)
+    return np.concatenate([r, g, b], axis=-1).astype(np.float32)
+
+
+def report_image(result: Bake, env: EnvMap, height: int = 256) -> bytes:
+    """PNG bytes of a 2 x 2 panel (lat-long views, ``height`` x 2 height each).
+
+    Top: the input with the extracted lights (green marks) | brute-force irradiance.
+    Bottom: SH (order 2) irradiance | heat map of the SH relative error (black 0, red ~3 %,
+    yellow ~7 %, white >= 10 %). Irradiance panels share one exposure.
+    """
+    h, w = height, 2 * height
+    dirs = LatLongMap(np.zeros((h, w, 1), np.float32)).directions()
+    src = env.sample(dirs.reshape(-1, 3)).reshape(h, w, -1)[..., :3]
+    assert result.brute is not None and result.sh_map is not None
+    brute = cube_to_latlong(result.brute, h).data[..., :3]
+    shm = cube_to_latlong(result.sh_map, h).data[..., :3]
+    err = relative_error(shm, brute)
+
+    def expose(img: NDArray, ref: NDArray) -> NDArray[np.float32]:
+        m = float(np.median(ref)) if np.median(ref) > 0 else 1.0
+        return tonemap(img, math.log2(0.18 / m))
+
+    left = expose(src, src)
+    lights = result.report_lights
+    if lights is not None:
+        u, v = latlong_dir_to_uv(lights.directions)
+        cx = np.minimum((u * w).astype(int), w - 1)
+        cy = np.minimum((v * h).astype(int), h - 1)
+        for x, y in zip(cx, cy, strict=True):
+            left[max(0, y - 1) : y + 2, max(0, x - 1) : x + 2] = (0.0, 1.0, 0.0)
+    panel = np.zeros((2 * h, 2 * w, 3), np.float32)
+    panel[:h, :w] = left
+    panel[:h, w:] = expose(brute, brute)
+    panel[h:, :w] = expose(shm, brute)
+    panel[h:, w:] = _heat(err)
+    return png_bytes(panel)

@@ -1,0 +1,160 @@
+"""Everything an engine needs from one environment map, computed in memory.
+
+:func:`bake` runs the steps of ``envshade bake`` (SH coefficients, diffuse irradiance cube,
+prefiltered specular mips, BRDF table, extracted lights, and optionally the error report
+against brute force) and returns a :class:`Bake`; :mod:`envshade.io.bakefiles` writes it to a
+folder with its ``manifest.json``. No file I/O here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..envmap import CubeMap, EnvMap
+from .irradiance import METHODS, SCALES, irradiance_map, relative_error
+from .median_cut import Lights, median_cut
+from .sh import sh_irradiance, sh_project
+from .specular import MODELS, brdf_lut, prefilter_specular
+
+__all__ = ["BakeOptions", "Bake", "bake", "SH_CONVENTION"]
+
+#: How sh.json's coefficients are to be read (stored in the file).
+SH_CONVENTION = (
+    "real orthonormal spherical harmonics, no Condon-Shortley phase, index l*(l+1)+m, "
+    "Y1,-1 ~ y, Y1,0 ~ z, Y1,1 ~ x (world, +Y up), radiance coefficients L_lm = "
+    "integral L Y_lm dOmega; irradiance E_lm = A_l L_lm with A0=pi, A1=2pi/3, A2=pi/4"
+)
+
+#: Step callback: (step name, done, total).
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True)
+class BakeOptions:
+    """What to compute; a size of 0 turns that output off."""
+
+    sh_order: int = 2
+    irradiance: int = 32
+    method: str = "fast"
+    specular: int = 256
+    mips: int | None = None  # default: down to 1 x 1, log2(specular) + 1
+    model: str = "ggx"
+    lights: int = 0
+    lut: int = 128
+    scale: str = "radiance"
+    report: bool = False
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad option."""
+        if self.sh_order < 0:
+            raise ValueError(f"--sh must be >= 0, got {self.sh_order}")
+        if self.irradiance < 0:
+            raise ValueError(f"--irradiance must be >= 0, got {self.irradiance}")
+        if self.method not in METHODS:
+            raise ValueError(f"--method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.specular < 0 or (self.specular & (self.specular - 1)):
+            raise ValueError(f"--specular must be 0 or a power of two, got {self.specular}")
+        if self.mips is not None and self.mips < 1:
+            raise ValueError(f"--mips must be >= 1, got {self.mips}")
+        if self.model not in MODELS:
+            raise ValueError(f"--model must be one of {', '.join(MODELS)}, got {self.model!r}")
+        if self.lights < 0:
+            raise ValueError(f"--lights must be >= 0, got {self.lights}")
+        if self.lut < 0:
+            raise ValueError(f"--lut must be >= 0, got {self.lut}")
+        if self.scale not in SCALES:
+            raise ValueError(f"--scale must be one of {', '.join(SCALES)}, got {self.scale!r}")
+
+    @property
+    def mip_count(self) -> int:
+        if self.mips is not None:
+            return int(self.mips)
+        return int(math.log2(self.specular)) + 1 if self.specular else 0
+
+
+@dataclass
+class Bake:
+    """Results of :func:`bake` (absent outputs are None / empty)."""
+
+    options: BakeOptions
+    sh: NDArray[np.float64] | None = None
+    irradiance: CubeMap | None = None
+    specular: list[CubeMap] = field(default_factory=list)
+    lights: Lights | None = None
+    lut: NDArray[np.float32] | None = None
+    #: With ``report``: {"sh": {"mean", "max"}, "fast": {...}} against brute force.
+    errors: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: With ``report``: brute-force and SH irradiance cubes (scale radiance) and SH rel. error.
+    brute: CubeMap | None = None
+    sh_map: CubeMap | None = None
+    report_lights: Lights | None = None
+
+    def sh_json(self) -> dict:
+        assert self.sh is not None
+        return {
+            "order": self.options.sh_order,
+            "coefficients": [[float(v) for v in row] for row in self.sh],
+            "convention": SH_CONVENTION,
+        }
+
+
+def bake(env: EnvMap, options: BakeOptions, progress: Progress | None = None) -> Bake:
+    """Run every step that ``options`` asks for; see :class:`BakeOptions`."""
+    options.validate()
+
+    def step(name: str) -> Callable[[int, int], None]:
+        def cb(done: int, total: int) -> None:
+            if progress is not None:
+                progress(name, done, total)
+
+        cb(0, 1)
+        return cb
+
+    out = Bake(options)
+    cb = step("spherical harmonics")
+    out.sh = sh_project(env, options.sh_order)
+    cb(1, 1)
+    if options.irradiance:
+        cb = step(f"irradiance ({options.method})")
+        out.irradiance = _as_cube(
+            irradiance_map(env, options.irradiance, options.method, "cube", options.scale, cb)
+        )
+        cb(1, 1)
+    if options.specular:
+        cb = step(f"specular ({options.model})")
+        out.specular = prefilter_specular(
+            env, options.specular, options.mip_count, options.model, progress=cb
+        )
+    if options.lights:
+        cb = step("median cut")
+        out.lights = median_cut(env, options.lights)
+        cb(1, 1)
+    if options.lut:
+        cb = step("BRDF table")
+        out.lut = brdf_lut(options.lut)
+        cb(1, 1)
+    if options.report:
+        size = options.irradiance or 32
+        cb = step("report: brute force")
+        out.brute = _as_cube(irradiance_map(env, size, "brute", progress=cb))
+        cb = step("report: SH and fast")
+        coeffs = out.sh[:9] if out.sh.shape[0] >= 9 else sh_project(env, 2)
+        sh_e = sh_irradiance(coeffs, out.brute.directions()) / math.pi
+        out.sh_map = CubeMap(sh_e.astype(np.float32))
+        fast = irradiance_map(env, size, "fast")
+        for name, m in (("sh", out.sh_map.data), ("fast", fast.data)):
+            r = relative_error(m, out.brute.data)
+            out.errors[name] = {"mean": float(r.mean()), "max": float(r.max())}
+        out.report_lights = out.lights if out.lights is not None else median_cut(env, 64)
+        cb(1, 1)
+    return out
+
+
+def _as_cube(m: EnvMap) -> CubeMap:
+    assert isinstance(m, CubeMap)
+    return m
