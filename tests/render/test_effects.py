@@ -152,3 +152,52 @@ def test_render_api_returns_float_image_and_reuses_uploads(pot) -> None:  # type
         envshade.render(pot, shader="nope", size=(64, 48))
     with pytest.raises(envshade.EnvshadeError, match="unknown parameter"):
         envshade.render(pot, shader="toon", size=(64, 48), params={"bogus": 1})
+
+
+@requires_gl
+@pytest.mark.parametrize("shader", ["mirror", "glass", "diffuse", "sh", "lights"])
+def test_white_furnace(shader, pot) -> None:  # type: ignore[no-untyped-def]
+    """Under a constant environment L = 1 a white Lambertian surface, a perfect mirror and a
+    clear glass all return 1 (the irradiance inputs come from envshade.light). 256 median-cut
+    lights only approximate the cosine lobe: within 6 % per pixel, 1 % on average."""
+    one = CubeMap(np.ones((6, 16, 16, 3), np.float32))
+    r = Renderer((64, 48), msaa=0)
+    try:
+        p: dict = {"albedo": (1.0, 1.0, 1.0)} if shader in ("diffuse", "sh", "lights") else {}
+        if shader == "lights":
+            p["lights"] = 256
+        img = r.render(pot, one, CAMERA, shader=shader, params=p, background=False)
+        gb = r.gbuffer(pot, CAMERA)
+        if shader == "lights":
+            np.testing.assert_allclose(img[gb.covered], 1.0, atol=0.06)
+            assert abs(img[gb.covered].mean() - 1.0) < 0.01
+        else:
+            np.testing.assert_allclose(img[gb.covered], 1.0, atol=2e-3)
+    finally:
+        r.release()
+
+
+@requires_gl
+def test_diffuse_shader_matches_brute_force_irradiance() -> None:
+    """GL diffuse (irradiance cube from envshade.light) vs direct integration, per normal."""
+    from envshade.io import load_env
+    from envshade.light import direct_irradiance
+
+    env = load_env()
+    sphere = uv_sphere(1.0, 32, 64)
+    r = Renderer((96, 96), msaa=0)
+    try:
+        cam = envshade.render.orbit_camera(0.3, 0.2, 4.0)
+        img = r.render(
+            sphere, env, cam, shader="diffuse", params={"albedo": (1, 1, 1)}, background=False
+        )
+        gb = r.gbuffer(sphere, cam)
+        ys, xs = np.nonzero(gb.covered)
+        pick = np.linspace(0, len(ys) - 1, 12).astype(int)
+        for j, i in zip(ys[pick], xs[pick], strict=True):
+            e = direct_irradiance(env, gb.normal[j, i].astype(np.float64))[:3] / np.pi
+            rel = np.abs(img[j, i] - e) / e
+            # 'fast' irradiance (< 1 %) plus bilinear interpolation of the 32^2 cube.
+            assert rel.max() < 0.04, (gb.normal[j, i], img[j, i], e)
+    finally:
+        r.release()
