@@ -313,7 +313,10 @@ def load_scene(path: str | Path, detail: int = 16) -> Scene:
         if "model" not in o:
             raise EnvshadeError(f"{p}: {where} has no 'model'")
         model = str(o["model"])
-        mesh = load_model(model if model in MODELS else base / model, detail)
+        try:
+            mesh = load_model(model if model in MODELS else base / model, detail)
+        except EnvshadeError as exc:
+            raise EnvshadeError(f"{p}: {where}: {exc}") from None
         shader = str(o.get("shader", "mirror"))
         if shader not in SHADERS:
             raise EnvshadeError(
