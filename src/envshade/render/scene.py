@@ -211,11 +211,16 @@ def load_environment(spec: str | Path | EnvMap | None) -> EnvMap:
     if spec is None or str(spec) == "studio":
         return load_env()
     if str(spec) == "sky":
-        try:
-            from ..envmap import sky  # type: ignore[attr-defined]
-        except ImportError:
-            raise EnvshadeError("the procedural 'sky' environment is not available") from None
-        return sky()  # type: ignore[no-any-return]
+        import importlib
+
+        for mod in ("envshade.envmap", "envshade.envmap.procedural"):
+            try:
+                fn = getattr(importlib.import_module(mod), "sky", None)
+            except ImportError:
+                fn = None
+            if callable(fn):
+                return fn()  # type: ignore[no-any-return]
+        raise EnvshadeError("the procedural 'sky' environment is not available in this build")
     p = Path(spec)
     if not p.exists():
         raise EnvshadeError(f"{p}: no such environment file (or use 'studio' or 'sky')")
