@@ -41,10 +41,12 @@ def test_ramps_bands_stops_and_image(tmp_path: Path) -> None:
 
 def test_sample_ramp_follows_gl_rules() -> None:
     t = ramp([(0, 0, 0), (1, 1, 1)])
-    np.testing.assert_array_equal(sample_ramp(t, [0.0, 0.49, 0.5, 1.0], "nearest")[:, 0],
-                                  [0, 0, 1, 1])
-    np.testing.assert_allclose(sample_ramp(t, [0.0, 0.25, 0.5, 0.75, 1.0], "linear")[:, 0],
-                               [0, 0, 0.5, 1, 1])
+    np.testing.assert_array_equal(
+        sample_ramp(t, [0.0, 0.49, 0.5, 1.0], "nearest")[:, 0], [0, 0, 1, 1]
+    )
+    np.testing.assert_allclose(
+        sample_ramp(t, [0.0, 0.25, 0.5, 0.75, 1.0], "linear")[:, 0], [0, 0, 0.5, 1, 1]
+    )
 
 
 def test_resolve_params() -> None:
