@@ -201,3 +201,45 @@ def test_diffuse_shader_matches_brute_force_irradiance() -> None:
             assert rel.max() < 0.04, (gb.normal[j, i], img[j, i], e)
     finally:
         r.release()
+
+
+@requires_gl
+def test_offline_toon_matches_gl_and_supersamples(pot, env_smooth) -> None:  # type: ignore[no-untyped-def]
+    from envshade.render.offline import render_toon_offline
+
+    params = {
+        "outline": 0,
+        "edges": 0,
+        "light": "0.3,0.8,0.5",
+        "ramp_filter": "linear",
+        "diffuse_ramp": "0:#202050,1:#ffd0a0",
+    }
+    scene = Scene(env=env_smooth)
+    scene.add(pot, "toon", params)
+    r = Renderer(SIZE, msaa=0)
+    try:
+        gl = r.render(scene, env_smooth, CAMERA, background=False)
+        gb = r.gbuffer(scene, CAMERA)
+    finally:
+        r.release()
+    cpu = render_toon_offline(scene, env_smooth, CAMERA, SIZE, supersample=1, background=False)
+    assert np.abs(cpu[gb.covered] - gl[gb.covered]).max() < 2e-3
+    scene.objects[0].material.params.update(outline=2, outline_color="green")
+    big = render_toon_offline(scene, env_smooth, CAMERA, SIZE, supersample=3, background=False)
+    assert big.shape == (SIZE[1], SIZE[0], 3)
+    green = (big[..., 1] > 0.5) & (big[..., 0] < 0.2)
+    assert green.sum() > 100 and not green[_eroded(gb.covered, 3)].any()
+    with pytest.raises(envshade.EnvshadeError, match="toon"):
+        render_toon_offline(Scene([scene.objects[0].__class__(pot)]), env_smooth, CAMERA, SIZE)
+
+
+def _eroded(mask: np.ndarray, k: int) -> np.ndarray:
+    out = mask.copy()
+    for _ in range(k):
+        m = out.copy()
+        m[1:] &= out[:-1]
+        m[:-1] &= out[1:]
+        m[:, 1:] &= out[:, :-1]
+        m[:, :-1] &= out[:, 1:]
+        out = m
+    return out

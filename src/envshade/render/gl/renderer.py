@@ -380,8 +380,14 @@ class Renderer:
         env_tex.use(0)
         _write(sky, "u_inv_view_proj_rot", _mat4(np.linalg.inv(proj @ rot)))
         _set(sky, "u_env", 0)
-        self.ctx.disable(self.ctx.DEPTH_TEST)
+        # Drawn after the objects at the far plane with depth test <=: only uncovered pixels
+        # run the cube lookup (early depth rejection skips the rest).
+        ctx = self.ctx
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.depth_func = "<="
         self._empty_vao.render(vertices=3)
+        ctx.depth_func = "<"
+        ctx.disable(ctx.DEPTH_TEST)
 
     def _draw_objects(
         self,
@@ -460,8 +466,8 @@ class Renderer:
         for face in range(6):
             view = cube_face_view(centre, face)
             fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
-            self._draw_background(env_tex, view, proj)
             self._draw_objects(objects, env, view, proj, centre, (n, n), skip=obj)
+            self._draw_background(env_tex, view, proj)
             fbo.read_into(pbo, components=3, dtype="f4")
             cube.write(face, pbo)
         cube.build_mipmaps()
@@ -571,9 +577,9 @@ class Renderer:
         if not use_env and background is not None and background is not False:
             clear = _vec3(background)
         self.fbo.clear(*clear, 1.0, depth=1.0)
+        self._draw_objects(objects, env, view, proj, eye, (w, h))
         if use_env:
             self._draw_background(self.env_texture(env), view, proj)
-        self._draw_objects(objects, env, view, proj, eye, (w, h))
         if edge_objs:
             self._draw_edges(edge_objs[0])
 
