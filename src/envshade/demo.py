@@ -30,6 +30,7 @@ GALLERY_PARAMS: dict[str, dict[str, object]] = {
     "mirror": {"tint": (1.0, 0.97, 0.92)},
     "glass": {"ior": 1.33, "dispersion": 0.03},
     "pbr": {"albedo": (1.0, 0.78, 0.34), "roughness": 0.25, "metalness": 1.0},
+    "toon": {"edges": 1.0},
 }
 
 
@@ -90,7 +91,7 @@ def render_demo(
     from .render.offline import render_toon_offline
 
     toon_scene = Scene(env=env)
-    toon_scene.add(mesh, "toon")
+    toon_scene.add(mesh, "toon", GALLERY_PARAMS["toon"])
     img = render_toon_offline(toon_scene, env, DEMO_CAMERA, size, supersample=3)
     paths.append(write_image(out / "teapot_toon_offline.png", img))
     tiles.append(("toon, off-line 3x3", to_uint8(tonemap(img, 0.0, "aces"))))
@@ -120,7 +121,13 @@ def render_demo(
                 8.8,
                 target=(0.25, 1.5, 0.0),
             )
-            frames.append(Image.fromarray(to_uint8(tonemap(rs.render(mesh, env, cam, "toon")))))
+            frames.append(
+                Image.fromarray(
+                    to_uint8(
+                        tonemap(rs.render(mesh, env, cam, "toon", params=GALLERY_PARAMS["toon"]))
+                    )
+                )
+            )
         gif = out / "teapot_toon_turntable.gif"
         with atomic_path(gif) as tmp:
             frames[0].save(

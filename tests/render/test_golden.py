@@ -49,12 +49,15 @@ def golden_renderer():  # type: ignore[no-untyped-def]
     r.release()
 
 
+CASES = [(s, s, None) for s in SHADERS] + [("toon_edges", "toon", {"edges": 1})]
+
+
 @requires_gl
-@pytest.mark.parametrize("shader", SHADERS)
-def test_golden_teapot(shader, golden_renderer, pot, request, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    img = golden_renderer.render(pot, load_env(), CAMERA, shader=shader)
+@pytest.mark.parametrize(("name", "shader", "params"), CASES, ids=[c[0] for c in CASES])
+def test_golden_teapot(name, shader, params, golden_renderer, pot, request, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    img = golden_renderer.render(pot, load_env(), CAMERA, shader=shader, params=params)
     got = to_uint8(tonemap(img, 0.0, "aces"))
-    ref_path = GOLDEN / f"teapot_{shader}.png"
+    ref_path = GOLDEN / f"teapot_{name}.png"
     if request.config.getoption("--regen-golden"):
         _write_png(ref_path, got)
         return
@@ -64,9 +67,9 @@ def test_golden_teapot(shader, golden_renderer, pot, request, tmp_path) -> None:
     bad = (diff.max(-1) > 3).mean()
     mean = diff.mean()
     if bad > 0.005 or mean > 0.5:
-        out = tmp_path / f"teapot_{shader}_diff.png"
+        out = tmp_path / f"teapot_{name}_diff.png"
         _write_png(out, np.clip(diff * 8, 0, 255).astype(np.uint8))
-        _write_png(tmp_path / f"teapot_{shader}_got.png", got)
+        _write_png(tmp_path / f"teapot_{name}_got.png", got)
         pytest.fail(
-            f"{shader}: {bad:.2%} pixels off by > 3 levels, mean {mean:.2f}; diff image {out}"
+            f"{name}: {bad:.2%} pixels off by > 3 levels, mean {mean:.2f}; diff image {out}"
         )

@@ -71,8 +71,9 @@ SHADER_PARAMS: dict[str, dict[str, Param]] = {
         "light": Param("dir", "env", "light direction x,y,z or 'env' (brightest direction)"),
     },
 }
-# The toon shader draws outlines and edges by default; every shader accepts them.
-_TOON_DEFAULTS = {"outline": 2.0, "edges": 1.0}
+# The toon shader draws hull outlines by default (screen-space edges on request: edges=1);
+# every shader accepts both.
+_TOON_DEFAULTS = {"outline": 2.0}
 for _name, _spec in SHADER_PARAMS.items():
     for _k, _p in _COMMON.items():
         d = _TOON_DEFAULTS.get(_k, _p.default) if _name == "toon" else _p.default

@@ -581,7 +581,7 @@ class Renderer:
         if use_env:
             self._draw_background(self.env_texture(env), view, proj)
         if edge_objs:
-            self._draw_edges(edge_objs[0])
+            self._draw_edges(edge_objs[0], self._screen_rect(objects, proj @ view, edge_objs[0]))
 
     def _draw_gbuffer(
         self,
@@ -636,7 +636,41 @@ class Renderer:
             self.mesh_buffers(obj.mesh, prog).render()
         ctx.disable(ctx.DEPTH_TEST)
 
-    def _draw_edges(self, p: dict[str, Any]) -> None:
+    def _screen_rect(
+        self,
+        objects: list[tuple[SceneObject, dict[str, Any]]],
+        vp: NDArray[np.float64],
+        p: dict[str, Any],
+    ) -> tuple[int, int, int, int] | None:
+        """Pixel rectangle (x, y, w, h) holding every object's projected bounds, grown by the
+        edge width; None when a box reaches behind the eye (then the whole screen)."""
+        w, h = self.size
+        lo, hi = np.array([np.inf, np.inf]), np.array([-np.inf, -np.inf])
+        for obj, _ in objects:
+            b = obj.world_bounds()
+            c = (
+                np.array(
+                    [
+                        [b[i, 0], b[j, 1], b[k, 2], 1.0]
+                        for i in (0, 1)
+                        for j in (0, 1)
+                        for k in (0, 1)
+                    ]
+                )
+                @ vp.T
+            )
+            if np.any(c[:, 3] <= 1e-9):
+                return None
+            ndc = c[:, :2] / c[:, 3:]
+            lo, hi = np.minimum(lo, ndc.min(0)), np.maximum(hi, ndc.max(0))
+        pad = int(np.ceil(p["edges"])) + 2
+        x0 = int(np.clip(np.floor((lo[0] + 1) / 2 * w) - pad, 0, w))
+        x1 = int(np.clip(np.ceil((hi[0] + 1) / 2 * w) + pad, 0, w))
+        y0 = int(np.clip(np.floor((lo[1] + 1) / 2 * h) - pad, 0, h))
+        y1 = int(np.clip(np.ceil((hi[1] + 1) / 2 * h) + pad, 0, h))
+        return (x0, y0, max(0, x1 - x0), max(0, y1 - y0))
+
+    def _draw_edges(self, p: dict[str, Any], rect: tuple[int, int, int, int] | None) -> None:
         assert self._edgebuf is not None
         prog = self.program("fullscreen", "edges")
         self._edgebuf[1].use(8)
@@ -649,7 +683,12 @@ class Renderer:
         vao = getattr(self, "_edges_vao", None)
         if vao is None:
             vao = self._edges_vao = self.ctx.vertex_array(prog, [])
-        vao.render(vertices=3)
+        if rect is not None:
+            self.ctx.scissor = rect  # no edge can lie outside the objects' screen box
+        try:
+            vao.render(vertices=3)
+        finally:
+            self.ctx.scissor = None
 
     def gbuffer(
         self,
