@@ -173,7 +173,8 @@ def main() -> None:
         ("envshade.render lights (16 lights)", ("lights", {"lights": 16}, False)),
         ("envshade.render pbr", ("pbr", None, False)),
         ("envshade.render toon (no outlines)", ("toon", {"outline": 0, "edges": 0}, False)),
-        ("envshade.render toon + hull outline + screen edges", ("toon", None, False)),
+        ("envshade.render toon (default: + hull outline)", ("toon", None, False)),
+        ("envshade.render toon + hull outline + screen edges", ("toon", {"edges": 1}, False)),
         ("dynamic cube map (mirror teapot + sphere, 6 x 256^2)", "dynamic"),
     ]
     scene = Scene(env=env)

@@ -35,7 +35,7 @@ _COMMON = {
     "edge_color": Param("color", (0.0, 0.0, 0.0), "screen-space edge colour"),
     "edge_depth": Param("float", 0.05, "relative depth jump that makes an edge"),
     "edge_normal": Param("float", 0.4, "1 - cos of the normal bend that makes an edge"),
-    "dynamic": Param("float", 0.0, "1: reflect the other objects via a dynamic cube map"),
+    "dynamic": Param("float", 0.0, "mirror/glass, 1: see the other objects via a dynamic cube map"),
     "cube_size": Param("int", 256, "face size of the dynamic cube map"),
 }
 

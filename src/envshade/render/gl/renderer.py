@@ -446,7 +446,11 @@ class Renderer:
         ctx = self.ctx
         n = int(p["cube_size"])
         entry = self._dynamic.get(id(obj))
-        if entry is None or entry[0].size[0] != n:
+        if entry is not None and entry[0].size[0] != n:
+            for o in (*entry[:3], *entry[3]):
+                o.release()
+            entry = None
+        if entry is None:
             cube = ctx.texture_cube((n, n), 3, dtype="f4")
             color = ctx.texture((n, n), 3, dtype="f4")
             depth = ctx.depth_renderbuffer((n, n))
