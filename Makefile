@@ -6,6 +6,7 @@ CORE := src/envshade/conventions.py src/envshade/envmap src/envshade/light \
         src/envshade/shade src/envshade/geom src/envshade/subdiv
 # Debian/Ubuntu packages that give headless OpenGL through EGL (Mesa's llvmpipe on CPU-only machines).
 GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri
+LDCONFIG := $(shell command -v ldconfig 2>/dev/null || echo /sbin/ldconfig)
 
 .PHONY: demo test lint typecheck pytest gl-libs setup bench clean
 
@@ -18,8 +19,9 @@ $(VENV)/.installed: pyproject.toml
 	@touch $@
 
 gl-libs:
-	@if ldconfig -p | grep -q 'libEGL.so.1 ' && ldconfig -p | grep -q 'libEGL_mesa.so.0' \
-	    && ldconfig -p | grep -q 'libGL.so.1 '; then :; \
+	@libs=$$($(LDCONFIG) -p 2>/dev/null); \
+	if echo "$$libs" | grep -q 'libEGL.so.1 ' && echo "$$libs" | grep -q 'libEGL_mesa.so.0' \
+	    && echo "$$libs" | grep -q 'libGL.so.1 '; then :; \
 	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    echo "installing the system OpenGL libraries: $(GL_PACKAGES)"; \
 	    DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
