@@ -5,7 +5,8 @@ Peers, in the same run and on the same driver (Mesa llvmpipe here):
   per-pixel cube-reflection shader into the same float framebuffer, with readback;
 * pyrender (PyOpenGL, PYOPENGL_PLATFORM=egl) drawing the same mesh with one directional
   light (its default 4x MSAA offscreen pipeline, colour + depth readback), compared with our
-  ``lights`` shader with one light. pyrender runs in a subprocess (its own EGL context).
+  ``lights`` shader with one light. pyrender runs in a worker process (its own EGL context)
+  that renders one frame per request, so its frames interleave with ours.
 
 Usage: python bench/render.py [--frames N] [--size WxH] [--n TEAPOT_N]
 Every time is the median over N frames after one warm-up frame, readback included.
@@ -115,35 +116,53 @@ scene.add(pyrender.DirectionalLight(color=[1, 1, 1], intensity=3.0), pose=light)
 cam = np.linalg.inv(view)
 scene.add(pyrender.PerspectiveCamera(yfov=np.radians(40.0), aspectRatio=w / h), pose=cam)
 r = pyrender.OffscreenRenderer(w, h)
-r.render(scene)
-ts = []
-for _ in range(frames):
-    t0 = time.perf_counter(); c, d = r.render(scene); ts.append(time.perf_counter() - t0)
-print(json.dumps({"ms": float(np.median(ts)) * 1000.0, "mean": float(c.mean())}))
+print("ready", flush=True)
+for line in sys.stdin:  # one frame per request, so the caller can interleave us with others
+    c, d = r.render(scene)
+    print(f"{float(c.mean()):.3f}", flush=True)
 """
 
 
-def pyrender_ms(n: int, size: tuple[int, int], frames: int) -> tuple[float | None, str]:
-    env = dict(os.environ, PYOPENGL_PLATFORM="egl")
-    args = [
-        sys.executable,
-        "-c",
-        PYRENDER_SCRIPT,
-        str(n),
-        str(size[0]),
-        str(size[1]),
-        str(frames),
-        json.dumps(list(CAMERA.eye)),
-        json.dumps(CAMERA.view().tolist()),
-    ]
-    try:
-        out = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
-    except subprocess.TimeoutExpired:
-        return None, "timed out"
-    if out.returncode != 0:
-        last = (out.stderr.strip().splitlines() or ["?"])[-1]
-        return None, f"failed: {last}"
-    return float(json.loads(out.stdout.strip().splitlines()[-1])["ms"]), "ok"
+class PyrenderWorker:
+    """pyrender in its own process (own EGL context); ``frame()`` renders one frame there."""
+
+    def __init__(self, n: int, size: tuple[int, int]) -> None:
+        env = dict(os.environ, PYOPENGL_PLATFORM="egl")
+        args = [
+            sys.executable,
+            "-c",
+            PYRENDER_SCRIPT,
+            str(n),
+            str(size[0]),
+            str(size[1]),
+            "0",
+            json.dumps(list(CAMERA.eye)),
+            json.dumps(CAMERA.view().tolist()),
+        ]
+        self.proc = subprocess.Popen(
+            args,
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        assert self.proc.stdout is not None
+        line = self.proc.stdout.readline().strip()
+        if line != "ready":
+            err = self.proc.stderr.read() if self.proc.stderr else ""
+            raise RuntimeError((err.strip().splitlines() or ["pyrender failed"])[-1])
+
+    def frame(self) -> None:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write("f\n")
+        self.proc.stdin.flush()
+        self.proc.stdout.readline()
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.wait(timeout=60)
 
 
 def main() -> None:
@@ -183,8 +202,15 @@ def main() -> None:
         uv_sphere(1.0, 48, 96), "sh", {"albedo": (0.9, 0.1, 0.1)}, transform_matrix((3.2, 1.2, 0.6))
     )
     results: dict[int, dict[str, float]] = {}
+    try:
+        worker: PyrenderWorker | None = PyrenderWorker(a.n, size)
+        why = ""
+    except Exception as exc:  # pyrender missing or no EGL: report why, keep the rest
+        worker, why = None, str(exc)
     for s in (0, 4):
         contenders: dict[str, Any] = {}
+        if s == 4 and worker is not None:
+            contenders["pyrender"] = worker.frame
         for name, spec in cases:
             if spec is None:
                 contenders[name] = floor_program(mesh, env, size, s)
@@ -202,11 +228,12 @@ def main() -> None:
     for name, _ in cases:
         t0, t4 = results[0][name], results[4][name]
         print(f"| {name} | {t0:.0f} | {t4:.0f} | {t0 / floor[0]:.2f} / {t4 / floor[4]:.2f} |")
-    py, why = pyrender_ms(a.n, size, a.frames)
     lights4 = results[4]["envshade.render lights (1 light)"]
-    if py is None:
+    if worker is None:
         print(f"| pyrender (1 directional light, MSAA 4) | - | {why} | - |")
     else:
+        worker.close()
+        py = results[4]["pyrender"]
         print(
             f"| pyrender (1 directional light, its MSAA 4) | - | {py:.0f} | "
             f"- / {py / floor[4]:.2f} (envshade lights: {lights4 / py:.2f}x pyrender) |"
