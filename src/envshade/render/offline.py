@@ -3,7 +3,9 @@
 For print-quality stills: the G-buffer is rendered at ``supersample`` times the resolution in
 each direction, every pixel is shaded with :func:`envshade.shade.toon` (the twin of the GLSL
 toon program), silhouettes and creases come from :func:`envshade.shade.screen_edges` (the
-outline and edge widths scale with the supersampling), and the result is box-filtered down.
+outline and edge widths scale with the supersampling), and the result is box-filtered down;
+the (smooth) environment background comes from the GL skybox at the output resolution and is
+blended in by the fraction of each output pixel that no object or line covers.
 """
 
 from __future__ import annotations
@@ -54,14 +56,22 @@ def render_toon_offline(
         lights = [r.toon_light(p, env) for p in params]
     finally:
         r.release()
-    out = np.zeros((h * ss, w * ss, 3))
+    # The background is smooth: the GL skybox at the output resolution, blended in by coverage.
     use_env = background is True or background == "env"
     if use_env:
-        out[:] = env.sample(gb.ray)[..., :3]
+        bg = Renderer((w, h), msaa=0)
+        try:
+            back = bg.render(Scene(), env, camera, background=True).astype(np.float64)
+        finally:
+            bg.release()
     elif background is not None and background is not False:
         from .params import parse_color
 
-        out[:] = parse_color(background)
+        back = np.broadcast_to(np.asarray(parse_color(background)), (h, w, 3))
+    else:
+        back = np.zeros((h, w, 3))
+    out = np.zeros((h * ss, w * ss, 3))
+    drawn = gb.covered.copy()
     for k, p in enumerate(params):  # one vectorized pass per object
         m = gb.object == k
         if not m.any():
@@ -94,5 +104,7 @@ def render_toon_offline(
             e &= ~gb.covered | ~mine
         colour = np.asarray(p["outline_color"] if p["outline"] > 0 else p["edge_color"])
         out[e & grown] = colour
+        drawn |= e & grown
     img = out.reshape(h, ss, w, ss, 3).mean(axis=(1, 3))
-    return img.astype(np.float32)
+    cover = drawn.reshape(h, ss, w, ss).mean(axis=(1, 3))[..., None]
+    return (img + (1.0 - cover) * back).astype(np.float32)

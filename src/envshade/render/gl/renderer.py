@@ -81,7 +81,7 @@ class GBuffer:
     position (H, W, 3) world; normal (H, W, 3) unit, facing the eye; view (H, W, 3) unit,
     surface to eye; depth (H, W) eye-space distance along the view axis; covered (H, W) bool;
     object (H, W) int, index of the object (-1: background); ray (H, W, 3) unit world
-    direction of each pixel centre (for the background).
+    direction of each pixel centre (for the background; None unless asked for).
     """
 
     position: NDArray[np.float32]
@@ -90,7 +90,7 @@ class GBuffer:
     depth: NDArray[np.float32]
     covered: NDArray[np.bool_]
     object: NDArray[np.int64]
-    ray: NDArray[np.float64] = field(repr=False)
+    ray: NDArray[np.float64] | None = field(default=None, repr=False)
 
 
 class _EnvResources:
@@ -699,6 +699,7 @@ class Renderer:
         mesh: Mesh | Scene,
         camera: Camera,
         model: NDArray[np.float64] | None = None,
+        rays: bool = False,
     ) -> GBuffer:
         """Render the float G-buffer (no MSAA) of a mesh or scene; see :class:`GBuffer`."""
         scene = mesh if isinstance(mesh, Scene) else Scene([SceneObject(mesh)])
@@ -721,6 +722,10 @@ class Renderer:
 
         pos, nrm, vw = rd(gpos), rd(gnrm), rd(gview)
         covered = pos[..., 3] > 0.5
+        obj = np.where(covered, np.round(vw[..., 3]).astype(np.int64) - 1, -1)
+        gb = GBuffer(pos[..., :3], nrm[..., :3], vw[..., :3], nrm[..., 3], covered, obj)
+        if not rays:
+            return gb
         # Pixel-centre rays for the background (the skybox's interpolation, in float64).
         xs = (np.arange(w) + 0.5) / w * 2 - 1
         ys = 1 - (np.arange(h) + 0.5) / h * 2
@@ -730,9 +735,8 @@ class Renderer:
         ndc = np.stack(np.broadcast_arrays(xs[None, :], ys[:, None], 1.0, 1.0), -1)
         wv = ndc @ inv.T
         ray = wv[..., :3] / wv[..., 3:]
-        ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
-        obj = np.where(covered, np.round(vw[..., 3]).astype(np.int64) - 1, -1)
-        return GBuffer(pos[..., :3], nrm[..., :3], vw[..., :3], nrm[..., 3], covered, obj, ray)
+        gb.ray = ray / np.linalg.norm(ray, axis=-1, keepdims=True)
+        return gb
 
     def release(self) -> None:
         """Free the framebuffers and cached GPU objects."""
