@@ -55,7 +55,9 @@ def race(contenders: dict[str, Any], frames: int) -> dict[str, float]:
             t0 = time.perf_counter()
             fn()
             ts[k].append(time.perf_counter() - t0)
-    return {k: float(np.median(v)) * 1000.0 for k, v in ts.items()}
+    return {k: float(np.median(v)) * 1000.0 for k, v in ts.items()} | {
+        f"{k} (min)": float(np.min(v)) * 1000.0 for k, v in ts.items()
+    }
 
 
 def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
@@ -178,8 +180,8 @@ def main() -> None:
     ntri = len(mesh.triangles())
     ctx = get_context()
     print(f"# {ctx.info['GL_RENDERER']}; {size[0]}x{size[1]}; teapot({a.n}) = {ntri} triangles")
-    print(f"# median of {a.frames} frames after a warm-up, readback included; times in ms")
-    print("| what | MSAA 0 | MSAA 4 | vs floor (0 / 4) |")
+    print(f"# median (min) of {a.frames} interleaved frames after a warm-up, readback included")
+    print("| what | MSAA 0 (ms) | MSAA 4 (ms) | vs floor, MSAA 0 / 4 |")
     print("|---|---:|---:|---:|")
     cases: list[tuple[str, Any]] = [
         ("floor: minimal moderngl cube reflection", None),
@@ -225,18 +227,28 @@ def main() -> None:
                 )
         results[s] = race(contenders, a.frames)
     floor = {s: results[s][cases[0][0]] for s in (0, 4)}
+    fmin = {s: results[s][cases[0][0] + " (min)"] for s in (0, 4)}
     for name, _ in cases:
         t0, t4 = results[0][name], results[4][name]
-        print(f"| {name} | {t0:.0f} | {t4:.0f} | {t0 / floor[0]:.2f} / {t4 / floor[4]:.2f} |")
+        m0, m4 = results[0][name + " (min)"], results[4][name + " (min)"]
+        print(
+            f"| {name} | {t0:.0f} ({m0:.0f}) | {t4:.0f} ({m4:.0f}) | "
+            f"{t0 / floor[0]:.2f} / {t4 / floor[4]:.2f} ({m0 / fmin[0]:.2f} / {m4 / fmin[4]:.2f}) |"
+        )
     lights4 = results[4]["envshade.render lights (1 light)"]
     if worker is None:
         print(f"| pyrender (1 directional light, MSAA 4) | - | {why} | - |")
     else:
         worker.close()
-        py = results[4]["pyrender"]
+        py, pym = results[4]["pyrender"], results[4]["pyrender (min)"]
+        l4m = results[4]["envshade.render lights (1 light) (min)"]
         print(
-            f"| pyrender (1 directional light, its MSAA 4) | - | {py:.0f} | "
-            f"- / {py / floor[4]:.2f} (envshade lights: {lights4 / py:.2f}x pyrender) |"
+            f"| pyrender (1 directional light, its MSAA 4) | - | {py:.0f} ({pym:.0f}) | "
+            f"- / {py / floor[4]:.2f} ({pym / fmin[4]:.2f}) |"
+        )
+        print(
+            f"# envshade lights (1 light, MSAA 4) / pyrender: {lights4 / py:.2f} "
+            f"(min: {l4m / pym:.2f})"
         )
 
 
