@@ -141,7 +141,7 @@ def test_dynamic_cube_map_reflects_a_neighbouring_sphere(pot) -> None:  # type: 
 @requires_gl
 def test_render_api_returns_float_image_and_reuses_uploads(pot) -> None:  # type: ignore[no-untyped-def]
     a = envshade.render(pot, shader="sh", size=(64, 48), camera=(30, 10), msaa=0)
-    assert a.dtype == np.float32 and a.shape == (48, 64, 3)
+    assert a.dtype == np.float32 and a.shape == (48, 64, 3) and a.flags.writeable
     assert a._repr_png_().startswith(b"\x89PNG")
     r = envshade.render.get_renderer((64, 48), 0)
     n_mesh = len(r._meshes)

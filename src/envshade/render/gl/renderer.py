@@ -557,8 +557,9 @@ class Renderer:
             ctx.front_face = "ccw"
         if self.resolve_fbo is not self.fbo:
             ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
-        raw = self.resolve_fbo.read(components=3, dtype="f4")
-        return np.frombuffer(raw, dtype=np.float32).reshape(h, w, 3)
+        img = np.empty((h, w, 3), np.float32)  # a fresh, writable array: no extra copy
+        self.resolve_fbo.read_into(img, components=3, dtype="f4")
+        return img
 
     def _draw_view(
         self,
