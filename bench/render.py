@@ -45,19 +45,24 @@ void main() { c = vec4(texture(env, reflect(normalize(vp - eye), normalize(vn)))
 
 
 def race(contenders: dict[str, Any], frames: int) -> dict[str, float]:
-    """Median ms per contender; frames are interleaved round-robin, so load on the shared
-    machine hits every contender alike. Each gets one warm-up frame (uploads, compiling)."""
+    """Median wall and CPU ms per contender. Frames are interleaved round-robin, so load on
+    the shared machine hits every contender alike; CPU time (all threads of the process, where
+    llvmpipe rasterises) does not grow with other jobs' load, so its ratios are the robust
+    ones. A contender may return its own CPU seconds (the pyrender worker). Each gets one
+    warm-up frame (uploads, compiling)."""
     for fn in contenders.values():
         fn()
-    ts: dict[str, list[float]] = {k: [] for k in contenders}
+    wall: dict[str, list[float]] = {k: [] for k in contenders}
+    cpu: dict[str, list[float]] = {k: [] for k in contenders}
     for _ in range(frames):
         for k, fn in contenders.items():
-            t0 = time.perf_counter()
-            fn()
-            ts[k].append(time.perf_counter() - t0)
-    return {k: float(np.median(v)) * 1000.0 for k, v in ts.items()} | {
-        f"{k} (min)": float(np.min(v)) * 1000.0 for k, v in ts.items()
-    }
+            t0, c0 = time.perf_counter(), time.process_time()
+            r = fn()
+            wall[k].append(time.perf_counter() - t0)
+            cpu[k].append(r if isinstance(r, float) else time.process_time() - c0)
+    out = {k: float(np.median(v)) * 1000.0 for k, v in wall.items()}
+    out.update({f"{k} (cpu)": float(np.median(v)) * 1000.0 for k, v in cpu.items()})
+    return out
 
 
 def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
@@ -120,8 +125,9 @@ scene.add(pyrender.PerspectiveCamera(yfov=np.radians(40.0), aspectRatio=w / h), 
 r = pyrender.OffscreenRenderer(w, h)
 print("ready", flush=True)
 for line in sys.stdin:  # one frame per request, so the caller can interleave us with others
+    c0 = time.process_time()
     c, d = r.render(scene)
-    print(f"{float(c.mean()):.3f}", flush=True)
+    print(f"{time.process_time() - c0:.6f}", flush=True)
 """
 
 
@@ -155,11 +161,12 @@ class PyrenderWorker:
             err = self.proc.stderr.read() if self.proc.stderr else ""
             raise RuntimeError((err.strip().splitlines() or ["pyrender failed"])[-1])
 
-    def frame(self) -> None:
+    def frame(self) -> float:
+        """One frame; returns the worker's CPU seconds for it."""
         assert self.proc.stdin is not None and self.proc.stdout is not None
         self.proc.stdin.write("f\n")
         self.proc.stdin.flush()
-        self.proc.stdout.readline()
+        return float(self.proc.stdout.readline())
 
     def close(self) -> None:
         if self.proc.stdin is not None:
@@ -180,9 +187,9 @@ def main() -> None:
     ntri = len(mesh.triangles())
     ctx = get_context()
     print(f"# {ctx.info['GL_RENDERER']}; {size[0]}x{size[1]}; teapot({a.n}) = {ntri} triangles")
-    print(f"# median (min) of {a.frames} interleaved frames after a warm-up, readback included")
-    print("| what | MSAA 0 (ms) | MSAA 4 (ms) | vs floor, MSAA 0 / 4 |")
-    print("|---|---:|---:|---:|")
+    print(f"# median of {a.frames} interleaved frames after a warm-up, readback included")
+    print("| what | wall ms, MSAA 0 / 4 | wall vs floor | CPU ms, MSAA 0 / 4 | CPU vs floor |")
+    print("|---|---:|---:|---:|---:|")
     cases: list[tuple[str, Any]] = [
         ("floor: minimal moderngl cube reflection", None),
         ("envshade.render mirror", ("mirror", None, False)),
@@ -226,29 +233,29 @@ def main() -> None:
                     mesh, env, sh, size, CAMERA, s, background=bg, params=p
                 )
         results[s] = race(contenders, a.frames)
-    floor = {s: results[s][cases[0][0]] for s in (0, 4)}
-    fmin = {s: results[s][cases[0][0] + " (min)"] for s in (0, 4)}
+    f = cases[0][0]
+    floor = {s: results[s][f] for s in (0, 4)}
+    fcpu = {s: results[s][f + " (cpu)"] for s in (0, 4)}
     for name, _ in cases:
-        t0, t4 = results[0][name], results[4][name]
-        m0, m4 = results[0][name + " (min)"], results[4][name + " (min)"]
+        w0, w4 = results[0][name], results[4][name]
+        c0, c4 = results[0][name + " (cpu)"], results[4][name + " (cpu)"]
         print(
-            f"| {name} | {t0:.0f} ({m0:.0f}) | {t4:.0f} ({m4:.0f}) | "
-            f"{t0 / floor[0]:.2f} / {t4 / floor[4]:.2f} ({m0 / fmin[0]:.2f} / {m4 / fmin[4]:.2f}) |"
+            f"| {name} | {w0:.0f} / {w4:.0f} | {w0 / floor[0]:.2f} / {w4 / floor[4]:.2f} | "
+            f"{c0:.0f} / {c4:.0f} | {c0 / fcpu[0]:.2f} / {c4 / fcpu[4]:.2f} |"
         )
-    lights4 = results[4]["envshade.render lights (1 light)"]
     if worker is None:
-        print(f"| pyrender (1 directional light, MSAA 4) | - | {why} | - |")
+        print(f"| pyrender (1 directional light, MSAA 4) | {why} | | | |")
     else:
         worker.close()
-        py, pym = results[4]["pyrender"], results[4]["pyrender (min)"]
-        l4m = results[4]["envshade.render lights (1 light) (min)"]
+        py, pyc = results[4]["pyrender"], results[4]["pyrender (cpu)"]
         print(
-            f"| pyrender (1 directional light, its MSAA 4) | - | {py:.0f} ({pym:.0f}) | "
-            f"- / {py / floor[4]:.2f} ({pym / fmin[4]:.2f}) |"
+            f"| pyrender (1 directional light, its MSAA 4) | - / {py:.0f} | - / "
+            f"{py / floor[4]:.2f} | - / {pyc:.0f} | - / {pyc / fcpu[4]:.2f} |"
         )
+        l4 = "envshade.render lights (1 light)"
         print(
-            f"# envshade lights (1 light, MSAA 4) / pyrender: {lights4 / py:.2f} "
-            f"(min: {l4m / pym:.2f})"
+            f"# envshade lights (1 light, MSAA 4) / pyrender: wall "
+            f"{results[4][l4] / py:.2f}, CPU {results[4][l4 + ' (cpu)'] / pyc:.2f}"
         )
 
 
