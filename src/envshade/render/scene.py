@@ -18,6 +18,7 @@ A scene file is TOML::
     scale = 1.0                # or [sx, sy, sz]
     [object.params]
     tint = [1.0, 0.9, 0.8]
+    dynamic = 1                # mirror/glass: reflect the other objects (dynamic cube map)
 """
 
 from __future__ import annotations
