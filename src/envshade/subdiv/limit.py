@@ -1,0 +1,300 @@
+"""Limit positions, tangents and normals at the vertices of a level, as sparse masks.
+
+Masks (the left eigenvectors of the local subdivision matrix; as in OpenSubdiv's ``Sdc``
+``ComputeVertexLimitMask``), with the ring of a vertex ordered counter-clockwise (edge
+neighbours e_i, and for Catmull-Clark the diagonal corners d_i of the quad between e_i and
+e_{i+1}), theta_i = 2 pi i / n:
+
+* Catmull-Clark smooth (Halstead, Kass & DeRose 1993): position ``(n^2 V + 4 sum e_i + sum d_i)
+  / (n (n + 5))``; tangents ``sum A_n cos(theta_i) e_i + (cos theta_i + cos theta_{i+1}) d_i``
+  and the same with sin, ``A_n = 1 + cos(2 pi/n) + cos(pi/n) sqrt(2 (9 + cos(2 pi/n)))``;
+* Loop smooth (Loop 1987; Hoppe et al. 1994): position ``(1 - n g) V + g sum e_i`` with
+  ``g = 1 / (n + 3 / (8 beta))``; tangents ``sum cos(theta_i) e_i`` and ``sum sin(theta_i) e_i``;
+* crease / boundary (both schemes): the cubic B-spline ``(e_a + 4 V + e_b) / 6`` of the two sharp
+  neighbours, the tangent ``e_a - e_b`` along it, and a cross tangent over the k faces of the
+  sector between them (Biermann, Levin & Zorin 2000 for Catmull-Clark, Hoppe et al. 1994 for
+  Loop), pointing into the sector;
+* corner: the vertex itself; tangents along its first two edges.
+
+Semi-sharp features are resolved by refining first (their rules change level by level), and
+Catmull-Clark needs quads, so :func:`limit_stencils` refines ``ceil(max sharpness)`` (at least
+one for non-quads) extra levels and maps the result back: vertex i of a level is vertex i of
+every finer level (vertex points come first).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from .creases import CREASE, DART, vertex_rules
+from .loop import loop_beta
+from .stencils import Level, StencilTable, extend, levels_to_resolve
+
+__all__ = ["LimitStencils", "limit_masks", "limit_stencils", "limit_normals"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class LimitStencils:
+    """(n, n) csr masks of one level: limit positions and the two tangents."""
+
+    position: sp.csr_matrix
+    tangent1: sp.csr_matrix
+    tangent2: sp.csr_matrix
+
+    def evaluate(self, points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(positions, tangent1, tangent2), each (n, 3), for the level's points (n, 3)."""
+        p = np.asarray(points, dtype=np.float64)
+        return self.position @ p, self.tangent1 @ p, self.tangent2 @ p
+
+
+def limit_masks(level: Level, scheme: str) -> LimitStencils:
+    """Limit masks at a level without semi-sharp features (Catmull-Clark: all quads)."""
+    topo = level.topo
+    V = topo.n_vertices
+    es, vs = level.sharp.edges, level.sharp.vertices
+    rule = vertex_rules(topo, np.stack([es, es], axis=1), vs)
+    order, offsets = topo.rings
+    nc = np.diff(offsets)  # corners (faces) per vertex
+    # Ring slots: the corners in rotational order, plus the trailing edge of boundary vertices.
+    h = order
+    cv = topo.he_src[h]
+    ci = np.arange(len(h)) - offsets[cv]
+    bnd = topo.vertex_boundary & topo.vertex_manifold & (nc > 0)
+    bv = np.flatnonzero(bnd)
+    hl = order[offsets[bv + 1] - 1]
+    sv = np.concatenate([cv, bv])
+    si = np.concatenate([ci, nc[bv]])
+    se = np.concatenate([topo.he_dst[h], topo.he_src[topo.he_prev[hl]]])
+    sedge = np.concatenate([topo.he_edge[h], topo.he_edge[topo.he_prev[hl]]])
+    # Diagonal corner of the face after each ring edge (Catmull-Clark quads only).
+    cd = topo.he_dst[topo.he_next[h]]
+
+    rows: dict[str, list[FloatArray]] = {k: [] for k in ("P", "T1", "T2")}
+    cols: dict[str, list[FloatArray]] = {k: [] for k in ("P", "T1", "T2")}
+    vals: dict[str, list[FloatArray]] = {k: [] for k in ("P", "T1", "T2")}
+
+    def put(key: str, r: NDArray[np.int64], c: NDArray[np.int64], w: FloatArray) -> None:
+        rows[key].append(np.asarray(r, dtype=np.int64))
+        cols[key].append(np.asarray(c, dtype=np.int64))
+        vals[key].append(np.broadcast_to(np.asarray(w, dtype=np.float64), np.shape(r)))
+
+    n = nc.astype(np.float64)
+    # -- smooth (and dart) interior vertices --------------------------------------------------
+    smooth = (rule <= DART) & (nc > 0) & ~topo.vertex_boundary
+    ms = smooth[cv]
+    vv = np.flatnonzero(smooth)
+    ns = n[cv[ms]]
+    th = 2.0 * np.pi * ci[ms] / ns
+    th1 = 2.0 * np.pi * (ci[ms] + 1) / ns
+    if scheme == "catmull-clark":
+        nv = n[vv]
+        put("P", vv, vv, nv / (nv + 5.0))
+        put("P", cv[ms], se[: len(h)][ms], 4.0 / (ns * (ns + 5.0)))
+        put("P", cv[ms], cd[ms], 1.0 / (ns * (ns + 5.0)))
+        an = (
+            1.0
+            + np.cos(2 * np.pi / ns)
+            + np.cos(np.pi / ns) * np.sqrt(2.0 * (9.0 + np.cos(2 * np.pi / ns)))
+        )
+        put("T1", cv[ms], se[: len(h)][ms], an * np.cos(th))
+        put("T1", cv[ms], cd[ms], np.cos(th) + np.cos(th1))
+        put("T2", cv[ms], se[: len(h)][ms], an * np.sin(th))
+        put("T2", cv[ms], cd[ms], np.sin(th) + np.sin(th1))
+    else:
+        beta = loop_beta(n[vv])
+        g = 1.0 / (n[vv] + 3.0 / (8.0 * beta))
+        put("P", vv, vv, 1.0 - n[vv] * g)
+        gfull = np.zeros(V)
+        gfull[vv] = g
+        put("P", cv[ms], se[: len(h)][ms], gfull[cv[ms]])
+        put("T1", cv[ms], se[: len(h)][ms], np.cos(th))
+        put("T2", cv[ms], se[: len(h)][ms], np.sin(th))
+
+    # -- crease and boundary vertices ---------------------------------------------------------
+    crease = (rule == CREASE) & topo.vertex_manifold & (nc > 0)
+    sharp_slot = es[sedge] > 0
+    big = np.iinfo(np.int64).max
+    i0 = np.full(V, big, dtype=np.int64)
+    i1 = np.full(V, -1, dtype=np.int64)
+    np.minimum.at(i0, sv[sharp_slot], si[sharp_slot])
+    np.maximum.at(i1, sv[sharp_slot], si[sharp_slot])
+    cvv = np.flatnonzero(crease)
+    k = (i1 - i0).astype(np.float64)
+    # Slot masks: sector edges (i0 <= i <= i1) and sector faces (i0 <= i < i1).
+    in_e = crease[sv] & (si >= i0[sv]) & (si <= i1[sv])
+    in_f = crease[cv] & (ci >= i0[cv]) & (ci < i1[cv])
+    end_e = in_e & ((si == i0[sv]) | (si == i1[sv]))
+    mid_e = in_e & ~end_e
+    put("P", cvv, cvv, np.full(len(cvv), 2.0 / 3.0))
+    put("P", sv[end_e], se[end_e], np.full(int(end_e.sum()), 1.0 / 6.0))
+    lead = end_e & (si == i0[sv])
+    trail = end_e & (si == i1[sv])
+    put("T1", sv[lead], se[lead], np.full(int(lead.sum()), 1.0))
+    put("T1", sv[trail], se[trail], np.full(int(trail.sum()), -1.0))
+    kv = k[cvv]
+    one = kv == 1
+    kk = np.maximum(k, 1.0)
+    theta = np.pi / kk
+    c, s = np.cos(theta), np.sin(theta)
+    j_e = (si - i0[sv]).astype(np.float64)
+    j_f = (ci - i0[cv]).astype(np.float64)
+    k_e, k_f = k[sv], k[cv]
+    if scheme == "catmull-clark":
+        d = 1.0 / (kk * (3.0 + c))
+        R = (c + 1.0) / np.where(s > 0, s, 1.0)
+        put("T2", cvv, cvv, np.where(one, -6.0, 4.0 * R[cvv] * (c[cvv] - 1.0) * d[cvv]))
+        we = np.where(
+            k_e[end_e] == 1, 3.0, -R[sv[end_e]] * (1.0 + 2.0 * c[sv[end_e]]) * d[sv[end_e]]
+        )
+        put("T2", sv[end_e], se[end_e], we)
+        vm = sv[mid_e]
+        put("T2", vm, se[mid_e], 4.0 * np.sin(j_e[mid_e] * theta[vm]) * d[vm])
+        mf = in_f & (k_f > 1)
+        vf = cv[mf]
+        put(
+            "T2",
+            vf,
+            cd[mf],
+            (np.sin(j_f[mf] * theta[vf]) + np.sin((j_f[mf] + 1) * theta[vf])) * d[vf],
+        )
+    else:
+        put("T2", cvv, cvv, np.where(one, -2.0, 0.0))
+        we = np.where(k_e[end_e] == 1, 1.0, -s[sv[end_e]])
+        put("T2", sv[end_e], se[end_e], we)
+        vm = sv[mid_e]
+        put("T2", vm, se[mid_e], (2.0 - 2.0 * c[vm]) * np.sin(j_e[mid_e] * theta[vm]))
+
+    # -- corners, non-manifold and isolated vertices ------------------------------------------
+    other = ~smooth & ~crease
+    ov = np.flatnonzero(other)
+    put("P", ov, ov, np.ones(len(ov)))
+    first = other[sv] & (si == 0)
+    second = other[sv] & (si == 1)
+    put("T1", sv[first], se[first], np.ones(int(first.sum())))
+    put("T1", sv[first], sv[first], -np.ones(int(first.sum())))
+    put("T2", sv[second], se[second], np.ones(int(second.sum())))
+    put("T2", sv[second], sv[second], -np.ones(int(second.sum())))
+
+    def mat(key: str) -> sp.csr_matrix:
+        r = np.concatenate(rows[key]) if rows[key] else np.zeros(0, np.int64)
+        cc = np.concatenate(cols[key]) if cols[key] else np.zeros(0, np.int64)
+        w = np.concatenate(vals[key]) if vals[key] else np.zeros(0)
+        return sp.csr_matrix((w, (r, cc)), shape=(V, V))
+
+    return LimitStencils(mat("P"), mat("T1"), mat("T2"))
+
+
+def _dart_masks(
+    level: Level,
+    scheme: str,
+    darts: NDArray[np.int64],
+    base: LimitStencils,
+    boundary: str,
+    crease_rule: str,
+) -> LimitStencils:
+    """Replace the rows of dart vertices by the exact eigen-masks of their local matrices.
+
+    A dart (one sharp edge) is refined with the smooth mask but its neighbourhood is not, so
+    the smooth limit mask is only approximate there. The local subdivision matrix of the
+    1-ring (plus quad diagonals) maps the ring to its own refinement; its left eigenvector of
+    eigenvalue 1 is the limit mask and those of the two subdominant eigenvalues span the
+    tangent masks (Halstead, Kass & DeRose 1993). Darts are few, so this is a loop over them.
+    """
+    from .stencils import refine
+
+    S, _ = refine(level, scheme, boundary, crease_rule)
+    S = sp.csr_matrix(S)
+    topo = level.topo
+    order, offsets = topo.rings
+    V, F = topo.n_vertices, topo.n_faces
+    rows_p, rows_1, rows_2 = [], [], []
+    for v in darts.tolist():
+        hs = order[offsets[v] : offsets[v + 1]]
+        ring = topo.he_dst[hs]
+        parent = [v, *ring.tolist()]
+        if scheme == "catmull-clark":
+            parent += topo.he_dst[topo.he_next[hs]].tolist()
+            child = [v, *(V + F + topo.he_edge[hs]).tolist(), *(V + topo.he_face[hs]).tolist()]
+        else:
+            child = [v, *(V + topo.he_edge[hs]).tolist()]
+        local = S[child][:, parent].toarray()
+        w, vl = np.linalg.eig(local.T)
+        idx = np.argsort(-np.abs(w))
+        w, vl = w[idx], np.real(vl[:, idx])
+        p = vl[:, 0] / vl[:, 0].sum()
+        # Orientation: evaluate the tangent masks on a planar counter-clockwise ring.
+        nr = len(hs)
+        th = 2.0 * np.pi * np.arange(nr) / nr
+        ring_xy = np.stack([np.cos(th), np.sin(th)], 1)
+        layout = [np.zeros((1, 2)), ring_xy]
+        if scheme == "catmull-clark":
+            layout.append(ring_xy + np.roll(ring_xy, -1, axis=0))
+        xy = np.concatenate(layout)
+        a, b = vl[:, 1] @ xy, vl[:, 2] @ xy
+        sgn = 1.0 if a[0] * b[1] - a[1] * b[0] >= 0 else -1.0
+        rows_p.append((v, parent, p))
+        rows_1.append((v, parent, vl[:, 1]))
+        rows_2.append((v, parent, sgn * vl[:, 2]))
+
+    def patch(m: sp.csr_matrix, rows: list[tuple[int, list[int], FloatArray]]) -> sp.csr_matrix:
+        keep = np.ones(m.shape[0])
+        keep[darts] = 0.0
+        r = np.concatenate([np.full(len(c), v) for v, c, _ in rows])
+        c = np.concatenate([np.asarray(c) for _, c, _ in rows])
+        x = np.concatenate([w for _, _, w in rows])
+        add = sp.csr_matrix((x, (r, c)), shape=m.shape)
+        return sp.csr_matrix(sp.diags(keep) @ m + add)
+
+    t1 = patch(base.tangent1, rows_1)
+    t2 = patch(base.tangent2, rows_2)
+    return LimitStencils(patch(base.position, rows_p), t1, t2)
+
+
+def limit_stencils(table: StencilTable) -> LimitStencils:
+    """Limit masks for the vertices of ``table``'s finest level, as (n, n) csr matrices.
+
+    Refines further first when semi-sharp features remain (or Catmull-Clark faces are not all
+    quads) and composes the extra levels, so the masks apply to the finest level's points.
+    """
+    k = levels_to_resolve(table.final, table.scheme)
+    n = table.n_refined
+    if k == 0:
+        return _with_darts(table.final, table)
+    sub = StencilTable(table.scheme, [], [table.final], table.crease_rule, table.boundary)
+    deep = extend(sub, k)
+    m = _with_darts(deep.final, table)
+    chain = deep.composed()
+    pick = sp.csr_matrix((np.ones(n), (np.arange(n), np.arange(n))), shape=(n, deep.n_refined))
+    return LimitStencils(
+        sp.csr_matrix(pick @ m.position @ chain),
+        sp.csr_matrix(pick @ m.tangent1 @ chain),
+        sp.csr_matrix(pick @ m.tangent2 @ chain),
+    )
+
+
+def limit_normals(t1: FloatArray, t2: FloatArray, fallback: FloatArray | None = None) -> FloatArray:
+    """Unit normals t1 x t2 (n, 3); rows where it vanishes take ``fallback`` (or stay 0)."""
+    nrm = np.cross(t1, t2)
+    ln = np.linalg.norm(nrm, axis=1, keepdims=True)
+    scale = np.linalg.norm(t1, axis=1, keepdims=True) * np.linalg.norm(t2, axis=1, keepdims=True)
+    bad = (ln <= 1e-12 * np.maximum(scale, 1e-300))[:, 0]
+    out = np.divide(nrm, ln, out=np.zeros_like(nrm), where=ln > 0)
+    if fallback is not None and np.any(bad):
+        out[bad] = fallback[bad]
+    return out
+
+
+def _with_darts(level: Level, table: StencilTable) -> LimitStencils:
+    m = limit_masks(level, table.scheme)
+    es, vs = level.sharp.edges, level.sharp.vertices
+    rule = vertex_rules(level.topo, np.stack([es, es], axis=1), vs)
+    darts = np.flatnonzero((rule == DART) & ~level.topo.vertex_boundary)
+    if darts.size == 0:
+        return m
+    return _dart_masks(level, table.scheme, darts, m, table.boundary, table.crease_rule)
