@@ -1,5 +1,6 @@
 """Geometry: meshes, Bézier curves and patches, tessellation, the Utah teapot."""
 
+from .analysis import MeshReport, analyze, teapot_report
 from .bezier import bernstein_matrix, bezier_curve, bezier_patch_grid, bezier_patch_points
 from .mesh import Mesh, face_normals, triangulate_faces, vertex_normals, weld
 from .patches import orient_patches_outward, patch_grid_normals, tessellate_patches
@@ -8,7 +9,9 @@ from .teapot import TEAPOT_GROUPS, teapot, teapot_patches
 
 __all__ = [
     "Mesh",
+    "MeshReport",
     "TEAPOT_GROUPS",
+    "analyze",
     "bernstein_matrix",
     "bezier_curve",
     "bezier_patch_grid",
@@ -17,6 +20,7 @@ __all__ = [
     "orient_patches_outward",
     "patch_grid_normals",
     "teapot",
+    "teapot_report",
     "teapot_patches",
     "tessellate_patches",
     "triangulate_faces",

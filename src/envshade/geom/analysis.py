@@ -1,0 +1,489 @@
+"""Mesh analysis: boundaries, manifoldness, components, Euler characteristic, self-intersections.
+
+:func:`analyze` answers "is this a watertight solid, and if not, why": boundary loops with their
+lengths, non-manifold edges and vertices, inconsistently oriented edges, degenerate faces,
+connected components, Euler characteristic and genus, and intersecting triangle pairs.
+:func:`teapot_report` applies it to :func:`~envshade.geom.teapot.teapot` and names the flaws of
+Newell's data: the lid gap, the open spout, and the handle and spout pushed into the body.
+
+Everything is vectorized: edges by sorting keys, loops and components by sparse-graph
+connected components, intersections by a k-d tree broad phase (triangle centroids, radius
+``r_i + r_j``) and an exact segment-triangle narrow phase (Möller & Trumbore 1997) on all six
+edges of each candidate pair; inside tests by the generalized winding number (Jacobson et al.
+2013, solid angles by Van Oosterom & Strackee 1983).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from .mesh import Mesh
+
+__all__ = [
+    "BoundaryLoop",
+    "Component",
+    "MeshReport",
+    "analyze",
+    "self_intersections",
+    "winding_number",
+    "point_triangle_distance",
+    "teapot_report",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+@dataclass
+class BoundaryLoop:
+    """A closed chain of boundary edges."""
+
+    vertices: list[int]
+    n_edges: int
+    length: float
+    centroid: list[float]
+    radius: float  #: mean distance of its vertices from the centroid
+    component: int
+    name: str = ""
+
+
+@dataclass
+class Component:
+    """An edge- or vertex-connected set of faces."""
+
+    n_faces: int
+    n_vertices: int
+    euler: int
+    boundary_loops: int
+    genus: float
+    closed: bool
+    bounds: list[list[float]]
+    name: str = ""
+
+
+@dataclass
+class MeshReport:
+    """Result of :func:`analyze` (``to_dict`` gives the JSON form)."""
+
+    n_vertices: int
+    n_faces: int
+    n_edges: int
+    watertight: bool
+    boundary_loops: list[BoundaryLoop]
+    nonmanifold_edges: list[list[int]]
+    nonmanifold_vertices: list[int]
+    misoriented_edges: list[list[int]]
+    degenerate_faces: list[int]
+    components: list[Component]
+    euler: int
+    genus: float
+    self_intersections: list[list[int]]
+    notes: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def summary(self) -> str:
+        """A human-readable multi-line report."""
+        lines = [
+            f"{self.n_vertices} vertices, {self.n_edges} edges, {self.n_faces} faces",
+            f"watertight: {'yes' if self.watertight else 'no'}",
+            f"euler characteristic: {self.euler}, genus: {self.genus:g}",
+            f"components: {len(self.components)}",
+        ]
+        for i, c in enumerate(self.components):
+            nm = f" ({c.name})" if c.name else ""
+            lines.append(
+                f"  [{i}]{nm}: {c.n_faces} faces, {c.boundary_loops} boundary loops, "
+                f"euler {c.euler}, genus {c.genus:g}, {'closed' if c.closed else 'open'}"
+            )
+        lines.append(f"boundary loops: {len(self.boundary_loops)}")
+        for i, b in enumerate(self.boundary_loops):
+            nm = f" ({b.name})" if b.name else ""
+            cen = ", ".join(f"{x:.3f}" for x in b.centroid)
+            lines.append(
+                f"  [{i}]{nm}: {b.n_edges} edges, length {b.length:.4f}, centre ({cen}), "
+                f"radius {b.radius:.4f}, component {b.component}"
+            )
+        lines.append(f"non-manifold edges: {len(self.nonmanifold_edges)}")
+        lines.append(f"non-manifold vertices: {len(self.nonmanifold_vertices)}")
+        lines.append(f"inconsistently oriented edges: {len(self.misoriented_edges)}")
+        lines.append(f"degenerate faces: {len(self.degenerate_faces)}")
+        lines.append(f"self-intersecting triangle pairs: {len(self.self_intersections)}")
+        for k, v in self.notes.items():
+            lines.append(f"{k}: {v}")
+        return "\n".join(lines)
+
+
+def _halfedges(mesh: Mesh) -> tuple[IntArray, IntArray, IntArray]:
+    idx = mesh.face_indices
+    off = mesh.face_offsets
+    sizes = np.diff(off)
+    face = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
+    h = np.arange(len(idx))
+    nxt = np.where(h + 1 == off[1:][face], off[:-1][face], h + 1)
+    return idx, idx[nxt], face
+
+
+def winding_number(points: FloatArray, tri_points: FloatArray, chunk: int = 32) -> FloatArray:
+    """Generalized winding number (m,) of points (m, 3) w.r.t. triangles (t, 3, 3)."""
+    pts = np.asarray(points, dtype=np.float64)
+    out = np.zeros(len(pts))
+    for s in range(0, len(pts), chunk):  # chunks of points, vectorized over triangles
+        p = pts[s : s + chunk, None, None, :]
+        d = tri_points[None] - p  # (m, t, 3, 3)
+        ln = np.linalg.norm(d, axis=-1)
+        a, b, c = d[..., 0, :], d[..., 1, :], d[..., 2, :]
+        la, lb, lc = ln[..., 0], ln[..., 1], ln[..., 2]
+        det = np.einsum("mtx,mtx->mt", a, np.cross(b, c))
+        den = (
+            la * lb * lc
+            + np.einsum("mtx,mtx->mt", a, b) * lc
+            + np.einsum("mtx,mtx->mt", b, c) * la
+            + np.einsum("mtx,mtx->mt", c, a) * lb
+        )
+        out[s : s + chunk] = np.arctan2(det, den).sum(axis=1) / (2.0 * np.pi)
+    return out
+
+
+def point_triangle_distance(p: FloatArray, tri: FloatArray) -> FloatArray:
+    """Distance from points p (m, 3) to triangles tri (m, 3, 3), pairwise (Ericson 2005, 5.1.5)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, ac, ap = b - a, c - a, p - a
+    d1 = np.einsum("ij,ij->i", ab, ap)
+    d2 = np.einsum("ij,ij->i", ac, ap)
+    bp = p - b
+    d3 = np.einsum("ij,ij->i", ab, bp)
+    d4 = np.einsum("ij,ij->i", ac, bp)
+    cp = p - c
+    d5 = np.einsum("ij,ij->i", ab, cp)
+    d6 = np.einsum("ij,ij->i", ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        den = va + vb + vc
+        v = np.where(den != 0, vb / den, 0.0)
+        w = np.where(den != 0, vc / den, 0.0)
+        q = a + ab * v[:, None] + ac * w[:, None]  # interior
+        # Regions, later assignments taking precedence in reverse priority.
+        t_bc = np.clip((d4 - d3) / ((d4 - d3) + (d5 - d6)), 0, 1)
+        q = np.where(
+            ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0))[:, None], b + t_bc[:, None] * (c - b), q
+        )
+        t_ac = np.clip(d2 / (d2 - d6), 0, 1)
+        q = np.where(((vb <= 0) & (d2 >= 0) & (d6 <= 0))[:, None], a + t_ac[:, None] * ac, q)
+        t_ab = np.clip(d1 / (d1 - d3), 0, 1)
+        q = np.where(((vc <= 0) & (d1 >= 0) & (d3 <= 0))[:, None], a + t_ab[:, None] * ab, q)
+        q = np.where(((d6 >= 0) & (d5 <= d6))[:, None], c, q)
+        q = np.where(((d3 >= 0) & (d4 <= d3))[:, None], b, q)
+        q = np.where(((d1 <= 0) & (d2 <= 0))[:, None], a, q)
+    return np.linalg.norm(p - q, axis=1)
+
+
+def _segments_hit(p0: FloatArray, p1: FloatArray, tri: FloatArray, eps: float) -> NDArray[np.bool_]:
+    """Segments p0-p1 (k, 3) properly crossing triangles (k, 3, 3) (Möller-Trumbore)."""
+    d = p1 - p0
+    e1 = tri[:, 1] - tri[:, 0]
+    e2 = tri[:, 2] - tri[:, 0]
+    pv = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, pv)
+    ok = np.abs(det) > eps
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    tv = p0 - tri[:, 0]
+    u = np.einsum("ij,ij->i", tv, pv) * inv
+    qv = np.cross(tv, e1)
+    v = np.einsum("ij,ij->i", d, qv) * inv
+    t = np.einsum("ij,ij->i", e2, qv) * inv
+    return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
+
+
+def self_intersections(vertices: FloatArray, tris: IntArray) -> IntArray:
+    """(k, 2) sorted pairs of triangles that intersect and share no vertex.
+
+    Broad phase: a k-d tree over triangle centroids finds pairs closer than twice the largest
+    bounding radius, then bounding spheres and boxes prune them; narrow phase: an edge of one
+    triangle crosses the other (exact for non-coplanar pairs; coplanar overlaps are not
+    reported).
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    t = np.asarray(tris, dtype=np.int64)
+    if len(t) < 2:
+        return np.zeros((0, 2), np.int64)
+    P = v[t]
+    cen = P.mean(axis=1)
+    rad = np.linalg.norm(P - cen[:, None], axis=-1).max(axis=1)
+    pairs = cKDTree(cen).query_pairs(2.0 * float(rad.max()) + 1e-12, output_type="ndarray")
+    if len(pairs) == 0:
+        return np.zeros((0, 2), np.int64)
+    i, j = pairs[:, 0], pairs[:, 1]
+    keep = np.linalg.norm(cen[i] - cen[j], axis=1) <= rad[i] + rad[j]
+    i, j = i[keep], j[keep]
+    lo, hi = P.min(axis=1), P.max(axis=1)
+    keep = np.all((lo[i] <= hi[j]) & (lo[j] <= hi[i]), axis=1)
+    i, j = i[keep], j[keep]
+    shared = np.any(t[i][:, :, None] == t[j][:, None, :], axis=(1, 2))
+    i, j = i[~shared], j[~shared]
+    scale = float(np.ptp(v, axis=0).max()) if len(v) else 1.0
+    eps = 1e-14 * scale**2
+    hit = np.zeros(len(i), dtype=bool)
+    for a, b in ((i, j), (j, i)):  # edges of a against triangle b: six segment tests
+        for k in range(3):
+            hit |= _segments_hit(P[a, k], P[a, (k + 1) % 3], P[b], eps)
+    out = np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)[hit]
+    return np.unique(out, axis=0) if len(out) else out.reshape(0, 2)
+
+
+def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
+    """Topological and geometric health of ``mesh`` (see :class:`MeshReport`)."""
+    V = mesh.n_vertices
+    src, dst, face = _halfedges(mesh)
+    F = mesh.n_faces
+    key = np.minimum(src, dst) * V + np.maximum(src, dst)
+    ukey, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+    ev = np.stack([ukey // V, ukey % V], axis=1)
+    E = len(ukey)
+    # Orientation: an edge with two faces should be traversed once each way.
+    fwd = np.bincount(inv, weights=(src < dst).astype(float), minlength=E)
+    mis = (cnt == 2) & (fwd != 1)
+    bnd_e = cnt == 1
+    nonman_e = cnt > 2
+    # Non-manifold vertices: more than one edge-connected fan of corners around the vertex.
+    H = len(src)
+    h = np.arange(H)
+    corner_key = src * (V + 1)
+    # corners of the same vertex that share an edge: pair corner h (at src) with the corner at
+    # src of the other half-edge of edge(h) or edge(prev h); group half-edges by edge.
+    order = np.argsort(inv, kind="stable")
+    firstpos = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+    two = np.flatnonzero(cnt == 2)
+    ha, hb = order[firstpos[two]], order[firstpos[two] + 1]
+    # Corner at vertex x in the face of half-edge q: q itself if src[q]==x, else next(q).
+    off = mesh.face_offsets
+    nxt = np.where(h + 1 == off[1:][face], off[:-1][face], h + 1)
+
+    def corner_at(q: IntArray, x: IntArray) -> IntArray:
+        return np.where(src[q] == x, q, nxt[q])
+
+    ra, rb = [], []
+    for x in (ev[two, 0], ev[two, 1]):
+        ra.append(corner_at(ha, x))
+        rb.append(corner_at(hb, x))
+    ra_a, rb_a = np.concatenate(ra), np.concatenate(rb)
+    g = sp.coo_matrix((np.ones(len(ra_a)), (ra_a, rb_a)), shape=(H, H))
+    _, lab = connected_components(g, directed=False)
+    fans = np.bincount(np.unique(corner_key + lab) // (V + 1), minlength=V)
+    nonman_v = np.flatnonzero(fans > 1)
+    used = np.zeros(V, dtype=bool)
+    used[src] = True
+    # Degenerate faces: repeated corners or (near) zero area.
+    tri_all = mesh.triangles()
+    p = mesh.vertices[tri_all]
+    area2 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    sizes = mesh.face_sizes
+    tri_face = np.repeat(np.arange(F), sizes - 2)
+    farea = np.bincount(tri_face, weights=area2, minlength=F)
+    scale = float(np.ptp(mesh.vertices[used], axis=0).max()) if used.any() else 1.0
+    rep = np.bincount(face[src == dst], minlength=F) > 0
+    fk = face * (V + 1) + src
+    dup = np.bincount(face[np.flatnonzero(np.diff(np.sort(fk)) == 0)], minlength=F) > 0
+    degenerate = np.flatnonzero(rep | dup | (farea <= 1e-14 * scale**2))
+    # Components: faces connected through shared edges (a vertex contact does not join).
+    comp_of_face = _face_components(mesh)
+    C = int(comp_of_face.max()) + 1 if F else 0
+    vcomp = np.full(V, -1, dtype=np.int64)
+    vcomp[src] = comp_of_face[face]
+    ecomp = comp_of_face[face[order[firstpos]]]  # component of each edge's first face
+    # Boundary loops: boundary edges grouped by connectivity.
+    bev = ev[bnd_e]
+    gb = sp.coo_matrix((np.ones(len(bev)), (bev[:, 0], bev[:, 1])), shape=(V, V))
+    _, blab = connected_components(gb, directed=False)
+    bverts = np.unique(bev)
+    loops_lab, inv_l = np.unique(blab[bverts], return_inverse=True)
+    loop_of_edge = np.searchsorted(loops_lab, blab[bev[:, 0]])
+    elen = np.linalg.norm(mesh.vertices[bev[:, 0]] - mesh.vertices[bev[:, 1]], axis=1)
+    loop_len = np.bincount(loop_of_edge, weights=elen, minlength=len(loops_lab))
+    loop_ne = np.bincount(loop_of_edge, minlength=len(loops_lab))
+    loops: list[BoundaryLoop] = []
+    for li in range(len(loops_lab)):  # one entry per loop (few): report assembly only
+        vs = bverts[inv_l == li]
+        pts = mesh.vertices[vs]
+        cen = pts.mean(axis=0)
+        loops.append(
+            BoundaryLoop(
+                vertices=vs.tolist(),
+                n_edges=int(loop_ne[li]),
+                length=float(loop_len[li]),
+                centroid=cen.tolist(),
+                radius=float(np.linalg.norm(pts - cen, axis=1).mean()),
+                component=int(ecomp[np.flatnonzero(bnd_e)[loop_of_edge == li][0]]),
+            )
+        )
+    # Euler characteristic and genus per component.
+    cvkey = np.unique(comp_of_face[face] * (V + 1) + src)
+    vc = np.bincount(cvkey // (V + 1), minlength=C)
+    ec = np.bincount(ecomp, minlength=C)
+    fc = np.bincount(comp_of_face, minlength=C)
+    bc = np.bincount([lp.component for lp in loops], minlength=C) if loops else np.zeros(C, int)
+    components = []
+    for c in range(C):  # per component (few)
+        chi = int(vc[c] - ec[c] + fc[c])
+        cv = mesh.vertices[cvkey[cvkey // (V + 1) == c] % (V + 1)]
+        components.append(
+            Component(
+                n_faces=int(fc[c]),
+                n_vertices=int(vc[c]),
+                euler=chi,
+                boundary_loops=int(bc[c]),
+                genus=(2 - chi - int(bc[c])) / 2,
+                closed=bool(bc[c] == 0),
+                bounds=[cv.min(axis=0).tolist(), cv.max(axis=0).tolist()],
+            )
+        )
+    chi_all = int(used.sum() - E + F)
+    pairs = np.zeros((0, 2), np.int64)
+    if intersections and len(tri_all):
+        tp = self_intersections(mesh.vertices, tri_all)
+        fp = tri_face[tp]
+        fp = fp[fp[:, 0] != fp[:, 1]]
+        pairs = np.unique(np.sort(fp, axis=1), axis=0) if len(fp) else fp
+    watertight = bool(
+        not bnd_e.any() and not nonman_e.any() and not len(nonman_v) and not mis.any()
+    )
+    return MeshReport(
+        n_vertices=V,
+        n_faces=F,
+        n_edges=E,
+        watertight=watertight,
+        boundary_loops=loops,
+        nonmanifold_edges=ev[nonman_e].tolist(),
+        nonmanifold_vertices=nonman_v.tolist(),
+        misoriented_edges=ev[mis].tolist(),
+        degenerate_faces=degenerate.tolist(),
+        components=components,
+        euler=chi_all,
+        genus=float(sum(c.genus for c in components)),
+        self_intersections=pairs.tolist(),
+    )
+
+
+def _face_components(mesh: Mesh) -> IntArray:
+    """(F,) component label of each face; faces sharing an edge are connected."""
+    src, dst, face = _halfedges(mesh)
+    V = mesh.n_vertices
+    key = np.minimum(src, dst) * V + np.maximum(src, dst)
+    _, inv = np.unique(key, return_inverse=True)
+    inv = inv.reshape(-1)
+    g = sp.coo_matrix((np.ones(len(src)), (face, inv)), shape=(mesh.n_faces, int(inv.max()) + 1))
+    g = g.tocsr()
+    _, lab = connected_components(sp.bmat([[None, g], [g.T, None]]), directed=False)
+    _, out = np.unique(lab[: mesh.n_faces], return_inverse=True)
+    return out.reshape(-1).astype(np.int64)
+
+
+def penetration_depth(part: Mesh, solid: Mesh) -> tuple[float, int]:
+    """How deep ``part``'s vertices reach inside ``solid``: (max distance, vertices inside).
+
+    Inside means generalized winding number > 1/2 (works for the open body of the teapot);
+    the depth of an inside vertex is its exact distance to the nearest of ``solid``'s triangles
+    among the 32 with the nearest centroids.
+    """
+    tri = solid.triangles()
+    tp = solid.vertices[tri]
+    pv = part.vertices[np.unique(part.face_indices)]
+    wn = winding_number(pv, tp)
+    inside = np.flatnonzero(wn > 0.5)
+    if inside.size == 0:
+        return 0.0, 0
+    q = pv[inside]
+    k = min(32, len(tri))
+    _, cand = cKDTree(tp.mean(axis=1)).query(q, k=k)
+    cand = cand.reshape(len(q), -1)
+    d = point_triangle_distance(np.repeat(q, cand.shape[1], axis=0), tp[cand.reshape(-1)])
+    return float(d.reshape(len(q), -1).min(axis=1).max()), int(inside.size)
+
+
+def teapot_report(n: int = 8) -> MeshReport:
+    """:func:`analyze` of ``teapot(n)`` with components and loops named after the parts.
+
+    Parts are recognised by tessellating each patch group (rim, body, handle, spout, lid,
+    bottom) alone and looking its points up in the welded mesh. The notes give the lid gap
+    (closest distance between the lid's loop and the rim's loop), the spout opening, and the
+    depth to which handle and spout penetrate the body.
+    """
+    from .patches import tessellate_patches
+    from .teapot import TEAPOT_GROUPS, teapot, teapot_patches
+
+    mesh = teapot(n)
+    rep = analyze(mesh)
+    comp_face = _face_components(mesh)
+    tree = cKDTree(mesh.vertices)
+    vcomp = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    vcomp[mesh.face_indices] = np.repeat(comp_face, mesh.face_sizes)
+    patches = teapot_patches()
+    part_comp: dict[str, int] = {}
+    for name, rng in TEAPOT_GROUPS.items():  # six named parts
+        pm = tessellate_patches(patches[list(rng)], n)
+        _, nearest = tree.query(pm.vertices)
+        part_comp[name] = int(np.bincount(vcomp[nearest] + 1).argmax()) - 1
+    names: dict[int, list[str]] = {}
+    for name, c in part_comp.items():
+        names.setdefault(c, []).append(name)
+    for c, comp in enumerate(rep.components):
+        comp.name = "+".join(names.get(c, []))
+    body_c = part_comp["body"]
+    spout_c, handle_c, lid_c = part_comp["spout"], part_comp["handle"], part_comp["lid"]
+    notes: dict[str, Any] = {}
+    # Loops: name them by their component and position.
+    spout_loops = [lp for lp in rep.boundary_loops if lp.component == spout_c]
+    if spout_loops:
+        tip = max(spout_loops, key=lambda lp: abs(lp.centroid[0]))
+        tip.name = "spout opening"
+        for lp in spout_loops:
+            if lp is not tip:
+                lp.name = "spout base (inside the body)"
+        notes["spout opening"] = (
+            f"loop of {tip.n_edges} edges, length {tip.length:.4f}, radius {tip.radius:.4f} "
+            f"at ({', '.join(f'{x:.3f}' for x in tip.centroid)})"
+        )
+    for lp in rep.boundary_loops:
+        if lp.component == handle_c:
+            lp.name = "handle end (inside the body)"
+    lid_loops = [lp for lp in rep.boundary_loops if lp.component == lid_c]
+    rim_loops = [lp for lp in rep.boundary_loops if lp.component == body_c]
+    if lid_loops and rim_loops:
+        lid = lid_loops[0]
+        rim = min(rim_loops, key=lambda lp: np.linalg.norm(np.subtract(lp.centroid, lid.centroid)))
+        lid.name = "lid edge (lid gap)"
+        rim.name = "rim opening (lid gap)"
+        d, _ = cKDTree(mesh.vertices[rim.vertices]).query(mesh.vertices[lid.vertices])
+        notes["lid gap"] = (
+            f"{float(d.min()):.4f} between the lid edge (radius {lid.radius:.4f}) and the rim "
+            f"(radius {rim.radius:.4f})"
+        )
+    faces = mesh.faces
+    assert isinstance(faces, np.ndarray)
+
+    def sub(c: int) -> Mesh:
+        return Mesh(mesh.vertices, faces[comp_face == c])
+
+    body = sub(body_c)
+    for part, c in (("handle", handle_c), ("spout", spout_c)):
+        depth, count = penetration_depth(sub(c), body)
+        fpair = np.asarray(rep.self_intersections, dtype=np.int64).reshape(-1, 2)
+        cp = comp_face[fpair] if len(fpair) else fpair
+        npairs = int(np.sum(np.any(cp == c, axis=1) & np.any(cp == body_c, axis=1)))
+        notes[f"{part} penetrates body"] = (
+            f"{npairs} intersecting triangle pairs, {count} {part} vertices inside the body, "
+            f"max depth {depth:.4f}"
+        )
+    rep.notes = notes
+    return rep
