@@ -9,6 +9,7 @@ face ``vertex_indices`` (or ``vertex_index``) lists.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,16 @@ from ..errors import EnvshadeError
 from ..geom import Mesh
 from .atomic import atomic_path
 
-__all__ = ["read_mesh", "write_mesh", "read_obj", "write_obj", "read_ply", "write_ply"]
+__all__ = [
+    "ObjTags",
+    "read_mesh",
+    "write_mesh",
+    "read_obj",
+    "read_obj_tags",
+    "write_obj",
+    "read_ply",
+    "write_ply",
+]
 
 
 def read_mesh(path: str | os.PathLike[str]) -> Mesh:
@@ -101,6 +111,71 @@ def read_obj(path: str | os.PathLike[str]) -> Mesh:
     uvs = vt[uv_of] if len(vt) and np.all(uv_of >= 0) else None
     nrm = vn[nrm_of] if len(vn) and np.all(nrm_of >= 0) else None
     return Mesh(v, faces, normals=nrm, uvs=uvs)
+
+
+@dataclass
+class ObjTags:
+    """Subdivision tags of an OBJ file in OpenSubdiv's shape notation (0-based vertices).
+
+    creases  : {(v0, v1): sharpness} from ``t crease 2/1/0 v0 v1 s`` (a longer int list is a
+               chain of edges; one float for all of them or one per edge)
+    corners  : {v: sharpness} from ``t corner 1/1/0 v s`` (several vertices likewise)
+    boundary : from ``t interpolateboundary 1/0/0 k`` (1 edge-and-corner, 2 edge-only), else None
+    """
+
+    creases: dict[tuple[int, int], float] = field(default_factory=dict)
+    corners: dict[int, float] = field(default_factory=dict)
+    boundary: str | None = None
+
+
+def read_obj_tags(path: str | os.PathLike[str]) -> ObjTags:
+    """Read the ``t`` (tag) records of an OBJ file; unknown tag names are ignored."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
+    tags = ObjTags()
+    n_vertices = 0
+    for lineno, ln in enumerate(text.splitlines(), 1):
+        parts = ln.split("#", 1)[0].split()
+        if not parts:
+            continue
+        if parts[0] == "v":
+            n_vertices += 1
+        if parts[0] != "t" or len(parts) < 3:
+            continue
+        name = parts[1]
+        try:
+            counts = [int(c) for c in parts[2].split("/")]
+            ni, nf = counts[0], counts[1] if len(counts) > 1 else 0
+            ints = [int(x) for x in parts[3 : 3 + ni]]
+            floats = [float(x) for x in parts[3 + ni : 3 + ni + nf]]
+        except (ValueError, IndexError) as exc:
+            raise EnvshadeError(f"{p}:{lineno}: malformed tag {ln.strip()!r}") from exc
+        if len(ints) != ni or len(floats) != nf:
+            raise EnvshadeError(f"{p}:{lineno}: tag {name!r} declares {ni} ints and {nf} floats")
+        if name == "crease":
+            if ni < 2 or nf not in (1, ni - 1):
+                raise EnvshadeError(f"{p}:{lineno}: crease needs a vertex chain and sharpness")
+            for k in range(ni - 1):
+                tags.creases[(ints[k], ints[k + 1])] = floats[k if nf > 1 else 0]
+        elif name == "corner":
+            if ni < 1 or nf not in (1, ni):
+                raise EnvshadeError(f"{p}:{lineno}: corner needs vertices and sharpness")
+            for k in range(ni):
+                tags.corners[ints[k]] = floats[k if nf > 1 else 0]
+        elif name == "interpolateboundary" and ni >= 1:
+            tags.boundary = {1: "edge-and-corner", 2: "edge-only"}.get(ints[0])
+    for a, b in tags.creases:
+        if not (0 <= a < n_vertices and 0 <= b < n_vertices):
+            raise EnvshadeError(
+                f"{p}: crease ({a}, {b}) refers to a vertex outside 0..{n_vertices - 1}"
+            )
+    for v in tags.corners:
+        if not 0 <= v < n_vertices:
+            raise EnvshadeError(f"{p}: corner {v} refers to a vertex outside 0..{n_vertices - 1}")
+    return tags
 
 
 def write_obj(path: str | os.PathLike[str], mesh: Mesh) -> Path:

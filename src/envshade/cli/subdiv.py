@@ -1,0 +1,110 @@
+"""``envshade subdivide`` and ``envshade check``: subdivision surfaces and mesh analysis."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..errors import EnvshadeError
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def subdivide(
+        input: Annotated[
+            Path,
+            typer.Argument(
+                help="Control mesh (.obj with optional OpenSubdiv "
+                "'t crease'/'t corner' tags, or .ply)."
+            ),
+        ],
+        out: Annotated[Path, typer.Option("-o", "--out", help="Output mesh (.obj or .ply).")],
+        scheme: Annotated[str, typer.Option(help="catmull-clark or loop.")] = "catmull-clark",
+        levels: Annotated[int, typer.Option(help="Uniform refinement levels.")] = 2,
+        limit: Annotated[
+            bool, typer.Option("--limit", help="Push vertices to the limit surface, add normals.")
+        ] = False,
+        boundary: Annotated[
+            str | None,
+            typer.Option(
+                help="edge-only or edge-and-corner (default: the file's "
+                "'t interpolateboundary' tag, else edge-and-corner)."
+            ),
+        ] = None,
+        crease_angle: Annotated[
+            float | None,
+            typer.Option("--crease-angle", help="Make edges sharper than DEG degrees creases."),
+        ] = None,
+        crease_rule: Annotated[
+            str, typer.Option("--crease-rule", help="uniform or chaikin.")
+        ] = "uniform",
+    ) -> None:
+        """Subdivide a mesh (Catmull-Clark or Loop, OpenSubdiv rules) and write it."""
+        from ..io.meshes import ObjTags, read_mesh, read_obj_tags, write_mesh
+        from ..subdiv import build_stencils, build_topology, crease_angle_sharpness
+        from ..subdiv.limit import limit_normals, limit_stencils
+
+        if levels < 0 or levels > 8:
+            raise EnvshadeError(f"--levels must be in 0..8, got {levels}")
+        if out.suffix.lower() not in (".obj", ".ply"):
+            raise EnvshadeError(f"{out}: unsupported mesh format; use .obj or .ply")
+        mesh = read_mesh(input)
+        tags = read_obj_tags(input) if input.suffix.lower() == ".obj" else ObjTags()
+        bnd = boundary or tags.boundary or "edge-and-corner"
+        es = None
+        if crease_angle is not None:
+            if not 0.0 <= crease_angle <= 180.0:
+                raise EnvshadeError(f"--crease-angle must be in 0..180, got {crease_angle}")
+            es = crease_angle_sharpness(
+                build_topology(mesh, name=str(input)), mesh.vertices, crease_angle
+            )
+        table = build_stencils(
+            mesh,
+            scheme,
+            levels,
+            tags.creases,
+            tags.corners,
+            bnd,
+            crease_rule,
+            es,
+            name=str(input),
+        )
+        result = table.mesh(mesh.vertices, uvs=mesh.uvs)
+        if limit:
+            ls = limit_stencils(table)
+            p, t1, t2 = ls.evaluate(result.vertices)
+            result = result.replace(
+                vertices=p, normals=limit_normals(t1, t2, fallback=result.vertex_normals())
+            )
+        write_mesh(out, result)
+        typer.echo(
+            f"{input}: {mesh.n_faces} faces -> {result.n_faces} faces "
+            f"({result.n_vertices} vertices) after {levels} {scheme} levels; wrote {out}"
+        )
+
+    @app.command()
+    def check(
+        input: Annotated[str, typer.Argument(help="Mesh file (.obj/.ply) or 'teapot'.")],
+        as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
+        n: Annotated[int, typer.Option("--n", help="Teapot tessellation per patch edge.")] = 8,
+    ) -> None:
+        """Analyse a mesh: watertight?, boundary loops, non-manifold parts, intersections."""
+        from ..geom.analysis import analyze, teapot_report
+        from ..io.meshes import read_mesh
+
+        if input == "teapot":
+            if not 1 <= n <= 64:
+                raise EnvshadeError(f"--n must be in 1..64, got {n}")
+            report = teapot_report(n)
+        else:
+            report = analyze(read_mesh(input))
+        if as_json:
+            d = report.to_dict()
+            d["self_intersections"] = len(report.self_intersections)
+            d["self_intersecting_pairs"] = report.self_intersections
+            typer.echo(json.dumps(d))
+        else:
+            typer.echo(report.summary())
