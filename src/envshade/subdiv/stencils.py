@@ -46,16 +46,55 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 
-@dataclass(frozen=True, eq=False)
 class Level:
-    """One level of a refinement hierarchy: topology and (boundary-adjusted) sharpness."""
+    """One level of a refinement hierarchy: faces, topology and (boundary-adjusted) sharpness.
 
-    topo: Topology
-    sharp: Sharpness
+    A refined level keeps its faces and the sharp child edges its parent produced; the topology
+    tables and sharpness arrays are built on first use (the finest level of a table usually
+    needs only its faces). Non-manifold vertices are inherited from the parent (vertex i of the
+    parent is vertex i of the child; new vertices are manifold).
+    """
+
+    def __init__(
+        self,
+        topo: Topology | None = None,
+        sharp: Sharpness | None = None,
+        *,
+        faces: tuple[IntArray, IntArray, int] | None = None,
+        pending: tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_], str] | None = None,
+    ) -> None:
+        self._topo = topo
+        self._sharp = sharp
+        if topo is not None:
+            faces = (topo.face_indices, topo.face_offsets, topo.n_vertices)
+        assert faces is not None
+        self.face_indices, self.face_offsets, self._n = faces
+        self._pending = pending
 
     @property
     def n_vertices(self) -> int:
-        return self.topo.n_vertices
+        return int(self._n)
+
+    @property
+    def topo(self) -> Topology:
+        if self._topo is None:
+            t = topology_from_faces(self.face_indices, self.face_offsets, self._n, check=False)
+            if self._pending is not None:
+                t.__dict__["vertex_manifold"] = self._pending[3]  # inherited, see class doc
+            self._topo = t
+        return self._topo
+
+    @property
+    def sharp(self) -> Sharpness:
+        if self._sharp is None:
+            assert self._pending is not None
+            pairs, vals, cvs, _, boundary = self._pending
+            topo = self.topo
+            es = np.zeros(topo.n_edges)
+            if len(pairs):
+                es[topo.find_edges(pairs[:, 0], pairs[:, 1])] = vals
+            self._sharp = apply_boundary_rules(topo, Sharpness(es, cvs), boundary)
+        return self._sharp
 
     @property
     def max_semisharp(self) -> float:
@@ -117,8 +156,7 @@ class StencilTable:
 
     def faces(self) -> tuple[IntArray, IntArray]:
         """CSR faces (indices, offsets) of the refined mesh."""
-        t = self.final.topo
-        return t.face_indices, t.face_offsets
+        return self.final.face_indices, self.final.face_offsets
 
     def mesh(self, vertices: ArrayLike, **extra: ArrayLike | None) -> Mesh:
         """The refined Mesh for control ``vertices`` (extra per-vertex arrays refined too)."""
@@ -175,12 +213,9 @@ def refine(
     step = refine_catmark if scheme == "catmull-clark" else refine_loop
     r: Refinement = step(level.topo, level.sharp, crease_rule)
     S, idx, off, n_child, pairs, vals, cvs = r
-    topo = topology_from_faces(idx, off, n_child, check=False)
-    es = np.zeros(topo.n_edges)
-    if len(pairs):
-        e = topo.find_edges(pairs[:, 0], pairs[:, 1])
-        es[e] = vals
-    return S, Level(topo, apply_boundary_rules(topo, Sharpness(es, cvs), boundary))
+    manifold = np.ones(n_child, dtype=bool)
+    manifold[: level.n_vertices] = level.topo.vertex_manifold
+    return S, Level(faces=(idx, off, n_child), pending=(pairs, vals, cvs, manifold, boundary))
 
 
 def build_stencils(
