@@ -12,9 +12,12 @@ e_{i+1}), theta_i = 2 pi i / n:
   ``g = 1 / (n + 3 / (8 beta))``; tangents ``sum cos(theta_i) e_i`` and ``sum sin(theta_i) e_i``;
 * crease / boundary (both schemes): the cubic B-spline ``(e_a + 4 V + e_b) / 6`` of the two sharp
   neighbours, the tangent ``e_a - e_b`` along it, and a cross tangent over the k faces of the
-  sector between them (Biermann, Levin & Zorin 2000 for Catmull-Clark, Hoppe et al. 1994 for
-  Loop), pointing into the sector;
-* corner: the vertex itself; tangents along its first two edges.
+  sector between them, pointing into the sector: the symmetric subdominant left eigenvector of
+  the sector's local subdivision matrix (:func:`crease_cross_mask`; for k = 2 in Catmull-Clark
+  it is the bicubic B-spline's cross derivative). This is exact for the refinement rules used
+  here, where OpenSubdiv's closed forms (Biermann, Levin & Zorin 2000) assume modified rules;
+* darts: the eigen-masks of their local matrices (:func:`_dart_masks`);
+* corner: the vertex itself; tangents along its two boundary edges (else its first two edges).
 
 Semi-sharp features are resolved by refining first (their rules change level by level), and
 Catmull-Clark needs quads, so :func:`limit_stencils` refines ``ceil(max sharpness)`` (at least
@@ -24,6 +27,7 @@ every finer level (vertex points come first).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +55,70 @@ class LimitStencils:
         """(positions, tangent1, tangent2), each (n, 3), for the level's points (n, 3)."""
         p = np.asarray(points, dtype=np.float64)
         return self.position @ p, self.tangent1 @ p, self.tangent2 @ p
+
+
+@functools.lru_cache(maxsize=64)
+def crease_cross_mask(scheme: str, k: int) -> tuple[float, FloatArray, FloatArray]:
+    """Cross-tangent mask of a crease/boundary vertex with a sector of k faces.
+
+    Returns (vertex weight, (k + 1,) weights of the sector's edge neighbours e_0..e_k from the
+    leading crease edge, (k,) weights of the quads' diagonal corners (Catmull-Clark; empty for
+    Loop)). It is the left eigenvector of the sector's local subdivision matrix (crease rule at
+    the vertex, midpoints on the crease edges, smooth rules inside) for its largest eigenvalue
+    after 1 and the crease's 1/2 that is symmetric under e_i <-> e_{k-i}, which spans the
+    tangent plane with the crease tangent; oriented into the sector. For k = 1 the mask is
+    ``(e_0 + e_1)/2 - V`` (OpenSubdiv's choice: there is no first-order tangent plane).
+    """
+    nd = k if scheme == "catmull-clark" else 0
+    n = 1 + (k + 1) + nd  # [V, e_0..e_k, d_0..d_{k-1}]
+    if k == 1:
+        return -1.0, np.array([0.5, 0.5]), np.zeros(nd)
+    S = np.zeros((n, n))
+    e = 1 + np.arange(k + 1)
+    d = 1 + (k + 1) + np.arange(nd)
+    S[0, 0], S[0, e[0]], S[0, e[k]] = 0.75, 0.125, 0.125
+    for j in (0, k):
+        S[e[j], 0] = S[e[j], e[j]] = 0.5
+    if scheme == "catmull-clark":
+        fp = np.zeros((k, n))  # face points of the sector's quads
+        for i in range(k):  # a small dense matrix per distinct k
+            fp[i, [0, e[i], d[i], e[i + 1]]] = 0.25
+            S[d[i]] = fp[i]
+        for i in range(1, k):
+            S[e[i]] = 0.25 * fp[i - 1] + 0.25 * fp[i]
+            S[e[i], 0] += 0.25
+            S[e[i], e[i]] += 0.25
+    else:
+        for i in range(1, k):
+            S[e[i], 0] = S[e[i], e[i]] = 0.375
+            S[e[i], e[i - 1]] += 0.125
+            S[e[i], e[i + 1]] += 0.125
+    w, vl = np.linalg.eig(S.T)
+    w, vl = np.real(w), np.real(vl)
+    perm = np.arange(n)
+    perm[e] = e[::-1]
+    if nd:
+        perm[d] = d[::-1]
+    best = None
+    for idx in np.argsort(-w):
+        if abs(w[idx] - 1.0) < 1e-9:
+            continue
+        vec = vl[:, idx]
+        sym = 0.5 * (vec + vec[perm])
+        if np.abs(sym).max() > 1e-8 * np.abs(vec).max():
+            best = sym
+            break
+    assert best is not None
+    # Orient into the sector on a planar half-disc layout (e_i at angle i pi / k).
+    ang = np.pi * np.arange(k + 1) / k
+    xy = np.zeros((n, 2))
+    xy[e] = np.stack([np.cos(ang), np.sin(ang)], 1)
+    if nd:
+        xy[d] = xy[e[:-1]] + xy[e[1:]]
+    if (best @ xy)[1] < 0:
+        best = -best
+    best = best / np.abs(best).max()
+    return float(best[0]), best[e], best[d] if nd else np.zeros(0)
 
 
 def limit_masks(level: Level, scheme: str) -> LimitStencils:
@@ -130,52 +198,34 @@ def limit_masks(level: Level, scheme: str) -> LimitStencils:
     in_e = crease[sv] & (si >= i0[sv]) & (si <= i1[sv])
     in_f = crease[cv] & (ci >= i0[cv]) & (ci < i1[cv])
     end_e = in_e & ((si == i0[sv]) | (si == i1[sv]))
-    mid_e = in_e & ~end_e
     put("P", cvv, cvv, np.full(len(cvv), 2.0 / 3.0))
     put("P", sv[end_e], se[end_e], np.full(int(end_e.sum()), 1.0 / 6.0))
     lead = end_e & (si == i0[sv])
     trail = end_e & (si == i1[sv])
     put("T1", sv[lead], se[lead], np.full(int(lead.sum()), 1.0))
     put("T1", sv[trail], se[trail], np.full(int(trail.sum()), -1.0))
-    kv = k[cvv]
-    one = kv == 1
-    kk = np.maximum(k, 1.0)
-    theta = np.pi / kk
-    c, s = np.cos(theta), np.sin(theta)
-    j_e = (si - i0[sv]).astype(np.float64)
-    j_f = (ci - i0[cv]).astype(np.float64)
-    k_e, k_f = k[sv], k[cv]
-    if scheme == "catmull-clark":
-        d = 1.0 / (kk * (3.0 + c))
-        R = (c + 1.0) / np.where(s > 0, s, 1.0)
-        put("T2", cvv, cvv, np.where(one, -6.0, 4.0 * R[cvv] * (c[cvv] - 1.0) * d[cvv]))
-        we = np.where(
-            k_e[end_e] == 1, 3.0, -R[sv[end_e]] * (1.0 + 2.0 * c[sv[end_e]]) * d[sv[end_e]]
-        )
-        put("T2", sv[end_e], se[end_e], we)
-        vm = sv[mid_e]
-        put("T2", vm, se[mid_e], 4.0 * np.sin(j_e[mid_e] * theta[vm]) * d[vm])
-        mf = in_f & (k_f > 1)
-        vf = cv[mf]
-        put(
-            "T2",
-            vf,
-            cd[mf],
-            (np.sin(j_f[mf] * theta[vf]) + np.sin((j_f[mf] + 1) * theta[vf])) * d[vf],
-        )
-    else:
-        put("T2", cvv, cvv, np.where(one, -2.0, 0.0))
-        we = np.where(k_e[end_e] == 1, 1.0, -s[sv[end_e]])
-        put("T2", sv[end_e], se[end_e], we)
-        vm = sv[mid_e]
-        put("T2", vm, se[mid_e], (2.0 - 2.0 * c[vm]) * np.sin(j_e[mid_e] * theta[vm]))
+    # Cross tangent: a per-sector-size eigen-mask (few distinct k), looked up per slot.
+    j_e = si - i0[sv]
+    j_f = ci - i0[cv]
+    for kk in np.unique(k[cvv]).astype(int).tolist():
+        wv, we, wd = crease_cross_mask(scheme, kk)
+        vk = cvv[k[cvv] == kk]
+        put("T2", vk, vk, np.full(len(vk), wv))
+        me = in_e & (k[sv] == kk)
+        put("T2", sv[me], se[me], we[j_e[me]])
+        if scheme == "catmull-clark":
+            mf = in_f & (k[cv] == kk)
+            put("T2", cv[mf], cd[mf], wd[j_f[mf]])
 
     # -- corners, non-manifold and isolated vertices ------------------------------------------
     other = ~smooth & ~crease
     ov = np.flatnonzero(other)
     put("P", ov, ov, np.ones(len(ov)))
+    # Boundary corners: along the two boundary edges (the tangents of the boundary curves that
+    # end there); other corners: along the edges of their first face.
+    last = np.where(topo.vertex_boundary, nc, 1)
     first = other[sv] & (si == 0)
-    second = other[sv] & (si == 1)
+    second = other[sv] & (si == last[sv])
     put("T1", sv[first], se[first], np.ones(int(first.sum())))
     put("T1", sv[first], sv[first], -np.ones(int(first.sum())))
     put("T2", sv[second], se[second], np.ones(int(second.sum())))
