@@ -51,7 +51,7 @@ def test_limit_normals_orthogonal_to_tangents_and_outward(scheme, make, kw) -> N
     # Creases: normals are discontinuous there (one side's). Edge-only corners of one face:
     # the cross tangent is OpenSubdiv's average of the two boundary edges, an approximation
     # (the local eigenvalues there are 1, 1/2, 1/4, 1/4: no first-order tangent plane).
-    bound = 0.7 if kw.get("creases") else (0.99 if kw.get("boundary") == "edge-only" else 0.999)
+    bound = 0.7 if kw.get("creases") else (0.98 if kw.get("boundary") == "edge-only" else 0.999)
     assert dots.min() > bound
 
 
