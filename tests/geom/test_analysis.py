@@ -85,3 +85,23 @@ def test_teapot_flaws() -> None:
     assert tm.is_watertight == r.watertight
     assert tm.euler_number == r.euler
     assert tm.is_winding_consistent == (not r.misoriented_edges)
+
+
+def test_grid_broad_phase_misses_nothing() -> None:
+    from envshade.geom.analysis import _segments_hit
+
+    rng = np.random.default_rng(5)
+    c = rng.uniform(0, 4, (150, 1, 3))
+    pts = c + rng.normal(scale=0.3, size=(150, 3, 3))
+    pts[0] = [[-5, -5, 2], [9, -5, 2], [-5, 9, 2]]  # one huge triangle across everything
+    v = pts.reshape(-1, 3)
+    t = np.arange(len(v)).reshape(-1, 3)
+    got = self_intersections(v, t)
+    i, j = np.triu_indices(len(t), 1)  # brute force: every pair through the narrow phase
+    hit = np.zeros(len(i), bool)
+    for a, b in ((i, j), (j, i)):
+        for k in range(3):
+            hit |= _segments_hit(pts[a, k], pts[a, (k + 1) % 3], pts[b], 1e-12)
+    want = np.stack([i, j], 1)[hit]
+    assert len(want) > 20 and np.any(want[:, 0] == 0)
+    assert np.array_equal(got, want)

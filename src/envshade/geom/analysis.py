@@ -7,8 +7,8 @@ connected components, Euler characteristic and genus, and intersecting triangle 
 Newell's data: the lid gap, the open spout, and the handle and spout pushed into the body.
 
 Everything is vectorized: edges by sorting keys, loops and components by sparse-graph
-connected components, intersections by a k-d tree broad phase (triangle centroids, radius
-``r_i + r_j``) and an exact segment-triangle narrow phase (Möller & Trumbore 1997) on all six
+connected components, intersections by a hierarchical uniform-grid broad phase over triangle
+bounding boxes and an exact segment-triangle narrow phase (Möller & Trumbore 1997) on all six
 edges of each candidate pair; inside tests by the generalized winding number (Jacobson et al.
 2013, solid angles by Van Oosterom & Strackee 1983).
 """
@@ -205,28 +205,81 @@ def _segments_hit(p0: FloatArray, p1: FloatArray, tri: FloatArray, eps: float) -
     return ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= 1)
 
 
+def _grid_pairs(lo: FloatArray, hi: FloatArray, max_cells: int = 64) -> IntArray:
+    """Candidate pairs (k, 2), i < j, of boxes (lo, hi each (t, 3)) sharing a uniform-grid cell.
+
+    The cell size is the median box extent, so a typical box covers a few cells; a box
+    covering more than ``max_cells`` cells gets a coarser cell size of its own level (cells
+    double per level) and is tested against every box at its and finer levels through the
+    coarse cells, so huge triangles do not make the search quadratic.
+    """
+    t = len(lo)
+    ext = (hi - lo).max(axis=1)
+    h0 = float(np.median(ext)) or float(ext.max()) or 1.0
+    # Level of each box: the smallest cell size 2^L h0 at which it covers <= max_cells cells.
+    level = np.zeros(t, dtype=np.int64)
+    while True:
+        hl = h0 * 2.0 ** level[:, None]
+        span = np.floor(hi / hl) - np.floor(lo / hl) + 1
+        over = span.prod(axis=1) > max_cells
+        if not over.any():
+            break
+        level[over] += 1
+    out = []
+    origin = lo.min(axis=0)
+    for lv in np.unique(level).tolist():  # a few levels: boxes at level lv vs levels <= lv
+        h = h0 * 2.0**lv
+        members = np.flatnonzero(level <= lv)
+        a = np.floor((lo[members] - origin) / h).astype(np.int64)
+        b = np.floor((hi[members] - origin) / h).astype(np.int64)
+        span = b - a + 1
+        cnt = span.prod(axis=1)
+        rep = np.repeat(np.arange(len(members)), cnt)
+        local = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        sx, sy = span[rep, 0], span[rep, 1]
+        cx = a[rep, 0] + local % sx
+        cy = a[rep, 1] + (local // sx) % sy
+        cz = a[rep, 2] + local // (sx * sy)
+        big = int(max(cx.max(), cy.max(), cz.max())) + 1
+        key = (cx * big + cy) * big + cz
+        order = np.argsort(key, kind="stable")
+        key, tri_id = key[order], members[rep[order]]
+        top = level[tri_id] == lv
+        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        sizes = np.diff(np.r_[starts, len(key)])
+        gstart = np.repeat(starts, sizes)
+        pos = np.arange(len(key))
+        # Pair each entry with the later entries of its cell; keep pairs with a box of level lv.
+        npart = gstart + np.repeat(sizes, sizes) - pos - 1
+        first = np.repeat(pos, npart)
+        second = (
+            first + 1 + (np.arange(int(npart.sum())) - np.repeat(np.cumsum(npart) - npart, npart))
+        )
+        keep = top[first] | top[second]
+        i, j = tri_id[first[keep]], tri_id[second[keep]]
+        out.append(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1))
+    pairs = np.concatenate(out)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    return np.unique(pairs, axis=0) if len(pairs) else pairs
+
+
 def self_intersections(vertices: FloatArray, tris: IntArray) -> IntArray:
     """(k, 2) sorted pairs of triangles that intersect and share no vertex.
 
-    Broad phase: a k-d tree over triangle centroids finds pairs closer than twice the largest
-    bounding radius, then bounding spheres and boxes prune them; narrow phase: an edge of one
-    triangle crosses the other (exact for non-coplanar pairs; coplanar overlaps are not
-    reported).
+    Broad phase: a hierarchical uniform grid over the triangles' bounding boxes
+    (:func:`_grid_pairs`), then a box-overlap test; narrow phase: an edge of one triangle
+    crosses the other (exact for non-coplanar pairs; coplanar overlaps are not reported).
     """
     v = np.asarray(vertices, dtype=np.float64)
     t = np.asarray(tris, dtype=np.int64)
     if len(t) < 2:
         return np.zeros((0, 2), np.int64)
     P = v[t]
-    cen = P.mean(axis=1)
-    rad = np.linalg.norm(P - cen[:, None], axis=-1).max(axis=1)
-    pairs = cKDTree(cen).query_pairs(2.0 * float(rad.max()) + 1e-12, output_type="ndarray")
+    lo, hi = P.min(axis=1), P.max(axis=1)
+    pairs = _grid_pairs(lo, hi)
     if len(pairs) == 0:
         return np.zeros((0, 2), np.int64)
     i, j = pairs[:, 0], pairs[:, 1]
-    keep = np.linalg.norm(cen[i] - cen[j], axis=1) <= rad[i] + rad[j]
-    i, j = i[keep], j[keep]
-    lo, hi = P.min(axis=1), P.max(axis=1)
     keep = np.all((lo[i] <= hi[j]) & (lo[j] <= hi[i]), axis=1)
     i, j = i[keep], j[keep]
     shared = np.any(t[i][:, :, None] == t[j][:, None, :], axis=(1, 2))
