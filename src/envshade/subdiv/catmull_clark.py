@@ -35,8 +35,11 @@ FloatArray = NDArray[np.float64]
 Refinement = tuple[sp.csr_matrix, IntArray, IntArray, int, IntArray, FloatArray, FloatArray]
 
 
-def _diag(w: FloatArray) -> sp.dia_matrix:
-    return sp.diags(np.asarray(w, dtype=np.float64))
+def scale_rows(m: sp.spmatrix, w: FloatArray) -> sp.csr_matrix:
+    """``diag(w) @ m`` without a sparse product (scales the csr data in place of a copy)."""
+    out = sp.csr_matrix(m, copy=True)
+    out.data *= np.repeat(np.asarray(w, dtype=np.float64), np.diff(out.indptr))
+    return out
 
 
 def crease_matrix(topo: Topology, edge_end_sharp: FloatArray) -> sp.csr_matrix:
@@ -65,13 +68,12 @@ def vertex_blend(
     isolated = topo.vertex_nfaces == 0
     ws, wcp, wcc = (np.where(isolated, 0.0, w) for w in (ws, wcp, wcc))
     wk = np.where(isolated, 1.0, wk)
-    n = topo.n_vertices
     es2 = np.stack([sharp.edges, sharp.edges], axis=1)
-    out = _diag(ws) @ smooth + _diag(wk) @ sp.identity(n, format="csr")
+    out = scale_rows(smooth, ws) + sp.diags(wk, format="csr")
     if np.any(wcp):
-        out = out + _diag(wcp) @ crease_matrix(topo, es2)
+        out = out + scale_rows(crease_matrix(topo, es2), wcp)
     if np.any(wcc):
-        out = out + _diag(wcc) @ crease_matrix(topo, child_es)
+        out = out + scale_rows(crease_matrix(topo, child_es), wcc)
     return sp.csr_matrix(out)
 
 
@@ -104,16 +106,16 @@ def refine_catmark(topo: Topology, sharp: Sharpness, crease_rule: str = "uniform
     w = np.clip(sharp.edges, 0.0, 1.0)
     nf = topo.edge_nfaces.astype(np.float64)
     # Smooth edge point: (a + b)/4 + (sum of the incident face points)/4.
-    smooth_e = ends * 0.25 + _diag(0.25 * np.ones(E)) @ (ef @ fp)
-    smooth_e = _diag(np.where(nf == 2, 1.0 - w, 0.0)) @ smooth_e
-    sharp_e = _diag(np.where(nf == 2, w, 1.0) * 0.5) @ ends
-    edge_rows = smooth_e + sharp_e
+    ws = np.where(nf == 2, 1.0 - w, 0.0)
+    edge_rows = scale_rows(ends, 0.25 * ws + 0.5 * (1.0 - ws)) + scale_rows(ef @ fp, 0.25 * ws)
     # Smooth vertex point.
     n = topo.vertex_nedges.astype(np.float64)
     safe = np.maximum(n, 1.0)
     adj = topo.vertex_adjacency()
     vf = topo.vertex_face_incidence()
-    smooth_v = _diag((safe - 2.0) / safe) + _diag(1.0 / safe**2) @ (adj + vf @ fp)
+    smooth_v = sp.diags((safe - 2.0) / safe, format="csr") + scale_rows(
+        adj + vf @ fp, 1.0 / safe**2
+    )
     child_of_edge = V + F + np.arange(E, dtype=np.int64)
     ces, pairs, vals, cvs = child_sharpness(topo, sharp, crease_rule, child_of_edge)
     vert_rows = vertex_blend(topo, sharp, ces, cvs, sp.csr_matrix(smooth_v))

@@ -19,7 +19,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ..errors import EnvshadeError
-from .catmull_clark import Refinement, child_sharpness, vertex_blend
+from .catmull_clark import Refinement, child_sharpness, scale_rows, vertex_blend
 from .creases import Sharpness
 from .topology import Topology
 
@@ -58,10 +58,10 @@ def refine_loop(topo: Topology, sharp: Sharpness, crease_rule: str = "uniform") 
     w = np.clip(sharp.edges, 0.0, 1.0)
     inner = topo.edge_nfaces == 2
     ws = np.where(inner, 1.0 - w, 0.0)
-    edge_rows = sp.diags(ws * 0.375 + (1.0 - ws) * 0.5) @ ends + sp.diags(ws * 0.125) @ opp
+    edge_rows = scale_rows(ends, ws * 0.375 + (1.0 - ws) * 0.5) + scale_rows(opp, ws * 0.125)
     n = topo.vertex_nedges.astype(np.float64)
     beta = loop_beta(n)
-    smooth_v = sp.diags(1.0 - n * beta) + sp.diags(beta) @ topo.vertex_adjacency()
+    smooth_v = sp.diags(1.0 - n * beta, format="csr") + scale_rows(topo.vertex_adjacency(), beta)
     child_of_edge = V + np.arange(E, dtype=np.int64)
     ces, pairs, vals, cvs = child_sharpness(topo, sharp, crease_rule, child_of_edge)
     vert_rows = vertex_blend(topo, sharp, ces, cvs, sp.csr_matrix(smooth_v))
