@@ -62,3 +62,14 @@ def test_limit_tangents_match_refined_geometry_on_smooth_surface() -> None:
         fine = subdivide(mm, scheme, levels=6)
         vn = fine.vertex_normals()[: mm.n_vertices]
         assert np.einsum("ij,ij->i", vn, n).min() > 0.9999
+
+
+def test_limit_on_teapot_with_nonmanifold_vertex_and_boundaries() -> None:
+    from envshade.geom import teapot
+    from envshade.subdiv import build_topology
+
+    m = teapot(3)
+    assert not build_topology(m).vertex_manifold.all()  # a pinched vertex on a handle end
+    for scheme, mm in (("loop", m), ("catmull-clark", m)):
+        p, n = limit(mm, scheme)
+        assert np.isfinite(p).all() and np.abs(np.linalg.norm(n, axis=1) - 1).max() < 1e-12

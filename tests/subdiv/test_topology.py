@@ -54,3 +54,15 @@ def test_bowtie_vertex_is_nonmanifold() -> None:
     t = build_topology(Mesh(v, [[0, 1, 2], [0, 3, 4]]))
     assert t.vertex_fans.tolist() == [2, 1, 1, 1, 1]
     assert not t.vertex_manifold[0]
+
+
+def test_rings_of_two_cones_sharing_an_apex() -> None:
+    # two closed fans (double cone pinched at vertex 0): rings must terminate and cover all
+    ring = np.array([[np.cos(t), np.sin(t), 0.0] for t in np.linspace(0, 2 * np.pi, 5)[:-1]])
+    v = np.concatenate([[[0, 0, 0]], ring + [0, 0, 1], ring - [0, 0, 1]])
+    top = [[0, 1 + k, 1 + (k + 1) % 4] for k in range(4)]
+    bot = [[0, 5 + (k + 1) % 4, 5 + k] for k in range(4)]
+    t = build_topology(Mesh(v, top + bot))
+    order, off = t.rings
+    assert sorted(order[off[0] : off[1]].tolist()) == sorted(np.flatnonzero(t.he_src == 0))
+    assert t.vertex_fans[0] == 2

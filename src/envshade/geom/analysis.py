@@ -256,11 +256,15 @@ def _grid_pairs(lo: FloatArray, hi: FloatArray, max_cells: int = 64) -> IntArray
             first + 1 + (np.arange(int(npart.sum())) - np.repeat(np.cumsum(npart) - npart, npart))
         )
         keep = top[first] | top[second]
-        i, j = tri_id[first[keep]], tri_id[second[keep]]
+        first, second = first[keep], second[keep]
+        i, j = tri_id[first], tri_id[second]
+        # Report each pair once: in the cell holding the corner max(lo_i, lo_j) of the overlap.
+        m = np.floor((np.maximum(lo[i], lo[j]) - origin) / h).astype(np.int64)
+        once = ((m[:, 0] * big + m[:, 1]) * big + m[:, 2]) == key[first]
+        i, j = i[once], j[once]
         out.append(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1))
     pairs = np.concatenate(out)
-    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-    return np.unique(pairs, axis=0) if len(pairs) else pairs
+    return pairs[pairs[:, 0] != pairs[:, 1]]
 
 
 def self_intersections(vertices: FloatArray, tris: IntArray) -> IntArray:
@@ -291,7 +295,7 @@ def self_intersections(vertices: FloatArray, tris: IntArray) -> IntArray:
         for k in range(3):
             hit |= _segments_hit(P[a, k], P[a, (k + 1) % 3], P[b], eps)
     out = np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)[hit]
-    return np.unique(out, axis=0) if len(out) else out.reshape(0, 2)
+    return out[np.lexsort((out[:, 1], out[:, 0]))]
 
 
 def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:

@@ -176,25 +176,27 @@ class Topology:
         """
         H = self.n_halfedges
         succ = self.he_twin[self.he_prev]  # -1 where the rotation hits a boundary
-        has_pred = np.zeros(H, dtype=bool)
-        has_pred[succ[succ >= 0]] = True
         src = self.he_src
-        order0 = np.argsort(src, kind="stable")
         counts = np.bincount(src, minlength=self.n_vertices)
         offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        # Start of each vertex's chain: a corner without predecessor, else its first corner.
-        is_start = ~has_pred
-        start_of = np.full(self.n_vertices, -1, dtype=np.int64)
-        starts = np.flatnonzero(is_start)
-        start_of[src[starts[::-1]]] = starts[::-1]  # first (lowest) start per vertex wins
-        first = order0[offsets[:-1][counts > 0]]
-        need = (counts > 0) & (start_of < 0)
-        start_of[np.flatnonzero(need)] = first[need[counts > 0]]
-        # Break cycles: whoever points at a chosen start ends its chain there.
+        # Each fan is a chain or a cycle of the successor map (at most one predecessor each).
+        ok = succ >= 0
+        h = np.arange(H, dtype=np.int64)
+        g = sp.coo_matrix((np.ones(int(ok.sum())), (h[ok], succ[ok])), shape=(H, H))
+        _, fan = connected_components(g, directed=False)
+        has_pred = np.zeros(H, dtype=bool)
+        has_pred[succ[ok]] = True
+        # Start of each fan: its corner without predecessor (open fan), else its lowest corner.
+        nf = int(fan.max()) + 1 if H else 0
+        start = np.full(nf, H, dtype=np.int64)
+        np.minimum.at(start, fan[~has_pred], h[~has_pred])
+        lowest = np.full(nf, H, dtype=np.int64)
+        np.minimum.at(lowest, fan, h)
+        start = np.where(start < H, start, lowest)
         nxt = succ.copy()
-        chosen = np.zeros(H, dtype=bool)
-        chosen[start_of[start_of >= 0]] = True
-        nxt[(nxt >= 0) & chosen[np.maximum(nxt, 0)]] = -1
+        is_start = np.zeros(H, dtype=bool)
+        is_start[start] = True
+        nxt[ok & is_start[np.maximum(succ, 0)]] = -1  # break cycles at their start
         # List ranking: distance to the chain's end by pointer doubling.
         dist = (nxt >= 0).astype(np.int64)
         ptr = nxt.copy()
@@ -205,9 +207,10 @@ class Topology:
             newp = np.full(H, -1, dtype=np.int64)
             newp[live] = ptr[p]
             ptr = newp
-        rank = counts[src] - 1 - dist
-        order = np.empty(H, dtype=np.int64)
-        order[offsets[src] + rank] = np.arange(H)
+        fan_size = np.bincount(fan, minlength=nf)
+        rank = fan_size[fan] - 1 - dist
+        # Order: by vertex, then fan (by its start corner), then position in the fan.
+        order = np.lexsort((rank, start[fan], src))
         return order, offsets
 
 
