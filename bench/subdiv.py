@@ -141,8 +141,12 @@ def print_accuracy(quad: Mesh, tri: Mesh) -> None:
             quad.face_indices.tolist(),
             quad.face_sizes.tolist(),
         )
-        d, _ = cKDTree(ours_cc).query(np.asarray(r["vertices"]))
-        out.append(f"pyopensubdiv CC max point distance {d.max():.2e} (float32 output)")
+        d = np.abs(ours_cc - np.asarray(r["vertices"])).max()
+        same = np.array_equal(subdivide(quad, "catmull-clark", 3).faces, np.asarray(r["faces"]))
+        out.append(
+            f"pyopensubdiv CC max difference {d:.2e} in the same vertex order "
+            f"(float32 output), identical faces: {same}"
+        )
     except Exception as exc:
         out.append(f"pyopensubdiv: {exc}")
     try:

@@ -1,4 +1,5 @@
 import numpy as np
+from scipy.spatial import cKDTree
 
 from envshade.subdiv import build_stencils, limit, subdivide
 
@@ -42,8 +43,9 @@ def test_semi_sharp_is_sharp_for_s_levels_then_smooth() -> None:
         b = subdivide(m, levels=n, creases=sharp)
         assert np.abs(a.vertices - b.vertices).max() < 1e-13  # sharp for s levels
         c = subdivide(m, levels=n + 2, creases=semi)
-        d = subdivide(b, levels=2)  # ... and smooth after
-        assert np.abs(c.vertices - d.vertices).max() < 1e-13
+        d = subdivide(b, levels=2)  # ... and smooth after (edges renumbered: match points)
+        dist, idx = cKDTree(d.vertices).query(c.vertices)
+        assert dist.max() < 1e-13 and len(np.unique(idx)) == d.n_vertices
     # fractional sharpness: the edge points blend sharp and smooth rules
     half = {(chain[0], chain[1]): 0.5}
     t_half = build_stencils(m, levels=1, creases=half).apply(m.vertices)

@@ -86,17 +86,14 @@ def _osd(m, levels):
 @pytest.mark.parametrize("make", [torus, cube, pentagon_pyramid, lambda: grid(3, 2)])
 def test_catmull_clark_matches_pyopensubdiv(make) -> None:
     m = make()
-    for levels in (1, 2):
+    for levels in (1, 2, 3):
         ov, of = _osd(m, levels)
-        # pyopensubdiv's refiner interpolates boundaries edge-only; its vertex order differs,
-        # so match points one to one and compare faces through that matching.
+        # pyopensubdiv's refiner interpolates boundaries edge-only. Vertices and faces come out
+        # in OpenSubdiv's order (vertex, face, edge points; Vtr's edge numbering), index by index.
         s = subdivide(m, levels=levels, boundary="edge-only")
-        d, idx = cKDTree(ov).query(s.vertices)
-        assert len(np.unique(idx)) == len(ov) == s.n_vertices
-        assert d.max() < 1e-6
-        ours = {tuple(np.roll(f, -np.argmin(f))) for f in idx[s.faces]}
-        theirs = {tuple(np.roll(f, -np.argmin(f))) for f in of}
-        assert ours == theirs
+        assert s.vertices.shape == ov.shape
+        assert np.abs(s.vertices - ov).max() < 1e-6  # pyopensubdiv returns float32
+        assert np.array_equal(s.faces, of)
 
 
 @pytest.mark.parametrize("make", [lambda: torus().triangulate(), lambda: uv_sphere(1, 6, 8)])

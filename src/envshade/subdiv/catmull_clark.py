@@ -13,7 +13,9 @@ Child vertex order is OpenSubdiv's default (``orderVerticesFromFacesFirst = fals
 vertex points, then the F face points, then the E edge points (edges in
 :class:`~envshade.subdiv.topology.Topology` order). Child face ``h`` is the quad at parent
 corner ``h``: (vertex point, edge point of the corner's outgoing edge, face point, edge point of
-the incoming edge).
+the incoming edge), rotated by the corner's index for quad parents as OpenSubdiv does; child
+edges are numbered as OpenSubdiv's ``Vtr::Refinement`` numbers them, so refined vertices and
+faces come out in OpenSubdiv's order.
 """
 
 from __future__ import annotations
@@ -31,8 +33,11 @@ IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
 
 #: (stencil (n_child, n_parent) csr, child face indices, child face offsets, child vertex count,
-#:  child sharp edge pairs (K, 2), their sharpness (K,), child vertex sharpness (n_child,))
-Refinement = tuple[sp.csr_matrix, IntArray, IntArray, int, IntArray, FloatArray, FloatArray]
+#:  child sharp edge pairs (K, 2), their sharpness (K,), child vertex sharpness (n_child,),
+#:  child edges in numbering order (E', 2) or None)
+Refinement = tuple[
+    sp.csr_matrix, IntArray, IntArray, int, IntArray, FloatArray, FloatArray, IntArray | None
+]
 
 
 def scale_rows(m: sp.spmatrix, w: FloatArray) -> sp.csr_matrix:
@@ -132,7 +137,19 @@ def refine_catmark(topo: Topology, sharp: Sharpness, crease_rule: str = "uniform
         ],
         axis=1,
     )
+    # OpenSubdiv rotates the child of a quad at corner j so the parent vertex is its corner j
+    # (children of other polygons are not rotated).
+    j = np.where(topo.face_sizes[topo.he_face] == 4, h - topo.face_offsets[topo.he_face], 0)
+    quads = quads[h[:, None], (np.arange(4)[None, :] - j[:, None]) % 4]
     n_child = V + F + E
     child_vs = np.concatenate([cvs, np.zeros(F + E)])
     offsets = np.arange(len(quads) + 1, dtype=np.int64) * 4
-    return S, quads.reshape(-1), offsets, n_child, pairs, vals, child_vs
+    # OpenSubdiv's child edge numbering: one per parent corner (face point - edge point), then
+    # two per parent edge, the half at the edge's first vertex (its first half-edge's start)
+    # first.
+    v0, v1 = topo.edge_ends[:, 0], topo.edge_ends[:, 1]
+    ep = V + F + np.arange(E, dtype=np.int64)
+    halves = np.stack([np.stack([ep, v0], 1), np.stack([ep, v1], 1)], axis=1).reshape(-1, 2)
+    inner = np.stack([V + topo.he_face, V + F + topo.he_edge], axis=1)
+    edge_order = np.concatenate([inner, halves])
+    return S, quads.reshape(-1), offsets, n_child, pairs, vals, child_vs, edge_order

@@ -83,4 +83,4 @@ def refine_loop(topo: Topology, sharp: Sharpness, crease_rule: str = "uniform") 
     n_child = V + E
     offsets = np.arange(len(faces) // 3 + 1, dtype=np.int64) * 3
     child_vs = np.concatenate([cvs, np.zeros(E)])
-    return S, faces, offsets, n_child, pairs, vals, child_vs
+    return S, faces, offsets, n_child, pairs, vals, child_vs, None

@@ -61,7 +61,8 @@ class Level:
         sharp: Sharpness | None = None,
         *,
         faces: tuple[IntArray, IntArray, int] | None = None,
-        pending: tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_], str] | None = None,
+        pending: tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_], str, IntArray | None]
+        | None = None,
     ) -> None:
         self._topo = topo
         self._sharp = sharp
@@ -78,7 +79,10 @@ class Level:
     @property
     def topo(self) -> Topology:
         if self._topo is None:
-            t = topology_from_faces(self.face_indices, self.face_offsets, self._n, check=False)
+            order = self._pending[5] if self._pending is not None else None
+            t = topology_from_faces(
+                self.face_indices, self.face_offsets, self._n, check=False, edge_order=order
+            )
             if self._pending is not None:
                 t.__dict__["vertex_manifold"] = self._pending[3]  # inherited, see class doc
             self._topo = t
@@ -88,7 +92,7 @@ class Level:
     def sharp(self) -> Sharpness:
         if self._sharp is None:
             assert self._pending is not None
-            pairs, vals, cvs, _, boundary = self._pending
+            pairs, vals, cvs, _, boundary, _ = self._pending
             topo = self.topo
             es = np.zeros(topo.n_edges)
             if len(pairs):
@@ -212,10 +216,12 @@ def refine(
     """One step: (stencil (n_child, n_parent), child Level)."""
     step = refine_catmark if scheme == "catmull-clark" else refine_loop
     r: Refinement = step(level.topo, level.sharp, crease_rule)
-    S, idx, off, n_child, pairs, vals, cvs = r
+    S, idx, off, n_child, pairs, vals, cvs, edge_order = r
     manifold = np.ones(n_child, dtype=bool)
     manifold[: level.n_vertices] = level.topo.vertex_manifold
-    return S, Level(faces=(idx, off, n_child), pending=(pairs, vals, cvs, manifold, boundary))
+    return S, Level(
+        faces=(idx, off, n_child), pending=(pairs, vals, cvs, manifold, boundary, edge_order)
+    )
 
 
 def build_stencils(

@@ -49,8 +49,14 @@ class Topology:
     he_twin   : (H,) the opposite half-edge in the neighbouring face, -1 on a boundary
     edge_verts: (E, 2) endpoints, edge_verts[:, 0] < edge_verts[:, 1]
     edge_nfaces : (E,) number of incident faces (1 boundary, 2 interior)
-    edge_he   : (E, 2) the incident half-edges, second -1 on a boundary edge
-    edge_key  : (E,) sorted keys (see :func:`edge_keys`)
+    edge_he   : (E, 2) the incident half-edges (lowest first), second -1 on a boundary edge
+    edge_key  : (E,) sorted keys (see :func:`edge_keys`); ``edge_lookup[i]`` is the edge with
+                the i-th smallest key
+    edge_ends : (E, 2) endpoints in OpenSubdiv's orientation (the first corner's direction,
+                or as given by the caller's edge order)
+
+    Edges are numbered as OpenSubdiv's ``Vtr`` numbers them: in order of first appearance
+    along the faces' corners, unless the caller gives an explicit order (refined levels).
     """
 
     n_vertices: int
@@ -67,6 +73,8 @@ class Topology:
     edge_nfaces: IntArray
     edge_he: IntArray
     edge_key: IntArray
+    edge_lookup: IntArray
+    edge_ends: IntArray
 
     @property
     def n_faces(self) -> int:
@@ -162,7 +170,7 @@ class Topology:
         pos = np.searchsorted(self.edge_key, key)
         pos = np.minimum(pos, max(self.n_edges - 1, 0))
         found = (self.n_edges > 0) & (self.edge_key[pos] == key) if self.n_edges else key < -1
-        return np.where(found, pos, -1)
+        return np.where(found, self.edge_lookup[pos] if self.n_edges else pos, -1)
 
     @functools.cached_property
     def rings(self) -> tuple[IntArray, IntArray]:
@@ -230,8 +238,13 @@ def topology_from_faces(
     n_vertices: int,
     name: str = "mesh",
     check: bool = True,
+    edge_order: IntArray | None = None,
 ) -> Topology:
-    """:func:`build_topology` from CSR faces (flat corner indices and (m + 1,) offsets)."""
+    """:func:`build_topology` from CSR faces (flat corner indices and (m + 1,) offsets).
+
+    edge_order : optional (E, 2) vertex pairs listing every edge in the wanted numbering
+        (refinement passes OpenSubdiv's child-edge order); default: order of first appearance.
+    """
     idx = np.asarray(face_indices, dtype=np.int64)
     off = np.asarray(face_offsets, dtype=np.int64)
     n = int(n_vertices)
@@ -267,6 +280,25 @@ def topology_from_faces(
     e_he[:, 0] = order[first_pos]
     two = cnt >= 2
     e_he[two, 1] = order[first_pos[two] + 1]
+    # Renumber edges: perm[new] = sorted position.
+    perm = None
+    if edge_order is not None and len(edge_order) == E:
+        eo = np.asarray(edge_order, dtype=np.int64)
+        k2 = edge_keys(eo[:, 0], eo[:, 1], n)
+        pos = np.minimum(np.searchsorted(ukey, k2), max(E - 1, 0))
+        if E and np.array_equal(np.sort(pos), np.arange(E)) and np.all(ukey[pos] == k2):
+            perm = pos
+    if perm is None:
+        perm = np.argsort(e_he[:, 0], kind="stable")
+        ends = None
+    else:
+        ends = np.asarray(edge_order, dtype=np.int64)
+    lookup = np.empty(E, dtype=np.int64)
+    lookup[perm] = np.arange(E)
+    ev, cnt, e_he, inv = ev[perm], cnt[perm], e_he[perm], lookup[inv]
+    if ends is None:
+        ends = np.stack([src[e_he[:, 0]], dst[e_he[:, 0]]], axis=1)
+    two = cnt >= 2
     if check:
         same = two & (src[e_he[:, 0]] == src[np.maximum(e_he[:, 1], 0)])
         if np.any(same):
@@ -295,4 +327,6 @@ def topology_from_faces(
         edge_nfaces=cnt.astype(np.int64),
         edge_he=e_he,
         edge_key=ukey,
+        edge_lookup=lookup,
+        edge_ends=ends,
     )
