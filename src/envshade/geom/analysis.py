@@ -542,5 +542,15 @@ def teapot_report(n: int = 8) -> MeshReport:
             f"{npairs} intersecting triangle pairs, {count} {part} vertices inside the body, "
             f"max depth {depth:.4f}"
         )
+    body_loops = sum(lp.component == body_c for lp in rep.boundary_loops)
+    notes["bottom"] = (
+        "closed (the body's only boundary loop is the rim opening)"
+        if body_loops == 1
+        else f"open: the body has {body_loops} boundary loops"
+    )
+    for v in rep.nonmanifold_vertices:
+        p = ", ".join(f"{x:.3f}" for x in mesh.vertices[v])
+        where = rep.components[int(vcomp[v])].name or f"component {int(vcomp[v])}"
+        notes[f"non-manifold vertex {v}"] = f"at ({p}) on the {where} (two fans of faces meet)"
     rep.notes = notes
     return rep
