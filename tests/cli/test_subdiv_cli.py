@@ -2,6 +2,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 CUBE = """v -1 -1 -1
@@ -78,3 +79,20 @@ def test_check_teapot_text() -> None:
     assert r.returncode == 0, r.stderr
     assert "watertight: no" in r.stdout and "spout opening" in r.stdout
     assert "lid gap" in r.stdout and "handle penetrates body" in r.stdout
+
+
+def test_obj_tags_change_the_result(tmp_path) -> None:
+    from envshade.io.meshes import read_obj
+
+    src = tmp_path / "cube.obj"
+    src.write_text(CUBE)
+    plain = tmp_path / "plain.obj"
+    plain.write_text(CUBE.split("t crease")[0])
+    a, b = tmp_path / "a.obj", tmp_path / "b.obj"
+    assert run("subdivide", str(src), "-o", str(a), "--levels", "1").returncode == 0
+    assert run("subdivide", str(plain), "-o", str(b), "--levels", "1").returncode == 0
+    va, vb = read_obj(a).vertices, read_obj(b).vertices
+    # the creased edge (vertices 0-1, OBJ's 1-2) has its edge point at the midpoint (-1, -1, 0)
+    mid = [-1.0, -1.0, 0.0]
+    assert np.isclose(va, mid).all(axis=1).any()
+    assert not np.isclose(vb, mid).all(axis=1).any()

@@ -88,3 +88,17 @@ def test_chaikin_differs_only_where_semisharp_edges_meet() -> None:
     a = subdivide(m, levels=3, creases=varied)
     b = subdivide(m, levels=3, creases=varied, crease_rule="chaikin")
     assert np.abs(a.vertices - b.vertices).max() > 1e-4
+
+
+def test_crease_angle_keeps_a_cube_a_cube() -> None:
+    from envshade.subdiv import build_topology, crease_angle_sharpness
+
+    m = cube()
+    es = crease_angle_sharpness(build_topology(m), m.vertices, 30.0)
+    assert np.all(es == 10.0)  # every cube edge is 90 degrees
+    s = subdivide(m, levels=3, edge_sharpness=es)
+    # corners stay, edges stay straight, faces stay flat: every point on the cube's surface
+    assert np.allclose(np.abs(s.vertices).max(axis=1), 1.0, atol=1e-14)
+    assert np.allclose(np.abs(s.vertices).min(), 0.0, atol=1e-14)
+    flat = crease_angle_sharpness(build_topology(m), m.vertices, 120.0)
+    assert not flat.any()
