@@ -16,7 +16,7 @@ e_{i+1}), theta_i = 2 pi i / n:
   the sector's local subdivision matrix (:func:`crease_cross_mask`; for k = 2 in Catmull-Clark
   it is the bicubic B-spline's cross derivative). This is exact for the refinement rules used
   here, where OpenSubdiv's closed forms (Biermann, Levin & Zorin 2000) assume modified rules;
-* darts: the eigen-masks of their local matrices (:func:`_dart_masks`);
+* darts: the eigen-masks of their local matrices (:func:`dart_mask`, one per valence);
 * corner: the vertex itself; tangents along its two boundary edges (else its first two edges).
 
 Semi-sharp features are resolved by refining first (their rules change level by level), and
@@ -34,7 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from .creases import CREASE, DART, vertex_rules
+from .creases import CREASE, DART, SMOOTH, vertex_rules
 from .loop import loop_beta
 from .stencils import Level, StencilTable, extend, levels_to_resolve
 
@@ -121,6 +121,61 @@ def crease_cross_mask(scheme: str, k: int) -> tuple[float, FloatArray, FloatArra
     return float(best[0]), best[e], best[d] if nd else np.zeros(0)
 
 
+@functools.lru_cache(maxsize=64)
+def dart_mask(scheme: str, n: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Limit position and tangent masks of a dart of valence n (its one sharp edge is e_0).
+
+    A dart is refined with the smooth vertex rule, but the edge point of its sharp edge is a
+    midpoint, so the smooth limit masks do not apply. The masks are the left eigenvectors of
+    the local subdivision matrix over [V, e_0..e_{n-1}, d_0..d_{n-1}] (d: quad diagonals,
+    Catmull-Clark only): eigenvalue 1 for the position, the next two for the tangents
+    (Halstead, Kass & DeRose 1993), the pair oriented counter-clockwise on a planar ring.
+    Returns three arrays over that local index.
+    """
+    nd = n if scheme == "catmull-clark" else 0
+    m = 1 + n + nd
+    e = 1 + np.arange(n)
+    d = 1 + n + np.arange(nd)
+    S = np.zeros((m, m))
+    if scheme == "catmull-clark":
+        fp = np.zeros((n, m))
+        for i in range(n):  # a small dense matrix per distinct valence
+            fp[i, [0, e[i], d[i], e[(i + 1) % n]]] = 0.25
+            S[d[i]] = fp[i]
+        S[0, 0] = (n - 2.0) / n
+        S[0, e] += 1.0 / n**2
+        S[0] += fp.sum(axis=0) / n**2
+        for i in range(1, n):
+            S[e[i]] = 0.25 * (fp[i - 1] + fp[i])
+            S[e[i], 0] += 0.25
+            S[e[i], e[i]] += 0.25
+    else:
+        beta = float(loop_beta(np.array([n]))[0])
+        S[0, 0] = 1.0 - n * beta
+        S[0, e] = beta
+        for i in range(1, n):
+            S[e[i], 0] = S[e[i], e[i]] = 0.375
+            S[e[i], e[i - 1]] += 0.125
+            S[e[i], e[(i + 1) % n]] += 0.125
+    S[e[0]] = 0.0
+    S[e[0], 0] = S[e[0], e[0]] = 0.5
+    w, vl = np.linalg.eig(S.T)
+    order = np.argsort(-np.abs(w))
+    vl = np.real(vl[:, order])
+    pos = vl[:, 0] / vl[:, 0].sum()
+    t1 = vl[:, 1] / np.abs(vl[:, 1]).max()
+    t2 = vl[:, 2] / np.abs(vl[:, 2]).max()
+    ang = 2.0 * np.pi * np.arange(n) / n
+    xy = np.zeros((m, 2))
+    xy[e] = np.stack([np.cos(ang), np.sin(ang)], 1)
+    if nd:
+        xy[d] = xy[e] + np.roll(xy[e], -1, axis=0)
+    a, b = t1 @ xy, t2 @ xy
+    if a[0] * b[1] - a[1] * b[0] < 0:
+        t2 = -t2
+    return pos, t1, t2
+
+
 def limit_masks(level: Level, scheme: str) -> LimitStencils:
     """Limit masks at a level without semi-sharp features (Catmull-Clark: all quads)."""
     topo = level.topo
@@ -154,7 +209,7 @@ def limit_masks(level: Level, scheme: str) -> LimitStencils:
 
     n = nc.astype(np.float64)
     # -- smooth (and dart) interior vertices --------------------------------------------------
-    smooth = (rule <= DART) & (nc > 0) & ~topo.vertex_boundary
+    smooth = (rule == SMOOTH) & (nc > 0) & ~topo.vertex_boundary
     ms = smooth[cv]
     vv = np.flatnonzero(smooth)
     ns = n[cv[ms]]
@@ -184,14 +239,30 @@ def limit_masks(level: Level, scheme: str) -> LimitStencils:
         put("T1", cv[ms], se[: len(h)][ms], np.cos(th))
         put("T2", cv[ms], se[: len(h)][ms], np.sin(th))
 
-    # -- crease and boundary vertices ---------------------------------------------------------
-    crease = (rule == CREASE) & topo.vertex_manifold & (nc > 0)
     sharp_slot = es[sedge] > 0
     big = np.iinfo(np.int64).max
     i0 = np.full(V, big, dtype=np.int64)
     i1 = np.full(V, -1, dtype=np.int64)
     np.minimum.at(i0, sv[sharp_slot], si[sharp_slot])
     np.maximum.at(i1, sv[sharp_slot], si[sharp_slot])
+
+    # -- darts: eigen-masks per valence, the ring rotated to start at the sharp edge -----------
+    dart = (rule == DART) & (nc > 0) & ~topo.vertex_boundary & topo.vertex_manifold
+    for nn in np.unique(nc[dart]).tolist():  # a few distinct valences
+        wp, w1, w2 = dart_mask(scheme, int(nn))
+        vd = np.flatnonzero(dart & (nc == nn))
+        md = dart[cv] & (nc[cv] == nn)
+        jj = (ci[md] - i0[cv[md]]) % nn
+        cols_ = [(np.full(len(vd), 0), vd, vd), (1 + jj, cv[md], se[: len(h)][md])]
+        if scheme == "catmull-clark":
+            cols_.append((1 + nn + jj, cv[md], cd[md]))
+        for local, r, c in cols_:
+            put("P", r, c, wp[local])
+            put("T1", r, c, w1[local])
+            put("T2", r, c, w2[local])
+
+    # -- crease and boundary vertices ---------------------------------------------------------
+    crease = (rule == CREASE) & topo.vertex_manifold & (nc > 0)
     cvv = np.flatnonzero(crease)
     k = (i1 - i0).astype(np.float64)
     # Slot masks: sector edges (i0 <= i <= i1) and sector faces (i0 <= i < i1).
@@ -218,7 +289,7 @@ def limit_masks(level: Level, scheme: str) -> LimitStencils:
             put("T2", cv[mf], cd[mf], wd[j_f[mf]])
 
     # -- corners, non-manifold and isolated vertices ------------------------------------------
-    other = ~smooth & ~crease
+    other = ~smooth & ~crease & ~dart
     ov = np.flatnonzero(other)
     put("P", ov, ov, np.ones(len(ov)))
     # Boundary corners: along the two boundary edges (the tangents of the boundary curves that
@@ -240,72 +311,6 @@ def limit_masks(level: Level, scheme: str) -> LimitStencils:
     return LimitStencils(mat("P"), mat("T1"), mat("T2"))
 
 
-def _dart_masks(
-    level: Level,
-    scheme: str,
-    darts: NDArray[np.int64],
-    base: LimitStencils,
-    boundary: str,
-    crease_rule: str,
-) -> LimitStencils:
-    """Replace the rows of dart vertices by the exact eigen-masks of their local matrices.
-
-    A dart (one sharp edge) is refined with the smooth mask but its neighbourhood is not, so
-    the smooth limit mask is only approximate there. The local subdivision matrix of the
-    1-ring (plus quad diagonals) maps the ring to its own refinement; its left eigenvector of
-    eigenvalue 1 is the limit mask and those of the two subdominant eigenvalues span the
-    tangent masks (Halstead, Kass & DeRose 1993). Darts are few, so this is a loop over them.
-    """
-    from .stencils import refine
-
-    S, _ = refine(level, scheme, boundary, crease_rule)
-    S = sp.csr_matrix(S)
-    topo = level.topo
-    order, offsets = topo.rings
-    V, F = topo.n_vertices, topo.n_faces
-    rows_p, rows_1, rows_2 = [], [], []
-    for v in darts.tolist():
-        hs = order[offsets[v] : offsets[v + 1]]
-        ring = topo.he_dst[hs]
-        parent = [v, *ring.tolist()]
-        if scheme == "catmull-clark":
-            parent += topo.he_dst[topo.he_next[hs]].tolist()
-            child = [v, *(V + F + topo.he_edge[hs]).tolist(), *(V + topo.he_face[hs]).tolist()]
-        else:
-            child = [v, *(V + topo.he_edge[hs]).tolist()]
-        local = S[child][:, parent].toarray()
-        w, vl = np.linalg.eig(local.T)
-        idx = np.argsort(-np.abs(w))
-        w, vl = w[idx], np.real(vl[:, idx])
-        p = vl[:, 0] / vl[:, 0].sum()
-        # Orientation: evaluate the tangent masks on a planar counter-clockwise ring.
-        nr = len(hs)
-        th = 2.0 * np.pi * np.arange(nr) / nr
-        ring_xy = np.stack([np.cos(th), np.sin(th)], 1)
-        layout = [np.zeros((1, 2)), ring_xy]
-        if scheme == "catmull-clark":
-            layout.append(ring_xy + np.roll(ring_xy, -1, axis=0))
-        xy = np.concatenate(layout)
-        a, b = vl[:, 1] @ xy, vl[:, 2] @ xy
-        sgn = 1.0 if a[0] * b[1] - a[1] * b[0] >= 0 else -1.0
-        rows_p.append((v, parent, p))
-        rows_1.append((v, parent, vl[:, 1]))
-        rows_2.append((v, parent, sgn * vl[:, 2]))
-
-    def patch(m: sp.csr_matrix, rows: list[tuple[int, list[int], FloatArray]]) -> sp.csr_matrix:
-        keep = np.ones(m.shape[0])
-        keep[darts] = 0.0
-        r = np.concatenate([np.full(len(c), v) for v, c, _ in rows])
-        c = np.concatenate([np.asarray(c) for _, c, _ in rows])
-        x = np.concatenate([w for _, _, w in rows])
-        add = sp.csr_matrix((x, (r, c)), shape=m.shape)
-        return sp.csr_matrix(sp.diags(keep) @ m + add)
-
-    t1 = patch(base.tangent1, rows_1)
-    t2 = patch(base.tangent2, rows_2)
-    return LimitStencils(patch(base.position, rows_p), t1, t2)
-
-
 def limit_stencils(table: StencilTable) -> LimitStencils:
     """Limit masks for the vertices of ``table``'s finest level, as (n, n) csr matrices.
 
@@ -315,10 +320,10 @@ def limit_stencils(table: StencilTable) -> LimitStencils:
     k = levels_to_resolve(table.final, table.scheme)
     n = table.n_refined
     if k == 0:
-        return _with_darts(table.final, table)
+        return limit_masks(table.final, table.scheme)
     sub = StencilTable(table.scheme, [], [table.final], table.crease_rule, table.boundary)
     deep = extend(sub, k)
-    m = _with_darts(deep.final, table)
+    m = limit_masks(deep.final, table.scheme)
     chain = deep.composed()
     pick = sp.csr_matrix((np.ones(n), (np.arange(n), np.arange(n))), shape=(n, deep.n_refined))
     return LimitStencils(
@@ -338,13 +343,3 @@ def limit_normals(t1: FloatArray, t2: FloatArray, fallback: FloatArray | None = 
     if fallback is not None and np.any(bad):
         out[bad] = fallback[bad]
     return out
-
-
-def _with_darts(level: Level, table: StencilTable) -> LimitStencils:
-    m = limit_masks(level, table.scheme)
-    es, vs = level.sharp.edges, level.sharp.vertices
-    rule = vertex_rules(level.topo, np.stack([es, es], axis=1), vs)
-    darts = np.flatnonzero((rule == DART) & ~level.topo.vertex_boundary)
-    if darts.size == 0:
-        return m
-    return _dart_masks(level, table.scheme, darts, m, table.boundary, table.crease_rule)
