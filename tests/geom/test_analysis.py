@@ -105,3 +105,13 @@ def test_grid_broad_phase_misses_nothing() -> None:
     want = np.stack([i, j], 1)[hit]
     assert len(want) > 20 and np.any(want[:, 0] == 0)
     assert np.array_equal(got, want)
+
+
+def test_nonmanifold_and_misoriented_are_reported() -> None:
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1.0], [1, 1, 0]])
+    r = analyze(Mesh(v, [[0, 1, 2], [1, 0, 3], [0, 1, 4]]))
+    assert r.nonmanifold_edges == [[0, 1]] and not r.watertight
+    r = analyze(Mesh(v, [[0, 1, 2], [1, 2, 5]]))  # second triangle flipped
+    assert r.misoriented_edges == [[1, 2]]
+    r = analyze(Mesh(v, [[0, 1, 2], [3, 3, 4]]))  # a face using a vertex twice
+    assert r.degenerate_faces == [1]
