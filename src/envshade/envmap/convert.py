@@ -40,7 +40,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from .cubelayouts import CUBE_ARRANGEMENTS
-from .layouts import ALL_LAYOUTS, Layout, Shape, get_layout
+from .layouts import ALL_LAYOUTS, POLE_N, Layout, Shape, get_layout
 from .maps import MAP_TYPES, CubeMap, EnvMap
 from .sampling import mip_chain, nearest_taps, taps_at
 
@@ -170,9 +170,15 @@ def resample_matrix(
                 jac = dg.jacobian(ps, xq, yq, dst_shape) * ok
                 sp_, sx, sy = sg.dir_to_texel(src_dirs(d), src_shape)
                 idx, w = taps_at(sg, src_shape, sp_, sx, sy)
-                rows_l.append(np.repeat(sel.astype(np.int32), 4))
-                cols_l.append(idx.astype(np.int32).ravel())
-                vals_l.append((w * jac[:, None]).astype(np.float32).ravel())
+                rr = np.repeat(sel.astype(np.int32), 4)
+                cc = idx.astype(np.int32).ravel()
+                vv = (w * jac[:, None]).astype(np.float32).ravel()
+                pole = cc < 0
+                if pole.any():
+                    rr, cc, vv = _expand_poles(rr, cc, vv, pole, src_shape)
+                rows_l.append(rr)
+                cols_l.append(cc)
+                vals_l.append(vv)
     if not rows_l:
         return sp.csr_matrix((n_dst, n_src), dtype=np.float32)
     m = sp.coo_matrix(
@@ -186,6 +192,25 @@ def resample_matrix(
         m = _balance(m, omega_t, omega_s)
     m.data = m.data.astype(np.float32)
     return m
+
+
+def _expand_poles(
+    rr: NDArray, cc: NDArray, vv: NDArray, pole: NDArray[np.bool_], shape: Shape
+) -> tuple[NDArray, NDArray, NDArray]:
+    # A lat-long pole tap reads the mean of the first (last) row: spread it over that row.
+    _, H, W = shape
+    keep = ~pole & (vv != 0)
+    pr, pc, pv = rr[pole], cc[pole], vv[pole]
+    start = np.where(pc == POLE_N, 0, (H - 1) * W).astype(np.int32)
+    cols = (start[:, None] + np.arange(W, dtype=np.int32)[None, :]).ravel()
+    rows = np.repeat(pr, W)
+    vals = np.repeat(pv / W, W).astype(np.float32)
+    nz = vals != 0
+    return (
+        np.concatenate([rr[keep], rows[nz]]),
+        np.concatenate([cc[keep], cols[nz]]),
+        np.concatenate([vv[keep], vals[nz]]),
+    )
 
 
 def _balance(m: sp.csr_matrix, omega_t: NDArray, omega_s: NDArray) -> sp.csr_matrix:

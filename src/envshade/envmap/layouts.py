@@ -63,6 +63,8 @@ __all__ = [
 ]
 
 F64 = NDArray[np.float64]
+#: Pad-table markers: cube corner (mean of three texels), lat-long poles (mean of a row).
+CORNER, POLE_N, POLE_S = -2, -3, -4
 Shape = tuple[int, int, int]
 #: Sub-samples per texel edge used to integrate Jacobians.
 _SUB = 4
@@ -138,7 +140,8 @@ class Layout:
         """Flat texel index of each texel and of its neighbours beyond the edges.
 
         (P, H + 2, W + 2) int64: entry [p, j + 1, i + 1] is the texel that bilinear filtering
-        reads at (p, j, i), i and j in -1..H (W); -1 means no data there, -2 a cube corner.
+        reads at (p, j, i), i and j in -1..H (W); -1 means no data there, CORNER (-2) a cube
+        corner, POLE_N / POLE_S (-3 / -4) a lat-long pole.
         """
         return _pad_table(self, tuple(shape))
 
@@ -267,14 +270,16 @@ class LatLongLayout(Layout):
         return latlong_solid_angles(H, W)[None]
 
     def _pad(self, shape: Shape) -> NDArray[np.int64]:
-        # Wrap in u; across a pole continue on the meridian half a turn away.
+        # Wrap in u. Beyond the first (last) row lies the pole: POLE_N (POLE_S) stands for the
+        # pole value, the mean of that row, which the sampler interpolates towards linearly
+        # between the row's centres and the pole, so sampling is continuous over the poles.
         _, H, W = shape
         jj = np.arange(-1, H + 1)[:, None]
-        ii = np.arange(-1, W + 1)[None, :]
-        over = (jj < 0) | (jj >= H)
-        j2 = np.where(jj < 0, -jj - 1, np.where(jj >= H, 2 * H - jj - 1, jj))
-        i2 = np.where(over, ii + W // 2, ii) % W
-        return (j2 * W + i2).astype(np.int64)[None]
+        ii = np.arange(-1, W + 1)[None, :] % W
+        table = (np.clip(jj, 0, H - 1) * W + ii).astype(np.int64)
+        table[0, :] = POLE_N
+        table[-1, :] = POLE_S
+        return table[None]
 
 
 class CubeLayout(Layout):
@@ -336,7 +341,7 @@ class CubeLayout(Layout):
         j2 = np.clip((t2 * n).astype(np.int64), 0, n - 1)
         table = (f2 * n + j2) * n + i2
         corner = ((ii < 0) | (ii >= n)) & ((jj < 0) | (jj >= n))
-        return np.where(corner, -2, table).astype(np.int64)
+        return np.where(corner, CORNER, table).astype(np.int64)
 
 
 @functools.cache

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .layouts import Layout, Shape
+from .layouts import CORNER, POLE_N, POLE_S, Layout, Shape
 
-__all__ = ["bilinear_taps", "nearest_taps", "sample_flat", "mip_chain"]
+__all__ = ["bilinear_taps", "nearest_taps", "sample_flat", "mip_chain", "resolve_poles"]
 
 
 def _tables(layout: Layout, shape: Shape) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -38,8 +38,9 @@ def bilinear_taps(
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """The four texels and weights of seamless bilinear filtering at each direction.
 
-    dirs : (..., 3) float  ->  idx (..., 4) int64 flat texel indices (all >= 0), w (..., 4)
-    float64 weights summing to 1.
+    dirs : (..., 3) float  ->  idx (..., 4) int64 flat texel indices, w (..., 4) float64
+    weights summing to 1. Lat-long taps may be POLE_N / POLE_S: the mean of the first / last
+    row (:func:`resolve_poles`); every other index is >= 0.
     """
     d = np.asarray(dirs, dtype=np.float64)
     P, H, W = shape
@@ -60,6 +61,11 @@ def taps_at(
     y0 = np.clip(np.floor(ys), -1, H - 1)
     fx = np.clip(xs - x0, 0.0, 1.0)
     fy = np.clip(ys - y0, 0.0, 1.0)
+    if layout.name == "latlong":
+        # Between the first row's centres and the pole (half a texel), interpolate linearly
+        # towards the pole value; likewise at the bottom.
+        fy = np.where(y0 < 0, 2.0 * fy - 1.0, np.where(y0 >= H - 1, 2.0 * fy, fy))
+        fy = np.clip(fy, 0.0, 1.0)
     xi = x0.astype(np.int64) + 1
     yi = y0.astype(np.int64) + 1
     idx = np.stack(
@@ -67,12 +73,12 @@ def taps_at(
         axis=-1,
     )
     w = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], axis=-1)
-    corner = idx == -2
+    corner = idx == CORNER
     if corner.any():
         # The missing corner texel is the mean of the other three.
         wc = np.where(corner, w, 0.0).sum(axis=-1, keepdims=True)
         w = np.where(corner, 0.0, w + wc / 3.0)
-    missing = idx < 0
+    missing = idx == -1
     if missing.any():
         w = np.where(missing, 0.0, w)
         tot = w.sum(axis=-1, keepdims=True)
@@ -84,7 +90,7 @@ def taps_at(
             near = nearest[p, yc, xc]
             w[..., 0] = np.where(empty, 1.0, w[..., 0])
             idx[..., 0] = np.where(empty, near, idx[..., 0])
-        idx = np.maximum(idx, 0)
+        idx = np.where(missing, 0, idx)
     return idx, w
 
 
@@ -101,11 +107,23 @@ def sample_flat(
     if filter != "bilinear":
         raise ValueError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
     idx, w = bilinear_taps(layout, shape, dirs)
+    flat = resolve_poles(layout, shape, flat)
+    idx = np.where(idx == POLE_N, len(flat) - 2, np.where(idx == POLE_S, len(flat) - 1, idx))
     wf = w.astype(np.float32)
     out = flat[idx[..., 0]] * wf[..., 0, None]
     for k in range(1, 4):
         out += flat[idx[..., k]] * wf[..., k, None]
     return out.astype(np.float32, copy=False)
+
+
+def resolve_poles(layout: Layout, shape: Shape, flat: NDArray[np.floating]) -> NDArray:
+    """For lat-long, ``flat`` with the two pole values (row means) appended; else ``flat``."""
+    if layout.name != "latlong":
+        return flat
+    _, H, W = shape
+    f = np.asarray(flat)
+    poles = np.stack([f[:W].mean(axis=0), f[(H - 1) * W : H * W].mean(axis=0)])
+    return np.concatenate([f, poles.astype(f.dtype)])
 
 
 def mip_chain(
