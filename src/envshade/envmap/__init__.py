@@ -1,5 +1,6 @@
 """Environment maps: layouts, direction<->texel maps, solid angles, sampling, conversion."""
 
+from . import procedural
 from .convert import convert, default_size, resample_matrix, rotate, rotation_matrix
 from .cube import cube_direction, cube_lookup, cube_solid_angles, cube_texel_directions
 from .cubelayouts import (
@@ -55,6 +56,7 @@ __all__ = [
     "latlong_texel_directions",
     "make_env",
     "pack_cube",
+    "procedural",
     "resample_matrix",
     "rotate",
     "rotation_matrix",

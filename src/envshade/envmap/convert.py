@@ -19,11 +19,12 @@ Method (area-weighted supersampling)
 Power bound
     The weights are then balanced so that each source texel's power goes out exactly: with
     c_s = sum_t omega_t M_ts, column s is scaled towards omega_s / c_s and the rows
-    renormalised to sum 1 (Sinkhorn balancing, 16 over-relaxed iterations on the scaling
-    vector). Rows summing to 1 keep constant maps exact (the white furnace); the residual
-    column error bounds the power error for any input. The tests check 0.5 % on a real HDR
-    panorama (studio, peak 3500) for every layout pair at two sizes, up and down; measured
-    errors are below 0.1 % for moderate ratios.
+    renormalised to sum 1 (Sinkhorn balancing with over-relaxed updates of the scaling vector,
+    until every column is within 0.1 %, or the solid-angle weighted mean within 0.2 % after
+    12 rounds, or after 60 rounds). Rows summing to 1 keep constant maps exact (the white
+    furnace); the residual column error bounds the power error for any input. The tests
+    check 0.5 % on a real HDR panorama (studio, peak 3500) for every layout pair at two
+    sizes, up and down; measured errors are below 0.1 % for moderate ratios.
 
 The matrix for a (source layout, source shape, target layout, target shape, rotation) is built
 once and cached (:func:`resample_matrix`); applying it is one sparse product per conversion.
@@ -55,7 +56,8 @@ __all__ = [
 
 #: Largest sub-sample grid per output texel edge.
 MAX_SUPERSAMPLE = 8
-_BALANCE_ITERS = 16
+_BALANCE_ITERS = 60
+_BALANCE_TOL = 1e-3
 
 
 def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> NDArray[np.float64]:
@@ -219,10 +221,18 @@ def _balance(m: sp.csr_matrix, omega_t: NDArray, omega_s: NDArray) -> sp.csr_mat
     # Over-relaxed multiplicative updates (exponent 1.5) converge in a few iterations.
     mt = m.T.tocsr()
     f = np.ones(m.shape[1])
-    for _ in range(_BALANCE_ITERS):
+    wsum = omega_s.sum()
+    for it in range(_BALANCE_ITERS):
         r = m @ f
         c = f * (mt @ np.where(r > 0, omega_t / np.where(r > 0, r, 1.0), 0.0))
-        f *= np.where(c > 0, (omega_s / np.where(c > 0, c, 1.0)) ** 1.5, 1.0)
+        q = np.where(c > 0, omega_s / np.where(c > 0, c, 1.0), 1.0)
+        e = np.abs(q - 1.0)
+        # Stop when every column is within 0.1 %, or, after 12 rounds, when the solid-angle
+        # weighted mean is within 0.2 % (lat-long polar rows converge very slowly and carry
+        # almost no solid angle).
+        if e.max() < _BALANCE_TOL or (it >= 12 and (omega_s * e).sum() < 2 * _BALANCE_TOL * wsum):
+            break
+        f *= q**1.5
     m = m.copy()
     m.data *= f[m.indices].astype(m.data.dtype)
     return _normalise_rows(m)

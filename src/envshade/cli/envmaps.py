@@ -1,0 +1,247 @@
+"""``envshade convert`` and ``envshade info``: environment maps from the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from ..errors import EnvshadeError
+
+_LAYOUT_HELP = (
+    "latlong, hcross, vcross, hstrip, vstrip, faces, mirrorball, angular, spheremap, "
+    "paraboloid, octahedral"
+)
+
+
+def _check_layout(name: str, option: str, allow_auto: bool = False) -> str:
+    from ..envmap import ALL_LAYOUTS
+
+    names = [n for n in ALL_LAYOUTS if n != "cube"]
+    if name == "cube":
+        return "hcross"
+    if (allow_auto and name == "auto") or name in names:
+        return name
+    raise EnvshadeError(
+        f"{option} {name!r} is not a layout; use one of {', '.join(names)}"
+        + (" (or auto)" if allow_auto else "")
+    )
+
+
+def _parse_rotation(text: str | None) -> tuple[float, float, float] | None:
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        vals = []
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise EnvshadeError(f"--rotate {text!r}: expected YAW,PITCH,ROLL in degrees, e.g. 90,0,0")
+    yaw, pitch, roll = (math.radians(v) for v in vals)
+    return yaw, pitch, roll
+
+
+@contextmanager
+def _steps(total: int, quiet: bool = False) -> Iterator[Any]:
+    """A rich progress bar on stderr (drawn only on a terminal) advanced by ``step(text)``."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    console = Console(stderr=True)
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+        disable=quiet or not console.is_terminal,
+    )
+    with progress:
+        task = progress.add_task("starting", total=total)
+
+        def step(text: str) -> None:
+            progress.update(task, description=text)
+            progress.advance(task)
+
+        yield step
+
+
+def _image_dims(env: Any, layout: str) -> tuple[int, int]:
+    from ..envmap.cubelayouts import CUBE_ARRANGEMENTS
+
+    if layout in CUBE_ARRANGEMENTS:
+        rows, cols, _ = CUBE_ARRANGEMENTS[layout]
+        return cols * env.size, rows * env.size
+    if layout == "faces":
+        return env.size, env.size
+    return env.width, env.height
+
+
+def env_stats(env: Any) -> dict[str, Any]:
+    """Statistics of a map: radiance range, dynamic range, power, brightest direction, ..."""
+    w = env.solid_angles().reshape(-1)
+    data = env.data.reshape(-1, env.channels).astype(np.float64)
+    ok = w > 0
+    w, data = w[ok], data[ok]
+    dirs = env.directions().reshape(-1, 3)[ok]
+    rgb = data[:, :3] if env.channels >= 3 else np.repeat(data[:, :1], 3, axis=1)
+    lum = rgb @ np.array([0.2126, 0.7152, 0.0722])
+    power = (w[:, None] * rgb).sum(axis=0)
+    pos = lum[lum > 0]
+    stops = float(math.log2(lum.max() / pos.min())) if pos.size and lum.max() > 0 else 0.0
+    k = int(np.argmax(lum))
+    # Brightest direction: luminance-weighted centre of the texels within 5 degrees of the
+    # brightest one that are at least half as bright (the sun's disc, not one hot texel).
+    near = (dirs @ dirs[k] > math.cos(math.radians(5.0))) & (lum >= 0.5 * lum[k])
+    c = (dirs[near] * (lum[near] * w[near])[:, None]).sum(axis=0)
+    brightest = c / np.linalg.norm(c) if np.linalg.norm(c) > 0 else dirs[k]
+    order = np.argsort(-lum, kind="stable")
+    cum = np.cumsum(w[order])
+    budget = 0.01 * 4.0 * math.pi
+    n_full = int(np.searchsorted(cum, budget))
+    top = float((w[order][:n_full] * lum[order][:n_full]).sum())
+    if n_full < len(order):
+        rest = budget - (cum[n_full - 1] if n_full else 0.0)
+        top += rest * float(lum[order][n_full])
+    total = float((w * lum).sum())
+    return {
+        "min": [float(v) for v in rgb.min(axis=0)],
+        "max": [float(v) for v in rgb.max(axis=0)],
+        "mean": [float(v) for v in power / (4.0 * math.pi)],
+        "luminance_min": float(lum.min()),
+        "luminance_max": float(lum.max()),
+        "dynamic_range_stops": stops,
+        "power": [float(v) for v in power],
+        "brightest_direction": [float(v) for v in brightest],
+        "brightest_1pct_power_fraction": top / total if total > 0 else 0.0,
+    }
+
+
+def _preview(env: Any, direction: list[float], path: Path) -> Path:
+    from .._imaging import tonemap
+    from ..conventions import latlong_dir_to_uv
+    from ..envmap import convert
+    from ..io import write_image
+
+    ll = convert(env, "latlong", 256)
+    img = ll.data[..., :3]
+    lum = img @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+    med = float(np.median(lum[lum > 0])) if (lum > 0).any() else 1.0
+    exposure = min(16.0, max(-16.0, math.log2(0.18 / med))) if med > 0 else 0.0
+    disp = tonemap(img, exposure, "aces")
+    h, w = disp.shape[:2]
+    u, v = latlong_dir_to_uv(np.asarray(direction))
+    cx, cy = float(u) * w, float(v) * h
+    jj, ii = np.mgrid[0:h, 0:w]
+    dx = np.minimum(np.abs(ii + 0.5 - cx), w - np.abs(ii + 0.5 - cx))
+    r = np.hypot(dx, jj + 0.5 - cy)
+    ring = (r > 7) & (r < 10)
+    disp[ring] = (1.0, 0.1, 0.6)
+    return write_image(path, disp, tonemap_op="clamp")
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def convert(
+        src: Annotated[Path, typer.Argument(help="Input map (for faces: NAME or NAME_px.EXT).")],
+        out: Annotated[Path, typer.Argument(help="Output file (for --to faces: a name stem).")],
+        to: Annotated[str, typer.Option("--to", help=f"Output layout: {_LAYOUT_HELP}.")],
+        size: Annotated[
+            int | None,
+            typer.Option(help="Face edge (cube layouts), height (latlong, paraboloid), edge."),
+        ] = None,
+        from_: Annotated[
+            str, typer.Option("--from", help="Input layout (default: from the aspect ratio).")
+        ] = "auto",
+        rotate: Annotated[
+            str | None, typer.Option(help="YAW,PITCH,ROLL in degrees (about +Y, +X, +Z).")
+        ] = None,
+        fix_nonfinite: Annotated[
+            bool, typer.Option("--fix-nonfinite", help="Replace NaN/Inf texels with 0.")
+        ] = False,
+        quiet: Annotated[bool, typer.Option("-q", "--quiet", help="No progress bar.")] = False,
+    ) -> None:
+        """Convert an environment map between layouts (anti-aliased, power-preserving)."""
+        from ..envmap import convert as convert_env
+        from ..io import load_env_layout, save_env
+
+        to = _check_layout(to, "--to")
+        from_ = _check_layout(from_, "--from", allow_auto=True)
+        rot = _parse_rotation(rotate)
+        if size is not None and size < 1:
+            raise EnvshadeError(f"--size must be a positive integer, got {size}")
+        with _steps(3, quiet) as step:
+            step(f"reading {src.name}")
+            env, found = load_env_layout(src, from_, fix_nonfinite)
+            step(f"resampling to {to}")
+            target = "cube" if to in ("hcross", "vcross", "hstrip", "vstrip", "faces") else to
+            res = convert_env(env, target, size, rotation=rot)
+            step(f"writing {out.name}")
+            paths = save_env(res, out, layout=to)
+        for p in paths:
+            typer.echo(f"wrote {p} ({found} -> {to}, {'x'.join(map(str, res.data.shape[:-1]))})")
+
+    @app.command()
+    def info(
+        src: Annotated[Path, typer.Argument(help="Environment map (for faces: NAME).")],
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        from_: Annotated[
+            str, typer.Option("--from", help="Layout (default: from the aspect ratio).")
+        ] = "auto",
+        preview: Annotated[
+            Path | None,
+            typer.Option(help="Write a tone-mapped lat-long PNG with the brightest direction."),
+        ] = None,
+        fix_nonfinite: Annotated[
+            bool, typer.Option("--fix-nonfinite", help="Replace NaN/Inf texels with 0.")
+        ] = False,
+    ) -> None:
+        """Layout, resolution, radiance range, dynamic range, power and the brightest direction."""
+        from ..io import load_env_layout
+
+        from_ = _check_layout(from_, "--from", allow_auto=True)
+        if preview is not None and preview.suffix.lower() != ".png":
+            raise EnvshadeError(f"{preview}: --preview writes a .png file")
+        env, layout = load_env_layout(src, from_, fix_nonfinite)
+        width, height = _image_dims(env, layout)
+        stats = env_stats(env)
+        record = {"file": str(src), "layout": layout, "width": width, "height": height}
+        record["channels"] = env.channels
+        record.update(stats)
+        if preview is not None:
+            _preview(env, stats["brightest_direction"], preview)
+            record["preview"] = str(preview)
+        if as_json:
+            sys.stdout.write(json.dumps(record) + "\n")
+            return
+        d = stats["brightest_direction"]
+
+        def trip(v: list[float]) -> str:
+            return ", ".join(f"{x:.4g}" for x in v)
+
+        lines = [
+            f"file          {src}",
+            f"layout        {layout}",
+            f"resolution    {width} x {height}"
+            + (f" (faces {env.size})" if env.layout == "cube" else ""),
+            f"radiance min  {trip(stats['min'])}",
+            f"radiance max  {trip(stats['max'])}",
+            f"radiance mean {trip(stats['mean'])}  (solid-angle mean)",
+            f"dynamic range {stats['dynamic_range_stops']:.1f} stops",
+            f"power         {trip(stats['power'])}  (integral of L d omega, RGB)",
+            f"brightest     ({d[0]:.4f}, {d[1]:.4f}, {d[2]:.4f})  "
+            f"elevation {math.degrees(math.asin(max(-1.0, min(1.0, d[1])))):.1f} deg",
+            f"top 1% solid angle holds {100 * stats['brightest_1pct_power_fraction']:.1f}% of "
+            "the power (luminance)",
+        ]
+        if preview is not None:
+            lines.append(f"preview       {preview}")
+        typer.echo("\n".join(lines))
