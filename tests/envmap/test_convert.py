@@ -148,3 +148,12 @@ def test_panorama_round_trip_latlong_cube_latlong(path) -> None:
     err = np.abs(back.data - img).sum() / np.abs(img).sum()
     ref = np.abs(half[1:] - img[1:]).sum() / np.abs(img[1:]).sum()
     assert err < ref, (err, ref)
+
+
+@pytest.mark.parametrize("layout", list(LAYOUTS))
+def test_maps_display_themselves_in_jupyter(layout: str) -> None:
+    env = convert(smooth_env(16), layout, 8)
+    png = env._repr_png_()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    h, w = env.preview().shape[:2]
+    assert int.from_bytes(png[16:20], "big") == w and int.from_bytes(png[20:24], "big") == h

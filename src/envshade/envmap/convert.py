@@ -220,22 +220,30 @@ def _balance(m: sp.csr_matrix, omega_t: NDArray, omega_s: NDArray) -> sp.csr_mat
     # M' = diag(1 / (M f)) M diag(f) has rows summing to 1 and sum_t omega_t M'_ts = omega_s.
     # Over-relaxed multiplicative updates (exponent 1.5) converge in a few iterations.
     mt = m.T.tocsr()
-    f = np.ones(m.shape[1])
-    wsum = omega_s.sum()
+    f = np.ones(m.shape[1], np.float32)
+    ot = np.asarray(omega_t, np.float32)
+    os_ = np.asarray(omega_s, np.float32)
+    wsum = float(omega_s.sum())
     for it in range(_BALANCE_ITERS):
-        r = m @ f
-        c = f * (mt @ np.where(r > 0, omega_t / np.where(r > 0, r, 1.0), 0.0))
-        q = np.where(c > 0, omega_s / np.where(c > 0, c, 1.0), 1.0)
+        r = _matvec(m, f)
+        c = f * _matvec(mt, np.where(r > 0, ot / np.where(r > 0, r, 1.0), 0.0).astype(np.float32))
+        q = np.where(c > 0, os_ / np.where(c > 0, c, 1.0), 1.0).astype(np.float32)
         e = np.abs(q - 1.0)
         # Stop when every column is within 0.1 %, or, after 12 rounds, when the solid-angle
         # weighted mean is within 0.2 % (lat-long polar rows converge very slowly and carry
         # almost no solid angle).
-        if e.max() < _BALANCE_TOL or (it >= 12 and (omega_s * e).sum() < 2 * _BALANCE_TOL * wsum):
+        if e.max() < _BALANCE_TOL or (
+            it >= 12 and float((os_ * e).sum()) < 2 * _BALANCE_TOL * wsum
+        ):
             break
         f *= q**1.5
     m = m.copy()
     m.data *= f[m.indices].astype(m.data.dtype)
     return _normalise_rows(m)
+
+
+def _matvec(m: sp.csr_matrix, v: NDArray[np.float32]) -> NDArray[np.float32]:
+    return apply_matrix(m, v[:, None])[:, 0]
 
 
 def _normalise_rows(m: sp.csr_matrix) -> sp.csr_matrix:
@@ -284,8 +292,8 @@ def convert(
         return env
     src = _mip_source(env, geo, dst_shape) if antialias and filter == "bilinear" else env
     m = resample_matrix(src.layout, src.plane_shape, name, dst_shape, rot, bool(antialias), filter)
-    out = m @ src.flat()
-    data = np.asarray(out, dtype=np.float32).reshape(geo.array_shape(dst_shape) + (env.channels,))
+    out = apply_matrix(m, src.flat())
+    data = out.reshape(geo.array_shape(dst_shape) + (env.channels,))
     return MAP_TYPES[name](data)
 
 
@@ -302,6 +310,21 @@ def _mip_source(env: EnvMap, geo: Layout, dst_shape: Shape) -> EnvMap:
     chain = mip_chain(env.geometry, ps, env.data.reshape(ps + (env.channels,)), max_levels=levels)
     lev = chain[-1]
     return env.with_data(lev if env.data.ndim == 4 else lev[0])
+
+
+def apply_matrix(m: sp.csr_matrix, flat: NDArray[np.floating]) -> NDArray[np.float32]:
+    """out = M @ flat for (n_src, C) texels, float32, in one pass over the matrix."""
+    x = np.ascontiguousarray(flat, dtype=np.float32)
+    try:
+        from scipy.sparse import _sparsetools
+
+        y = np.zeros((m.shape[0], x.shape[1]), np.float32)
+        _sparsetools.csr_matvecs(
+            m.shape[0], m.shape[1], x.shape[1], m.indptr, m.indices, m.data, x.ravel(), y.ravel()
+        )
+        return y
+    except (ImportError, AttributeError, TypeError, ValueError):  # private API moved: fall back
+        return np.asarray(m @ x, dtype=np.float32)
 
 
 def rotate(env: EnvMap, rotation: ArrayLike) -> EnvMap:
