@@ -25,14 +25,21 @@ from envshade.io import read_image
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
 
 
-def timeit(fn: Callable[[], object], repeat: int = 5) -> float:
-    fn()
-    ts = []
+def timeit_pair(
+    a: Callable[[], object], b: Callable[[], object], repeat: int = 9
+) -> tuple[float, float]:
+    """Median times of a and b, run alternately so that machine load hits both alike."""
+    a()
+    b()
+    ta, tb = [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
+        a()
+        ta.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        b()
+        tb.append(time.perf_counter() - t0)
+    return statistics.median(ta), statistics.median(tb)
 
 
 def main() -> int:
@@ -51,18 +58,26 @@ def main() -> int:
     back = convert(cube, "latlong", 1024)
     cold_c2e = time.perf_counter() - t0
 
-    ours_e2c = timeit(lambda: convert(env, "cube", 512))
-    ours_c2e = timeit(lambda: convert(cube, "latlong", 1024))
     faces = [np.ascontiguousarray(f) for f in py360convert.e2c(src, 512, cube_format="list")]
-    peer_e2c = timeit(lambda: py360convert.e2c(src, 512, mode="bilinear", cube_format="list"))
-    peer_c2e = timeit(
-        lambda: py360convert.c2e(faces, 1024, 2048, mode="bilinear", cube_format="list")
+    ours_e2c, peer_e2c = timeit_pair(
+        lambda: convert(env, "cube", 512),
+        lambda: py360convert.e2c(src, 512, mode="bilinear", cube_format="list"),
+    )
+    ours_c2e, peer_c2e = timeit_pair(
+        lambda: convert(cube, "latlong", 1024),
+        lambda: py360convert.c2e(faces, 1024, 2048, mode="bilinear", cube_format="list"),
     )
     p0 = env.power()
     perr_cube = np.abs(cube.power() / p0 - 1).max() * 100
     perr_back = np.abs(back.power() / p0 - 1).max() * 100
+    import os
+
     m = resample_matrix.cache_info()
-    print(f"python {sys.version.split()[0]}, numpy {np.__version__}, matrix cache {m.currsize}")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
+        f"load {load:.1f}, matrix cache {m.currsize}; medians of 9 alternating runs"
+    )
     print()
     print("| conversion | envshade warm (s) | envshade cold (s) | py360convert (s) | ratio |")
     print("|---|---|---|---|---|")
