@@ -33,6 +33,7 @@ once and cached (:func:`resample_matrix`); applying it is one sparse product per
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 from typing import Any
 
@@ -56,6 +57,7 @@ __all__ = [
 
 #: Largest sub-sample grid per output texel edge.
 MAX_SUPERSAMPLE = 8
+_CHUNK = 1 << 17
 _BALANCE_ITERS = 60
 _BALANCE_TOL = 1e-3
 
@@ -135,8 +137,7 @@ def resample_matrix(
     def src_dirs(d: NDArray[np.float64]) -> NDArray[np.float64]:
         return d if rot is None else d @ rot  # row vectors: (R^T d)^T = d^T R
 
-    dc, _ = dg.texel_to_dir(p, x, y, dst_shape)
-    dc = src_dirs(dc)
+    dc = src_dirs(dg.texel_directions(dst_shape).reshape(-1, 3))
     if filter == "nearest":
         rows = np.nonzero(dvalid)[0]
         cols = nearest_taps(sg, src_shape, dc[rows])
@@ -162,11 +163,13 @@ def resample_matrix(
     for kk in np.unique(k):
         if kk == 0:
             continue
-        sel = np.nonzero(k == kk)[0]
+        sel_all = np.nonzero(k == kk)[0]
         off = (np.arange(kk) + 0.5) / kk - 0.5
-        ps, xs, ys = p[sel], x[sel], y[sel]
-        for oy in off:
-            for ox in off:
+        # Work in chunks so that the temporaries stay in cache.
+        for c0 in range(0, len(sel_all), _CHUNK):
+            sel = sel_all[c0 : c0 + _CHUNK]
+            ps, xs, ys = p[sel], x[sel], y[sel]
+            for oy, ox in itertools.product(off, off):
                 xq, yq = xs + ox, ys + oy
                 d, ok = dg.texel_to_dir(ps, xq, yq, dst_shape)
                 jac = dg.jacobian(ps, xq, yq, dst_shape) * ok
@@ -301,7 +304,7 @@ def _mip_source(env: EnvMap, geo: Layout, dst_shape: Shape) -> EnvMap:
     # Large reductions first go down the source's power-exact mip chain, to the level whose
     # texel count is still at least twice the target's, so the sub-sample grid stays small.
     n_src = float(np.count_nonzero(env.solid_angles()))
-    n_dst = float(np.count_nonzero(geo.valid(dst_shape)))
+    n_dst = float(np.count_nonzero(geo.valid(dst_shape)) if geo.masked else np.prod(dst_shape))
     ratio = n_src / max(n_dst, 1.0)
     if ratio < 8.0:
         return env

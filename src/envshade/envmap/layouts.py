@@ -130,6 +130,8 @@ class Layout:
 
     def valid(self, shape: Shape) -> NDArray[np.bool_]:
         """(P, H, W) bool: texels that hold data."""
+        if not self.masked:
+            return _all_valid(tuple(shape))
         return _texel_directions(self, tuple(shape))[1]
 
     def solid_angles(self, shape: Shape) -> F64:
@@ -204,6 +206,13 @@ def _texel_directions(layout: Layout, shape: Shape) -> tuple[F64, NDArray[np.boo
     ok = np.asarray(ok, dtype=bool)
     ok.setflags(write=False)
     return d, ok
+
+
+@functools.lru_cache(maxsize=32)
+def _all_valid(shape: Shape) -> NDArray[np.bool_]:
+    ok = np.ones(shape, bool)
+    ok.setflags(write=False)
+    return ok
 
 
 @functools.lru_cache(maxsize=32)
