@@ -157,3 +157,24 @@ def test_maps_display_themselves_in_jupyter(layout: str) -> None:
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     h, w = env.preview().shape[:2]
     assert int.from_bytes(png[16:20], "big") == w and int.from_bytes(png[20:24], "big") == h
+
+
+@pytest.mark.parametrize("layout", list(LAYOUTS))
+def test_conversion_puts_radiance_at_the_right_directions(layout: str) -> None:
+    # A smooth analytic environment converted to any layout has, at every texel, the value of
+    # the function at that texel's direction (a flipped or turned layout would not).
+    def f(d: np.ndarray) -> np.ndarray:
+        return np.stack([1.5 + d[..., 0], 1.5 + d[..., 1], 1.5 + d[..., 2]], axis=-1)
+
+    src = LatLongMap(np.zeros((96, 192, 3), np.float32))
+    src = LatLongMap(f(src.directions()).astype(np.float32))
+    out = convert(src, layout, 32)
+    ok = out.valid()
+    if LAYOUTS[layout].masked:
+        # A probe's rim texels average over a wide wedge around -Z (the map is singular
+        # there), so compare the texels at least three texels inside the rim.
+        from scipy.ndimage import binary_erosion
+
+        ok = binary_erosion(ok, iterations=3)
+    err = np.abs(out.data[ok] - f(out.directions()[ok]))
+    assert err.max() < 0.06 and err.mean() < 0.01, (err.max(), err.mean())

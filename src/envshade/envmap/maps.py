@@ -145,15 +145,16 @@ class EnvMap:
         assert isinstance(out, LatLongMap)
         return out
 
-    def to_cube(self, size: int, supersample: int = 2) -> CubeMap:
+    def to_cube(self, size: int, supersample: int = 2, antialias: bool = True) -> CubeMap:
         """Resample to an OpenGL cube of ``size``^2 faces (anti-aliased, power-preserving).
 
         ``supersample`` is kept for compatibility; the resampler picks the sub-sample count
         per texel from the ratio of solid angles (see :mod:`envshade.envmap.convert`).
+        ``antialias=False`` is plain bilinear (about 6x quicker to set up, no power balancing).
         """
         from .convert import convert
 
-        out = convert(self, "cube", size)
+        out = convert(self, "cube", size, antialias=antialias)
         assert isinstance(out, CubeMap)
         return out
 
@@ -194,10 +195,10 @@ class CubeMap(EnvMap):
     def size(self) -> int:
         return int(self.data.shape[1])
 
-    def to_cube(self, size: int, supersample: int = 2) -> CubeMap:
+    def to_cube(self, size: int, supersample: int = 2, antialias: bool = True) -> CubeMap:
         if size == self.size:
             return self
-        return super().to_cube(size, supersample)
+        return super().to_cube(size, supersample, antialias)
 
     def preview(self) -> NDArray[np.float32]:
         """Horizontal cross (4:3) view of the faces, black where there is no face."""
