@@ -35,7 +35,7 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -273,7 +273,7 @@ def convert(
     rotation: ArrayLike | None = None,
     filter: str = "bilinear",
     antialias: bool = True,
-    progress: Any = None,
+    matrices: Callable[..., sp.csr_matrix] | None = None,
 ) -> EnvMap:
     """Resample ``env`` into ``layout`` (any name in ALL_LAYOUTS) at ``size``.
 
@@ -282,6 +282,8 @@ def convert(
         vstrip, faces) give a :class:`CubeMap`; :func:`envshade.io.save_env` arranges it.
     rotation : 3x3 rotation matrix or (yaw, pitch, roll) radians: radiance from d moves to R d.
     filter : ``bilinear`` (anti-aliased supersampling when ``antialias``) or ``nearest``.
+    matrices : where resampling matrices come from (default :func:`resample_matrix`, cached in
+        memory); the CLI passes :func:`envshade.io.matrixcache.disk_cached_matrix`.
     Returns a new map; converting to the same layout and size with no rotation returns ``env``.
     """
     name = _target(layout)
@@ -294,7 +296,8 @@ def convert(
     if name == env.layout and dst_shape == env.plane_shape and rot is None:
         return env
     src = _mip_source(env, geo, dst_shape) if antialias and filter == "bilinear" else env
-    m = resample_matrix(src.layout, src.plane_shape, name, dst_shape, rot, bool(antialias), filter)
+    get = resample_matrix if matrices is None else matrices
+    m = get(src.layout, src.plane_shape, name, dst_shape, rot, bool(antialias), filter)
     out = apply_matrix(m, src.flat())
     data = out.reshape(geo.array_shape(dst_shape) + (env.channels,))
     return MAP_TYPES[name](data)
