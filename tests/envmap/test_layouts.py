@@ -133,3 +133,32 @@ def test_disc_layout_orientation() -> None:
     geo = LAYOUTS["paraboloid"]
     d = geo.texel_directions(geo.shape(33))[0]
     assert np.allclose(d[16, 16], [0, 0, 1]) and np.allclose(d[16, 49], [0, 0, -1])
+
+
+def test_spheremap_matches_the_opengl_formula() -> None:
+    # OpenGL 4.6 compatibility spec, eq. 12.4: m = 2 sqrt(rx^2 + ry^2 + (rz + 1)^2),
+    # s = rx / m + 1/2, t = ry / m + 1/2, with t = (j + 0.5) / N for row j.
+    rng = np.random.default_rng(2)
+    d = rng.normal(size=(2000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = d[d[:, 2] > -0.95]
+    n = 64
+    geo = LAYOUTS["spheremap"]
+    _, x, y = geo.dir_to_texel(d, geo.shape(n))
+    m = 2 * np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + (d[:, 2] + 1) ** 2)
+    assert np.allclose(x / n, d[:, 0] / m + 0.5) and np.allclose(y / n, d[:, 1] / m + 0.5)
+
+
+def test_paraboloid_is_the_heidrich_seidel_map() -> None:
+    # Front: (a, b) = (x, y) / (1 + z) for z >= 0; back: (a, b) = (-x, y) / (1 - z).
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(2000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    n = 32
+    geo = LAYOUTS["paraboloid"]
+    _, x, y = geo.dir_to_texel(d, geo.shape(n))
+    back = d[:, 2] < 0
+    a = np.where(back, -d[:, 0] / (1 - d[:, 2]), d[:, 0] / (1 + d[:, 2]))
+    b = np.where(back, d[:, 1] / (1 - d[:, 2]), d[:, 1] / (1 + d[:, 2]))
+    assert np.allclose(x, (a + 1) * n / 2 + np.where(back, n, 0))
+    assert np.allclose(y, (1 - b) * n / 2)
