@@ -66,20 +66,27 @@ def taps_at(
         # towards the pole value; likewise at the bottom.
         fy = np.where(y0 < 0, 2.0 * fy - 1.0, np.where(y0 >= H - 1, 2.0 * fy, fy))
         fy = np.clip(fy, 0.0, 1.0)
-    xi = x0.astype(np.int64) + 1
-    yi = y0.astype(np.int64) + 1
-    idx = np.stack(
-        [table[p, yi, xi], table[p, yi, xi + 1], table[p, yi + 1, xi], table[p, yi + 1, xi + 1]],
-        axis=-1,
-    )
-    w = np.stack([(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy], axis=-1)
-    corner = idx == CORNER
-    if corner.any():
+    # One flat index into the padded table, then its four neighbours.
+    base = (p * (H + 2) + (y0.astype(np.int64) + 1)) * (W + 2) + (x0.astype(np.int64) + 1)
+    tf = table.reshape(-1)
+    idx = np.empty(base.shape + (4,), np.int64)
+    idx[..., 0] = tf.take(base)
+    idx[..., 1] = tf.take(base + 1)
+    idx[..., 2] = tf.take(base + (W + 2))
+    idx[..., 3] = tf.take(base + (W + 3))
+    gx, gy = 1.0 - fx, 1.0 - fy
+    w = np.empty(base.shape + (4,), np.float64)
+    w[..., 0] = gx * gy
+    w[..., 1] = fx * gy
+    w[..., 2] = gx * fy
+    w[..., 3] = fx * fy
+    corner = idx == CORNER if layout.planes > 1 else None
+    if corner is not None and corner.any():
         # The missing corner texel is the mean of the other three.
         wc = np.where(corner, w, 0.0).sum(axis=-1, keepdims=True)
         w = np.where(corner, 0.0, w + wc / 3.0)
-    missing = idx == -1
-    if missing.any():
+    missing = idx == -1 if layout.masked else None
+    if missing is not None and missing.any():
         w = np.where(missing, 0.0, w)
         tot = w.sum(axis=-1, keepdims=True)
         empty = tot[..., 0] <= 1e-12
