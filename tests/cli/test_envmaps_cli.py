@@ -107,11 +107,13 @@ def test_fix_nonfinite_says_so(tmp_path: Path, capsys) -> None:
     img = np.ones((16, 32, 3), np.float32)
     img[3, 4] = np.inf
     write_image(nan, img)
-    with pytest.warns(UserWarning, match="replaced 1 non-finite"):
-        code, _, err = run(
-            ["convert", nan, tmp_path / "o.exr", "--to", "hcross", "--fix-nonfinite"], capsys
-        )
+    code, _, err = run(
+        ["convert", nan, tmp_path / "o.exr", "--to", "hcross", "--fix-nonfinite"], capsys
+    )
     assert code == 0, err
+    assert err.strip().splitlines() == [
+        f"envshade: warning: {nan}: replaced 1 non-finite texels with 0 (first at row 3, column 4)"
+    ]
 
 
 def test_convert_keeps_big_matrices_on_disk(tmp_path: Path, capsys, monkeypatch) -> None:

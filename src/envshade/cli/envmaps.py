@@ -74,6 +74,20 @@ def _steps(total: int, quiet: bool = False) -> Iterator[Any]:
         yield step
 
 
+def _load(src: Path, layout: str, fix: bool) -> tuple[Any, str]:
+    """load_env_layout, with its fix_nonfinite warning printed as one line on stderr."""
+    import warnings
+
+    from ..io import load_env_layout
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = load_env_layout(src, layout, fix)
+    for w in caught:
+        print(f"envshade: warning: {w.message}", file=sys.stderr)
+    return out
+
+
 def _image_dims(env: Any, layout: str) -> tuple[int, int]:
     from ..envmap.cubelayouts import CUBE_ARRANGEMENTS
 
@@ -157,7 +171,10 @@ def register(app: typer.Typer) -> None:
         to: Annotated[str, typer.Option("--to", help=f"Output layout: {_LAYOUT_HELP}.")],
         size: Annotated[
             int | None,
-            typer.Option(help="Face edge (cube layouts), height (latlong, paraboloid), edge."),
+            typer.Option(
+                help="Face edge (cube layouts), height (latlong, paraboloid), image edge "
+                "(mirrorball, angular, spheremap, octahedral); default: about the input's detail."
+            ),
         ] = None,
         from_: Annotated[
             str, typer.Option("--from", help="Input layout (default: from the aspect ratio).")
@@ -172,7 +189,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Convert an environment map between layouts (anti-aliased, power-preserving)."""
         from ..envmap import convert as convert_env
-        from ..io import load_env_layout, save_env
+        from ..io import save_env
         from ..io.matrixcache import disk_cached_matrix
 
         to = _check_layout(to, "--to")
@@ -182,7 +199,7 @@ def register(app: typer.Typer) -> None:
             raise EnvshadeError(f"--size must be a positive integer, got {size}")
         with _steps(3, quiet) as step:
             step(f"reading {src.name}")
-            env, found = load_env_layout(src, from_, fix_nonfinite)
+            env, found = _load(src, from_, fix_nonfinite)
             step(f"resampling to {to}")
             target = "cube" if to in ("hcross", "vcross", "hstrip", "vstrip", "faces") else to
             res = convert_env(env, target, size, rotation=rot, matrices=disk_cached_matrix())
@@ -207,12 +224,10 @@ def register(app: typer.Typer) -> None:
         ] = False,
     ) -> None:
         """Layout, resolution, radiance range, dynamic range, power and the brightest direction."""
-        from ..io import load_env_layout
-
         from_ = _check_layout(from_, "--from", allow_auto=True)
         if preview is not None and preview.suffix.lower() != ".png":
             raise EnvshadeError(f"{preview}: --preview writes a .png file")
-        env, layout = load_env_layout(src, from_, fix_nonfinite)
+        env, layout = _load(src, from_, fix_nonfinite)
         width, height = _image_dims(env, layout)
         stats = env_stats(env)
         record = {"file": str(src), "layout": layout, "width": width, "height": height}

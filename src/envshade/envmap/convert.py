@@ -10,9 +10,9 @@ Method (area-weighted supersampling)
 
     a solid-angle-weighted box filter over the output texel's true footprint on the sphere
     (upsampling, k = 1, is plain bilinear). The sub-sample count follows the local ratio of
-    output to source texel solid angle, k_t = ceil(1.5 sqrt(omega_t / omega_src(d_t))), capped at
-    ``max_supersample``, so sub-samples are never farther apart than source texels and every
-    source texel is read: no aliasing, and total power sum(omega L) is kept. Reductions by
+    output to source texel solid angle r = omega_t / omega_src(d_t): k_t = 1 for r <= 1.05,
+    else ceil(1.5 sqrt(r)), capped at ``max_supersample``, so sub-samples are closer together
+    than source texels and every source texel is read: no aliasing. Reductions by
     more than 8x in texel count first descend the source's mip chain (2 x 2 solid-angle-
     weighted boxes, power-exact) to the level with at least twice the target's texels.
 
@@ -24,7 +24,9 @@ Power bound
     12 rounds, or after 60 rounds). Rows summing to 1 keep constant maps exact (the white
     furnace); the residual column error bounds the power error for any input. The tests
     check 0.5 % on a real HDR panorama (studio, peak 3500) for every layout pair at two
-    sizes, up and down; measured errors are below 0.1 % for moderate ratios.
+    sizes, up and down; measured on studio.hdr at sizes 32, 128 and 256 for every layout the
+    worst error was 0.13 %, and under 0.012 % for lat-long -> cube 296 -> lat-long of all six
+    shared panoramas.
 
 The matrix for a (source layout, source shape, target layout, target shape, rotation) is built
 once and cached (:func:`resample_matrix`); applying it is one sparse product per conversion.
@@ -113,7 +115,7 @@ def _flat_centres(geo: Layout, shape: Shape) -> tuple[NDArray[np.intp], NDArray,
     return p.ravel(), x.ravel(), y.ravel()
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=8)
 def resample_matrix(
     src: str,
     src_shape: Shape,
