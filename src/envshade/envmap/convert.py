@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .cubelayouts import CUBE_ARRANGEMENTS
 from .layouts import ALL_LAYOUTS, POLE_N, Layout, Shape, get_layout
-from .maps import MAP_TYPES, CubeMap, EnvMap
+from .maps import MAP_TYPES, EnvMap
 from .sampling import mip_chain, nearest_taps, taps_at
 
 __all__ = [
@@ -338,7 +338,3 @@ def apply_matrix(m: sp.csr_matrix, flat: NDArray[np.floating]) -> NDArray[np.flo
 def rotate(env: EnvMap, rotation: ArrayLike) -> EnvMap:
     """``env`` turned by a 3x3 rotation or (yaw, pitch, roll) radians, same layout and size."""
     return convert(env, env.layout, env.size, rotation=rotation)
-
-
-# CubeMap is re-exported for callers that type against the conversion result.
-_ = CubeMap

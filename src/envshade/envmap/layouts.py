@@ -37,9 +37,10 @@ Layouts (``size`` is the argument of :func:`envshade.envmap.convert`):
                the lower half folds into the corners. d omega = dA / |p|^3 on the octahedron.
 
 The solid angles of the disc and octahedral layouts integrate the Jacobian over each texel with
-4 x 4 midpoint sub-samples (error O(h^2) per texel); a texel belongs to the disc when its
-centre does, so their sum differs from 4 pi only by the lattice count at the rim (< 0.5 % for
-N >= 32, measured in the tests).
+4 x 4 midpoint sub-samples (16 x 16 for texels cut by a disc's rim); a texel belongs to the
+disc when its centre does, and the slivers of the disc in texels whose centre lies outside
+are added to the nearest texel inside, so the footprints tile the sphere. Measured sums differ
+from 4 pi by under 1e-4 (octahedral under 1e-8) for N = 16 .. 256.
 """
 
 from __future__ import annotations
