@@ -38,7 +38,7 @@ def test_texel_direction_identity_and_solid_angles(name: str, size: int) -> None
     assert np.allclose(d2[ok], d[ok], atol=1e-9) and ok2[ok].all()
     w = geo.solid_angles(shape)
     assert (w >= 0).all() and (w[~ok] == 0).all()
-    tol = 1e-6 if name in EXACT else (5e-3 if size < 32 else 1e-3)
+    tol = 1e-6 if name in EXACT else (5e-3 if size < 16 else 1e-3)
     assert abs(w.sum() / (4 * np.pi) - 1) < tol, w.sum() / (4 * np.pi)
 
 
