@@ -865,19 +865,42 @@ class NurbsSurface:
         return _rational_surface_ders(a, order)
 
     def normals(self, u: ArrayLike, v: ArrayLike) -> F64:
-        """Unit normals S_u x S_v at paired (u, v), (n, 3); degenerate points use S_uv terms."""
-        d = self.derivatives(u, v, 2)
-        su, sv = d[1, 0], d[0, 1]
-        n = np.cross(su, sv)
-        ln = np.linalg.norm(n, axis=-1)
-        scale = max(float(np.ptp(self._cp.reshape(-1, self.dim), axis=0).max()), 1e-300) ** 2
-        small = ln < 1e-10 * scale
-        if np.any(small):  # collapsed edge: first-order expansion (L'Hôpital)
+        """Unit normals S_u x S_v at paired (u, v), (n, 3).
+
+        Where S_u x S_v vanishes (a collapsed edge such as a sphere's pole) the limit normal
+        S_uv x S_v + S_u x S_uv is used (or S_uu x S_vv when that vanishes too), its sign taken
+        from the normal at a point nudged into the domain.
+        """
+        uu = _check_params(u, self._u, self._p, "u")
+        vv = _check_params(v, self._v, self._q, "v")
+        d = self.derivatives(uu, vv, 1)
+        n = np.cross(d[1, 0], d[0, 1])
+        return self._fix_degenerate(uu, vv, n)
+
+    def _fix_degenerate(self, uu: F64, vv: F64, n: F64) -> F64:
+        """Replace vanishing normals (n, 3) by their limits; returns unit normals."""
+        pts = self._cp.reshape(-1, self.dim)
+        scale = max(float(np.ptp(pts, axis=0).max()), 1e-300) ** 2
+        small = np.linalg.norm(n, axis=-1) < 1e-10 * scale
+        if np.any(small):
+            us, vs = uu[small], vv[small]
+            d = self.derivatives(us, vs, 2)
+            su, sv = d[1, 0], d[0, 1]
             alt = np.cross(d[1, 1], sv) + np.cross(su, d[1, 1])
-            n = np.where(small[:, None], alt, n)
-            small = np.linalg.norm(n, axis=-1) < 1e-10 * scale
-            if np.any(small):
-                n = np.where(small[:, None], np.cross(d[2, 0], d[0, 2]), n)
+            tiny = np.linalg.norm(alt, axis=-1) < 1e-10 * scale
+            alt = np.where(tiny[:, None], np.cross(d[2, 0], d[0, 2]), alt)
+            (a0, a1), (b0, b1) = self.domain
+            h = 1e-5
+            un = np.clip(us + h * (a1 - a0) * np.sign(0.5 * (a0 + a1) - us), a0, a1)
+            vn = np.clip(vs + h * (b1 - b0) * np.sign(0.5 * (b0 + b1) - vs), b0, b1)
+            dn = self.derivatives(un, vn, 1)
+            ref = np.cross(dn[1, 0], dn[0, 1])
+            sgn = np.where(np.einsum("nx,nx->n", alt, ref) < 0, -1.0, 1.0)
+            alt = alt * sgn[:, None]
+            bad = np.linalg.norm(alt, axis=-1) < 1e-10 * scale
+            alt = np.where(bad[:, None], ref, alt)
+            n = n.copy()
+            n[small] = alt
         return n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-300)
 
     def __call__(self, u: ArrayLike, v: ArrayLike) -> F64:

@@ -1,0 +1,452 @@
+"""Adaptive tessellation of NURBS surfaces to a chordal tolerance, crack-free across shared edges.
+
+Error measure. For a triangle of the mesh with parameter-space corners (u_k, v_k) and 3-D
+corners S(u_k, v_k), the chordal error at a parameter point inside it is |S(u, v) - L(u, v)|,
+where L interpolates the corners linearly (barycentrically) in parameter space. Since L(u, v)
+lies on the triangle, this bounds the distance from the surface to the mesh from above. The
+tessellator measures it on a dense sub-grid of every cell (``check`` samples per cell edge) and
+refines until it is at most ``tol``; the achieved value it reports is re-measured on a finer
+sub-grid (``measure`` samples per edge).
+
+Refinement. Each surface gets a rectilinear parameter grid that starts at its knots (so no cell
+straddles a knot) and is refined by bisecting columns and rows: a cell whose error exceeds the
+target splits its u interval when the error along u (iso-curve chords) dominates, its v interval
+when that along v does, and both when neither does (twist). With ``max_angle`` a cell also splits
+where the unit normals at adjacent grid corners differ by more than that angle.
+
+Shared edges. Boundary edges of different surfaces (or of one closed surface) that coincide
+with the same parametrisation (up to reversal), like the teapot's patch seams, are detected by
+sampling. Their parameter directions are joined into classes (union-find with a reversal
+parity) that share one break list, so both sides of every shared edge get identical samples:
+after welding the mesh has no cracks and no T-junctions along them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import EnvshadeError
+from .mesh import Mesh
+from .nurbs import NurbsSurface
+from .patches import weld_close
+
+__all__ = [
+    "Tessellation",
+    "refine_grids",
+    "tessellate_surfaces",
+    "grid_chordal_error",
+    "triangle_chordal_error",
+    "surface_normals_grid",
+]
+
+F64 = NDArray[np.float64]
+
+
+@dataclass
+class Tessellation:
+    """Result of a tessellation: the welded mesh and what was achieved.
+
+    mesh : triangle Mesh with per-vertex unit normals and (u, v) of the surface that produced
+    each vertex; chordal_error : measured maximum over all triangles (model units);
+    max_normal_angle : largest angle (radians) between normals of adjacent grid corners;
+    grids : per input surface, the (u values, v values) of its grid (empty for trimmed ones).
+    """
+
+    mesh: Mesh
+    chordal_error: float
+    max_normal_angle: float
+    grids: list[tuple[F64, F64]] = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------------------------
+# Error of a grid of cells
+# --------------------------------------------------------------------------------------------
+def _fine(breaks: F64, k: int) -> F64:
+    """Every interval of ``breaks`` subdivided into k equal parts: (k (len-1) + 1,)."""
+    a, b = breaks[:-1], breaks[1:]
+    s = np.arange(k) / k
+    inner = (a[:, None] + (b - a)[:, None] * s).ravel()
+    return np.concatenate([inner, breaks[-1:]])
+
+
+def _cell_blocks(fine: F64, nu: int, nv: int, k: int) -> F64:
+    """(nu k + 1, nv k + 1, d) samples -> (nu, nv, k + 1, k + 1, d) per-cell blocks."""
+    iu = np.arange(nu)[:, None] * k + np.arange(k + 1)
+    iv = np.arange(nv)[:, None] * k + np.arange(k + 1)
+    return fine[iu[:, None, :, None], iv[None, :, None, :]]
+
+
+def _diagonals(p00: F64, p10: F64, p01: F64, p11: F64) -> NDArray[np.bool_]:
+    """True where a cell is split along 00-11 (the shorter 3-D diagonal), else along 10-01."""
+    return np.linalg.norm(p11 - p00, axis=-1) <= np.linalg.norm(p10 - p01, axis=-1)
+
+
+def _block_errors(blk: F64, diag_a: NDArray[np.bool_]) -> tuple[F64, F64, F64]:
+    """Chordal error of each cell's two triangles, and of its u and v iso-curve chords.
+
+    blk (nu, nv, k+1, k+1, d); returns three (nu, nv) arrays (triangles, along u, along v).
+    """
+    k = blk.shape[2] - 1
+    s = (np.arange(k + 1) / k)[:, None, None]  # local u, axis a
+    t = (np.arange(k + 1) / k)[None, :, None]  # local v, axis b
+    p00 = blk[:, :, :1, :1]
+    p10 = blk[:, :, -1:, :1]
+    p01 = blk[:, :, :1, -1:]
+    p11 = blk[:, :, -1:, -1:]
+    # Diagonal 00-11: s >= t -> (00, 10, 11), else (00, 11, 01).
+    la = np.where(
+        s >= t,
+        p00 + s * (p10 - p00) + t * (p11 - p10),
+        p00 + s * (p11 - p01) + t * (p01 - p00),
+    )
+    # Diagonal 10-01: s + t <= 1 -> (00, 10, 01), else (10, 11, 01).
+    lb = np.where(
+        s + t <= 1.0,
+        p00 + s * (p10 - p00) + t * (p01 - p00),
+        p11 + (1.0 - s) * (p01 - p11) + (1.0 - t) * (p10 - p11),
+    )
+    lin = np.where(diag_a[:, :, None, None, None], la, lb)
+    e_tri = np.linalg.norm(blk - lin, axis=-1).max(axis=(2, 3))
+    row0, row1 = blk[:, :, :1], blk[:, :, -1:]
+    e_u = np.linalg.norm(blk - (row0 + s * (row1 - row0)), axis=-1).max(axis=(2, 3))
+    col0, col1 = blk[:, :, :, :1], blk[:, :, :, -1:]
+    e_v = np.linalg.norm(blk - (col0 + t * (col1 - col0)), axis=-1).max(axis=(2, 3))
+    return e_tri, e_u, e_v
+
+
+def grid_chordal_error(surface: NurbsSurface, us: F64, vs: F64, k: int = 16) -> float:
+    """Measured chordal error of the grid us x vs (two triangles per cell, shorter diagonal).
+
+    Samples each cell on a (k+1) x (k+1) sub-grid; returns the maximum |S - L|.
+    """
+    us, vs = np.asarray(us, np.float64), np.asarray(vs, np.float64)
+    return float(_cell_errors(surface, us, vs, k)[0].max(initial=0.0))
+
+
+def _bary_samples(k: int) -> F64:
+    """Barycentric sample points of a triangle on a k-grid: (m, 3) rows summing to 1."""
+    i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing="ij")
+    keep = i + j <= k
+    a, b = i[keep] / k, j[keep] / k
+    return np.stack([1.0 - a - b, a, b], -1)
+
+
+def triangle_chordal_error(
+    surface: NurbsSurface, uv: F64, points: F64, triangles: NDArray[np.int64], k: int = 8
+) -> F64:
+    """Per-triangle chordal error: max over barycentric samples of |S(uv) - L(uv)|, (t,).
+
+    uv (n, 2) parameters and points (n, 3) of the mesh vertices; triangles (t, 3).
+    """
+    bc = _bary_samples(k)  # (m, 3)
+    out = np.empty(len(triangles))
+    chunk = max(1, 400_000 // len(bc))
+    for s in range(0, len(triangles), chunk):  # bounded memory; vectorized inside
+        tri = triangles[s : s + chunk]
+        suv = np.einsum("mc,tcx->tmx", bc, uv[tri]).reshape(-1, 2)
+        lin = np.einsum("mc,tcx->tmx", bc, points[tri])
+        srf = surface.evaluate(suv[:, 0], suv[:, 1]).reshape(lin.shape)
+        out[s : s + chunk] = np.linalg.norm(srf - lin, axis=-1).max(axis=1)
+    return out
+
+
+def surface_normals_grid(surface: NurbsSurface, us: F64, vs: F64) -> F64:
+    """Unit normals S_u x S_v on a grid (len(us), len(vs), 3); collapsed edges get the limit."""
+    d = surface.grid_derivatives(us, vs, 1)
+    n = np.cross(d[1, 0], d[0, 1])
+    uu, vv = np.meshgrid(us, vs, indexing="ij")
+    out = surface._fix_degenerate(uu.ravel(), vv.ravel(), n.reshape(-1, 3))
+    return out.reshape(n.shape)
+
+
+def _angle(a: F64, b: F64) -> F64:
+    c = np.clip(np.einsum("...x,...x->...", a, b), -1.0, 1.0)
+    return np.arccos(c)
+
+
+def _cell_errors(surface: NurbsSurface, us: F64, vs: F64, k: int) -> tuple[F64, F64, F64]:
+    """(triangle, along-u, along-v) chordal errors of every cell, (nu, nv) each.
+
+    Evaluated in chunks of u intervals so the sub-sampled grid stays below ~1 M points.
+    """
+    nu, nv = len(us) - 1, len(vs) - 1
+    fv = _fine(vs, k)
+    rows = max(1, 1_000_000 // ((k + 1) * len(fv)))
+    out = np.empty((3, nu, nv))
+    for a in range(0, nu, rows):
+        b = min(nu, a + rows)
+        fine = surface.evaluate_grid(_fine(us[a : b + 1], k), fv)
+        blk = _cell_blocks(fine, b - a, nv, k)
+        d = _diagonals(blk[:, :, 0, 0], blk[:, :, -1, 0], blk[:, :, 0, -1], blk[:, :, -1, -1])
+        out[:, a:b] = _block_errors(blk, d)
+    return out[0], out[1], out[2]
+
+
+def _error_splits(
+    surface: NurbsSurface, us: F64, vs: F64, target: float, k: int
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    e, eu, ev = _cell_errors(surface, us, vs, k)
+    bad = e > target
+    big = np.maximum(eu, ev)
+    twist = bad & (big < 0.25 * e)
+    su = (bad & (eu >= 0.5 * big)) | twist
+    sv = (bad & (ev >= 0.5 * big)) | twist
+    return su, sv
+
+
+def _split_requests(
+    surface: NurbsSurface,
+    us: F64,
+    vs: F64,
+    target: float,
+    max_angle: float | None,
+    k: int,
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Which u intervals and v intervals to bisect: ((nu,), (nv,)) boolean."""
+    su, sv = _error_splits(surface, us, vs, target, k)
+    if max_angle is not None:
+        n = surface_normals_grid(surface, us, vs)
+        au = _angle(n[1:], n[:-1])  # (nu, nv+1)
+        av = _angle(n[:, 1:], n[:, :-1])  # (nu+1, nv)
+        su |= np.maximum(au[:, 1:], au[:, :-1]) > max_angle
+        sv |= np.maximum(av[1:], av[:-1]) > max_angle
+    return su.any(axis=1), sv.any(axis=0)
+
+
+# --------------------------------------------------------------------------------------------
+# Shared edges: union-find over (surface, direction) with a reversal parity
+# --------------------------------------------------------------------------------------------
+class _Classes:
+    def __init__(self, n: int) -> None:
+        self.parent = list(range(n))
+        self.parity = [0] * n
+
+    def find(self, x: int) -> tuple[int, int]:
+        par = 0
+        root = x
+        while self.parent[root] != root:
+            par ^= self.parity[root]
+            root = self.parent[root]
+        # path compression
+        y, py = x, par
+        while self.parent[y] != y:
+            nxt, pn = self.parent[y], py ^ self.parity[y]
+            self.parent[y], self.parity[y] = root, py
+            y, py = nxt, pn
+        return root, par
+
+    def union(self, a: int, b: int, rel: int) -> None:
+        ra, pa = self.find(a)
+        rb, pb = self.find(b)
+        if ra == rb:
+            return  # already joined (a conflicting parity is left alone)
+        self.parent[rb] = ra
+        self.parity[rb] = pa ^ pb ^ rel
+
+
+_FRACS = np.array([0.0, 0.131, 0.377, 0.5, 0.713, 0.89, 1.0])
+
+
+def _edge_samples(surfaces: Sequence[NurbsSurface]) -> tuple[F64, list[tuple[int, int]]]:
+    """Samples (E, len(_FRACS), 3) of every boundary edge and its (surface, direction) node."""
+    samples = []
+    nodes = []
+    for si, s in enumerate(surfaces):
+        (u0, u1), (v0, v1) = s.domain
+        fu = u0 + _FRACS * (u1 - u0)
+        fv = v0 + _FRACS * (v1 - v0)
+        samples.append(s.evaluate(fu, np.full_like(fu, v0)))  # v = v0, runs with u
+        samples.append(s.evaluate(fu, np.full_like(fu, v1)))
+        samples.append(s.evaluate(np.full_like(fv, u0), fv))  # u = u0, runs with v
+        samples.append(s.evaluate(np.full_like(fv, u1), fv))
+        nodes += [(si, 0), (si, 0), (si, 1), (si, 1)]
+    return np.stack(samples), nodes
+
+
+def _shared_edges(surfaces: Sequence[NurbsSurface], tol: float) -> _Classes:
+    """Join the parameter directions of coinciding boundary edges (same or reversed)."""
+    cls = _Classes(2 * len(surfaces))
+    if not surfaces or surfaces[0].dim != 3:
+        return cls
+    smp, nodes = _edge_samples(surfaces)
+    length = np.linalg.norm(np.diff(smp, axis=1), axis=-1).sum(axis=1)
+    live = np.flatnonzero(length > 10 * tol)
+    from scipy.spatial import cKDTree
+
+    mid = smp[live, 3]
+    pairs = cKDTree(mid).query_pairs(tol, output_type="ndarray")
+    for a, b in pairs.tolist():
+        ea, eb = live[a], live[b]
+        fwd = np.abs(smp[ea] - smp[eb]).max()
+        rev = np.abs(smp[ea] - smp[eb][::-1]).max()
+        if min(fwd, rev) > tol:
+            continue
+        na, nb = nodes[ea], nodes[eb]
+        cls.union(2 * na[0] + na[1], 2 * nb[0] + nb[1], 0 if fwd <= rev else 1)
+    return cls
+
+
+# --------------------------------------------------------------------------------------------
+# The tessellator
+# --------------------------------------------------------------------------------------------
+def _knot_fractions(knots: F64, degree: int) -> F64:
+    a, b = knots[degree], knots[-degree - 1]
+    return (np.unique(knots[degree : len(knots) - degree]) - a) / (b - a)
+
+
+def _dedupe(x: F64, eps: float = 1e-12) -> F64:
+    x = np.unique(np.clip(x, 0.0, 1.0))
+    keep = np.concatenate([[True], np.diff(x) > eps])
+    x = x[keep]
+    x[0], x[-1] = 0.0, 1.0
+    return x
+
+
+def refine_grids(
+    surfaces: Sequence[NurbsSurface],
+    tol: float,
+    max_angle: float | None = None,
+    max_segments: int = 4096,
+    check: int = 8,
+    match_tol: float | None = None,
+) -> list[tuple[F64, F64]]:
+    """Adaptive rectilinear parameter grids (us, vs) per surface, shared edges kept identical.
+
+    Refines until every cell's chordal error (on a ``check`` sub-grid) is <= 0.9 tol and, with
+    ``max_angle``, adjacent corner normals differ by at most that angle.
+    """
+    surfs = list(surfaces)
+    if match_tol is None:
+        allpts = np.concatenate([s.control_points.reshape(-1, s.dim) for s in surfs])
+        match_tol = 1e-7 * max(float(np.ptp(allpts, axis=0).max()), 1e-300)
+    cls = _shared_edges(surfs, match_tol)
+    nn = 2 * len(surfs)
+    roots = [cls.find(i) for i in range(nn)]
+    breaks: dict[int, F64] = {}
+    for i in range(nn):
+        s = surfs[i // 2]
+        deg, kn = (s.degree_u, s.knots_u) if i % 2 == 0 else (s.degree_v, s.knots_v)
+        f = _knot_fractions(kn, deg)
+        if deg > 1:  # start with two samples per span on curved directions
+            f = np.concatenate([f, 0.5 * (f[1:] + f[:-1])])
+        r, par = roots[i]
+        f = 1.0 - f if par else f
+        breaks[r] = _dedupe(np.concatenate([breaks.get(r, np.zeros(0)), f]))
+
+    def own(i: int) -> F64:
+        r, par = roots[i]
+        b = breaks[r]
+        return (1.0 - b[::-1]) if par else b
+
+    def params(i: int) -> F64:
+        s = surfs[i // 2]
+        (a, b) = s.domain[i % 2]
+        f = own(i)
+        out = a + f * (b - a)
+        out[0], out[-1] = a, b
+        return out
+
+    target = 0.9 * tol
+    for _ in range(64):
+        split: dict[int, set[int]] = {}
+        for si, s in enumerate(surfs):
+            us, vs = params(2 * si), params(2 * si + 1)
+            ru, rv = _split_requests(s, us, vs, target, max_angle, check)
+            for node, req in ((2 * si, ru), (2 * si + 1, rv)):
+                r, par = roots[node]
+                idx = np.flatnonzero(req)
+                if par:
+                    idx = len(req) - 1 - idx
+                split.setdefault(r, set()).update(idx.tolist())
+        grew = False
+        for r, idx in split.items():
+            b = breaks[r]
+            if not idx or len(b) - 1 >= max_segments:
+                continue
+            ii = np.fromiter(idx, dtype=np.int64)
+            breaks[r] = np.sort(np.concatenate([b, 0.5 * (b[ii] + b[ii + 1])]))
+            grew = True
+        if not grew:
+            break
+
+    return [(params(2 * si), params(2 * si + 1)) for si in range(len(surfs))]
+
+
+def tessellate_surfaces(
+    surfaces: Sequence[NurbsSurface],
+    tol: float,
+    max_angle: float | None = None,
+    max_segments: int = 4096,
+    check: int = 8,
+    measure: int = 16,
+    weld_tol: float | None = None,
+) -> Tessellation:
+    """Tessellate untrimmed 3-D surfaces into one welded, crack-free triangle mesh.
+
+    tol : chordal tolerance (model units); max_angle : optional normal tolerance (radians)
+    between adjacent grid corners; max_segments : cap on intervals per direction; check /
+    measure : sub-samples per cell edge while refining / when reporting the achieved error.
+    Refinement aims at 0.9 tol on the ``check`` sub-grid; the returned ``chordal_error`` is
+    re-measured on the ``measure`` sub-grid.
+    """
+    surfs = list(surfaces)
+    if not surfs:
+        raise EnvshadeError("nothing to tessellate: no surfaces")
+    if not tol > 0:
+        raise EnvshadeError(f"tol must be positive, got {tol:g}")
+    for s in surfs:
+        if s.dim != 3:
+            raise EnvshadeError(f"surfaces must be 3-D to tessellate, got dim {s.dim}")
+    allpts = np.concatenate([s.control_points.reshape(-1, 3) for s in surfs])
+    scale = max(float(np.ptp(allpts, axis=0).max()), 1e-300)
+    match_tol = 1e-7 * scale if weld_tol is None else weld_tol
+    grids0 = refine_grids(surfs, tol, max_angle, max_segments, check, match_tol)
+    # Build the mesh: one grid per surface, welded.
+    pts_all, nrm_all, uv_all, tri_all = [], [], [], []
+    grids = []
+    err = 0.0
+    ang = 0.0
+    base = 0
+    for si, s in enumerate(surfs):
+        us, vs = grids0[si]
+        grids.append((us, vs))
+        p = s.evaluate_grid(us, vs)
+        n = surface_normals_grid(s, us, vs)
+        err = max(err, grid_chordal_error(s, us, vs, measure))
+        a1 = _angle(n[1:], n[:-1])
+        a2 = _angle(n[:, 1:], n[:, :-1])
+        ang = max(ang, float(a1.max(initial=0.0)), float(a2.max(initial=0.0)))
+        nu, nv = len(us), len(vs)
+        i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
+        c00 = i * nv + j
+        c10 = c00 + nv
+        c01 = c00 + 1
+        c11 = c10 + 1
+        diag = _diagonals(p[:-1, :-1], p[1:, :-1], p[:-1, 1:], p[1:, 1:])
+        ta = np.where(diag[..., None], np.stack([c00, c10, c11], -1), np.stack([c00, c10, c01], -1))
+        tb = np.where(diag[..., None], np.stack([c00, c11, c01], -1), np.stack([c10, c11, c01], -1))
+        tri = np.concatenate([ta.reshape(-1, 3), tb.reshape(-1, 3)]) + base
+        uu, vv = np.meshgrid(us, vs, indexing="ij")
+        pts_all.append(p.reshape(-1, 3))
+        nrm_all.append(n.reshape(-1, 3))
+        uv_all.append(np.stack([uu, vv], -1).reshape(-1, 2))
+        tri_all.append(tri)
+        base += nu * nv
+    pts = np.concatenate(pts_all)
+    nrm = np.concatenate(nrm_all)
+    uv = np.concatenate(uv_all)
+    tri = np.concatenate(tri_all)
+    lab, k = weld_close(pts, match_tol)
+    first = np.full(k, len(pts), dtype=np.int64)
+    np.minimum.at(first, lab, np.arange(len(pts)))
+    acc = np.zeros((k, 3))
+    np.add.at(acc, lab, nrm)
+    acc /= np.maximum(np.linalg.norm(acc, axis=1, keepdims=True), 1e-300)
+    t = lab[tri]
+    keep = (t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2])
+    mesh = Mesh(pts[first], t[keep], normals=acc, uvs=uv[first])
+    return Tessellation(mesh, err, ang, grids)
