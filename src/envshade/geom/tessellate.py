@@ -214,7 +214,7 @@ def _split_requests(
         av = _angle(n[:, 1:], n[:, :-1])  # (nu+1, nv)
         su |= np.maximum(au[:, 1:], au[:, :-1]) > max_angle
         sv |= np.maximum(av[1:], av[:-1]) > max_angle
-    return su.any(axis=1), sv.any(axis=0)
+    return np.asarray(su.any(axis=1)), np.asarray(sv.any(axis=0))
 
 
 # --------------------------------------------------------------------------------------------
@@ -363,11 +363,11 @@ def refine_grids(
                     idx = len(req) - 1 - idx
                 split.setdefault(r, set()).update(idx.tolist())
         grew = False
-        for r, idx in split.items():
+        for r, req_set in split.items():
             b = breaks[r]
-            if not idx or len(b) - 1 >= max_segments:
+            if not req_set or len(b) - 1 >= max_segments:
                 continue
-            ii = np.fromiter(idx, dtype=np.int64)
+            ii = np.fromiter(req_set, dtype=np.int64)
             breaks[r] = np.sort(np.concatenate([b, 0.5 * (b[ii] + b[ii + 1])]))
             grew = True
         if not grew:

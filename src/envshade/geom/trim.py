@@ -242,7 +242,7 @@ class _Boundary:
         # Segments close each loop: the last point of a loop connects to its first.
         loop = np.asarray(self.loop_of)[pc]
         nxt = np.arange(len(uv)) + 1
-        first_of_loop = {}
+        first_of_loop: dict[int, int] = {}
         for i, lp in enumerate(loop.tolist()):
             first_of_loop.setdefault(lp, i)
         last = np.r_[loop[1:] != loop[:-1], True]
