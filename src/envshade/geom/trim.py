@@ -44,6 +44,8 @@ __all__ = [
     "TrimmedSurface",
     "winding_numbers",
     "tessellate_trimmed",
+    "tessellate_all",
+    "min_angles",
 ]
 
 F64 = NDArray[np.float64]
@@ -415,3 +417,44 @@ def tessellate_trimmed(
     nrm = srf.normals(allp[used, 0], allp[used, 1])
     mesh = Mesh(pts3[used], remap[tri], normals=nrm, uvs=allp[used])
     return Tessellation(mesh, float(err.max(initial=0.0)), 0.0, [(us, vs)])
+
+
+def tessellate_all(
+    surfaces: Sequence[TrimmedSurface | NurbsSurface],
+    tol: float,
+    max_angle: float | None = None,
+) -> Tessellation:
+    """Tessellate a model: untrimmed surfaces together (crack-free across shared edges, see
+    :func:`~envshade.geom.tessellate.tessellate_surfaces`), trimmed ones one by one; one mesh.
+    """
+    items = [s if isinstance(s, TrimmedSurface) else TrimmedSurface(s) for s in surfaces]
+    if not items:
+        raise EnvshadeError("nothing to tessellate: no surfaces")
+    plain = [t.surface for t in items if not t.loops]
+    parts: list[Tessellation] = []
+    if plain:
+        from .tessellate import tessellate_surfaces
+
+        parts.append(tessellate_surfaces(plain, tol, max_angle))
+    parts += [tessellate_trimmed(t, tol, max_angle) for t in items if t.loops]
+    if len(parts) == 1:
+        return parts[0]
+    verts, faces, nrms, uvs, grids = [], [], [], [], []
+    base = 0
+    for pt in parts:
+        m = pt.mesh
+        verts.append(m.vertices)
+        faces.append(m.triangles() + base)
+        nrms.append(m.normals if m.normals is not None else m.vertex_normals())
+        uvs.append(m.uvs if m.uvs is not None else np.zeros((m.n_vertices, 2)))
+        grids += pt.grids
+        base += m.n_vertices
+    mesh = Mesh(
+        np.concatenate(verts), np.concatenate(faces), np.concatenate(nrms), np.concatenate(uvs)
+    )
+    return Tessellation(
+        mesh,
+        max(pt.chordal_error for pt in parts),
+        max(pt.max_normal_angle for pt in parts),
+        grids,
+    )
