@@ -12,7 +12,8 @@ Refinement. Each surface gets a rectilinear parameter grid that starts at its kn
 straddles a knot) and is refined by bisecting columns and rows: a cell whose error exceeds the
 target splits its u interval when the error along u (iso-curve chords) dominates, its v interval
 when that along v does, and both when neither does (twist). With ``max_angle`` a cell also splits
-where the unit normals at adjacent grid corners differ by more than that angle.
+where the unit normals at two corners of a cell (sides or diagonals) differ by more than that
+angle, so the normals at the ends of every mesh edge are within ``max_angle``.
 
 Shared edges. Boundary edges of different surfaces (or of one closed surface) that coincide
 with the same parametrisation (up to reversal), like the teapot's patch seams, are detected by
@@ -52,7 +53,8 @@ class Tessellation:
 
     mesh : triangle Mesh with per-vertex unit normals and (u, v) of the surface that produced
     each vertex; chordal_error : measured maximum over all triangles (model units);
-    max_normal_angle : largest angle (radians) between normals of adjacent grid corners;
+    max_normal_angle : largest angle (radians) between the surface normals at two corners of
+    a grid cell (0 for trimmed surfaces, which do not track it);
     grids : per input surface, the (u values, v values) of its grid (empty for trimmed ones).
     """
 
@@ -85,46 +87,56 @@ def _diagonals(p00: F64, p10: F64, p01: F64, p11: F64) -> NDArray[np.bool_]:
     return np.linalg.norm(p11 - p00, axis=-1) <= np.linalg.norm(p10 - p01, axis=-1)
 
 
-def _block_errors(blk: F64, diag_a: NDArray[np.bool_]) -> tuple[F64, F64, F64]:
+def _sqnorm(x: F64) -> F64:
+    return np.einsum("...x,...x->...", x, x)
+
+
+def _block_errors(blk: F64, diag_a: NDArray[np.bool_], chords: bool = True) -> tuple[F64, F64, F64]:
     """Chordal error of each cell's two triangles, and of its u and v iso-curve chords.
 
-    blk (nu, nv, k+1, k+1, d); returns three (nu, nv) arrays (triangles, along u, along v).
+    blk (nu, nv, k+1, k+1, d); returns three (nu, nv) arrays (triangles, along u, along v);
+    the last two are zeros unless ``chords``.
     """
     k = blk.shape[2] - 1
     s = (np.arange(k + 1) / k)[:, None, None]  # local u, axis a
     t = (np.arange(k + 1) / k)[None, :, None]  # local v, axis b
-    p00 = blk[:, :, :1, :1]
-    p10 = blk[:, :, -1:, :1]
-    p01 = blk[:, :, :1, -1:]
-    p11 = blk[:, :, -1:, -1:]
-    # Diagonal 00-11: s >= t -> (00, 10, 11), else (00, 11, 01).
-    la = np.where(
-        s >= t,
-        p00 + s * (p10 - p00) + t * (p11 - p10),
-        p00 + s * (p11 - p01) + t * (p01 - p00),
-    )
-    # Diagonal 10-01: s + t <= 1 -> (00, 10, 01), else (10, 11, 01).
-    lb = np.where(
-        s + t <= 1.0,
-        p00 + s * (p10 - p00) + t * (p01 - p00),
-        p11 + (1.0 - s) * (p01 - p11) + (1.0 - t) * (p10 - p11),
-    )
-    lin = np.where(diag_a[:, :, None, None, None], la, lb)
-    e_tri = np.linalg.norm(blk - lin, axis=-1).max(axis=(2, 3))
-    row0, row1 = blk[:, :, :1], blk[:, :, -1:]
-    e_u = np.linalg.norm(blk - (row0 + s * (row1 - row0)), axis=-1).max(axis=(2, 3))
-    col0, col1 = blk[:, :, :, :1], blk[:, :, :, -1:]
-    e_v = np.linalg.norm(blk - (col0 + t * (col1 - col0)), axis=-1).max(axis=(2, 3))
+    d = blk - blk[:, :, :1, :1]  # relative to corner 00
+    d10 = d[:, :, -1:, :1]
+    d01 = d[:, :, :1, -1:]
+    d11 = d[:, :, -1:, -1:]
+    e_tri = np.empty(blk.shape[:2])
+    ia = diag_a
+    if np.any(ia):  # diagonal 00-11: s >= t -> (00, 10, 11), else (00, 11, 01)
+        da, a10, a01, a11 = d[ia], d10[ia], d01[ia], d11[ia]
+        lin = np.where(s >= t, s * a10 + t * (a11 - a10), s * (a11 - a01) + t * a01)
+        e_tri[ia] = _sqnorm(da - lin).max(axis=(1, 2))
+    ib = ~diag_a
+    if np.any(ib):  # diagonal 10-01: s + t <= 1 -> (00, 10, 01), else (10, 11, 01)
+        db, b10, b01, b11 = d[ib], d10[ib], d01[ib], d11[ib]
+        lin = np.where(
+            s + t <= 1.0,
+            s * b10 + t * b01,
+            b11 + (1.0 - s) * (b01 - b11) + (1.0 - t) * (b10 - b11),
+        )
+        e_tri[ib] = _sqnorm(db - lin).max(axis=(1, 2))
+    e_tri = np.sqrt(e_tri)
+    if not chords:
+        z = np.zeros_like(e_tri)
+        return e_tri, z, z
+    row0, row1 = d[:, :, :1], d[:, :, -1:]
+    e_u = np.sqrt(_sqnorm(d - (row0 + s * (row1 - row0))).max(axis=(2, 3)))
+    col0, col1 = d[:, :, :, :1], d[:, :, :, -1:]
+    e_v = np.sqrt(_sqnorm(d - (col0 + t * (col1 - col0))).max(axis=(2, 3)))
     return e_tri, e_u, e_v
 
 
-def grid_chordal_error(surface: NurbsSurface, us: F64, vs: F64, k: int = 16) -> float:
+def grid_chordal_error(surface: NurbsSurface, us: F64, vs: F64, k: int = 12) -> float:
     """Measured chordal error of the grid us x vs (two triangles per cell, shorter diagonal).
 
     Samples each cell on a (k+1) x (k+1) sub-grid; returns the maximum |S - L|.
     """
     us, vs = np.asarray(us, np.float64), np.asarray(vs, np.float64)
-    return float(_cell_errors(surface, us, vs, k)[0].max(initial=0.0))
+    return float(_cell_errors(surface, us, vs, k, chords=False)[0].max(initial=0.0))
 
 
 def _bary_samples(k: int) -> F64:
@@ -168,28 +180,86 @@ def _angle(a: F64, b: F64) -> F64:
     return np.arccos(c)
 
 
-def _cell_errors(surface: NurbsSurface, us: F64, vs: F64, k: int) -> tuple[F64, F64, F64]:
-    """(triangle, along-u, along-v) chordal errors of every cell, (nu, nv) each.
+def _interval_errors(
+    surface: NurbsSurface, ua: F64, ub: F64, va: F64, vb: F64, k: int, chords: bool = True
+) -> F64:
+    """(3, nI, nJ) errors (triangles, along u, along v) of the cells [ua, ub] x [va, vb].
 
-    Evaluated in chunks of u intervals so the sub-sampled grid stays below ~1 M points.
+    Each cell is sampled on a (k+1) x (k+1) sub-grid; evaluated in chunks of u intervals so the
+    sub-sampled grid stays below ~1 M points.
     """
-    nu, nv = len(us) - 1, len(vs) - 1
-    fv = _fine(vs, k)
-    rows = max(1, 1_000_000 // ((k + 1) * len(fv)))
-    out = np.empty((3, nu, nv))
-    for a in range(0, nu, rows):
-        b = min(nu, a + rows)
-        fine = surface.evaluate_grid(_fine(us[a : b + 1], k), fv)
-        blk = _cell_blocks(fine, b - a, nv, k)
+    s = np.arange(k + 1) / k
+    fv = (va[:, None] + (vb - va)[:, None] * s).ravel()
+    ni, nj = len(ua), len(va)
+    out = np.empty((3, ni, nj))
+    rows = max(1, 1_000_000 // ((k + 1) * max(len(fv), 1)))
+    for a in range(0, ni, rows):
+        b = min(ni, a + rows)
+        fu = (ua[a:b, None] + (ub[a:b] - ua[a:b])[:, None] * s).ravel()
+        fine = surface.evaluate_grid(fu, fv)
+        blk = fine.reshape(b - a, k + 1, nj, k + 1, -1).transpose(0, 2, 1, 3, 4)
         d = _diagonals(blk[:, :, 0, 0], blk[:, :, -1, 0], blk[:, :, 0, -1], blk[:, :, -1, -1])
-        out[:, a:b] = _block_errors(blk, d)
+        out[:, a:b] = _block_errors(blk, d, chords)
+    return out
+
+
+def _cell_errors(
+    surface: NurbsSurface, us: F64, vs: F64, k: int, chords: bool = True
+) -> tuple[F64, F64, F64]:
+    """(triangle, along-u, along-v) chordal errors of every cell of the grid, (nu, nv) each."""
+    out = _interval_errors(surface, us[:-1], us[1:], vs[:-1], vs[1:], k, chords)
     return out[0], out[1], out[2]
 
 
+def _survivors(new: F64, old: F64) -> NDArray[np.int64]:
+    """For each interval of ``new``, the index of the same interval in ``old``, else -1."""
+    na, nb = new[:-1], new[1:]
+    idx = np.clip(np.searchsorted(old, na), 0, len(old) - 2)
+    ok = (old[idx] == na) & (old[idx + 1] == nb)
+    return np.where(ok, idx, -1)
+
+
+_ALL3 = np.arange(3)
+
+
+class _CellCache:
+    """Cell errors of one surface's grid, recomputed only for new rows and columns."""
+
+    def __init__(self, surface: NurbsSurface, k: int) -> None:
+        self.surface, self.k = surface, k
+        self.us: F64 | None = None
+        self.vs: F64 = np.zeros(0)
+        self.err: F64 = np.zeros((3, 0, 0))
+
+    def errors(self, us: F64, vs: F64) -> F64:
+        if self.us is None:
+            err = _interval_errors(self.surface, us[:-1], us[1:], vs[:-1], vs[1:], self.k)
+        else:
+            iu, iv = _survivors(us, self.us), _survivors(vs, self.vs)
+            ku, kv = iu >= 0, iv >= 0
+            err = np.empty((3, len(us) - 1, len(vs) - 1))
+            err[np.ix_(_ALL3, np.flatnonzero(ku), np.flatnonzero(kv))] = self.err[
+                np.ix_(_ALL3, iu[ku], iv[kv])
+            ]
+            nu_new = np.flatnonzero(~ku)
+            if len(nu_new):
+                err[:, nu_new, :] = _interval_errors(
+                    self.surface, us[nu_new], us[nu_new + 1], vs[:-1], vs[1:], self.k
+                )
+            nv_new = np.flatnonzero(~kv)
+            old_u = np.flatnonzero(ku)
+            if len(nv_new) and len(old_u):
+                err[np.ix_(_ALL3, old_u, nv_new)] = _interval_errors(
+                    self.surface, us[old_u], us[old_u + 1], vs[nv_new], vs[nv_new + 1], self.k
+                )
+        self.us, self.vs, self.err = us.copy(), vs.copy(), err
+        return err
+
+
 def _error_splits(
-    surface: NurbsSurface, us: F64, vs: F64, target: float, k: int
+    cache: _CellCache, us: F64, vs: F64, target: float
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    e, eu, ev = _cell_errors(surface, us, vs, k)
+    e, eu, ev = cache.errors(us, vs)
     bad = e > target
     big = np.maximum(eu, ev)
     twist = bad & (big < 0.25 * e)
@@ -199,21 +269,22 @@ def _error_splits(
 
 
 def _split_requests(
-    surface: NurbsSurface,
+    cache: _CellCache,
     us: F64,
     vs: F64,
     target: float,
     max_angle: float | None,
-    k: int,
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Which u intervals and v intervals to bisect: ((nu,), (nv,)) boolean."""
-    su, sv = _error_splits(surface, us, vs, target, k)
+    surface = cache.surface
+    su, sv = _error_splits(cache, us, vs, target)
     if max_angle is not None:
         n = surface_normals_grid(surface, us, vs)
         au = _angle(n[1:], n[:-1])  # (nu, nv+1)
         av = _angle(n[:, 1:], n[:, :-1])  # (nu+1, nv)
-        su |= np.maximum(au[:, 1:], au[:, :-1]) > max_angle
-        sv |= np.maximum(av[1:], av[:-1]) > max_angle
+        ad = np.maximum(_angle(n[1:, 1:], n[:-1, :-1]), _angle(n[1:, :-1], n[:-1, 1:]))
+        su |= (np.maximum(au[:, 1:], au[:, :-1]) > max_angle) | (ad > max_angle)
+        sv |= (np.maximum(av[1:], av[:-1]) > max_angle) | (ad > max_angle)
     return np.asarray(su.any(axis=1)), np.asarray(sv.any(axis=0))
 
 
@@ -351,11 +422,12 @@ def refine_grids(
         return out
 
     target = 0.9 * tol
+    caches = [_CellCache(s, check) for s in surfs]
     for _ in range(64):
         split: dict[int, set[int]] = {}
-        for si, s in enumerate(surfs):
+        for si in range(len(surfs)):
             us, vs = params(2 * si), params(2 * si + 1)
-            ru, rv = _split_requests(s, us, vs, target, max_angle, check)
+            ru, rv = _split_requests(caches[si], us, vs, target, max_angle)
             for node, req in ((2 * si, ru), (2 * si + 1, rv)):
                 r, par = roots[node]
                 idx = np.flatnonzero(req)
@@ -382,7 +454,7 @@ def tessellate_surfaces(
     max_angle: float | None = None,
     max_segments: int = 4096,
     check: int = 8,
-    measure: int = 16,
+    measure: int = 12,
     weld_tol: float | None = None,
 ) -> Tessellation:
     """Tessellate untrimmed 3-D surfaces into one welded, crack-free triangle mesh.
@@ -419,7 +491,8 @@ def tessellate_surfaces(
         err = max(err, grid_chordal_error(s, us, vs, measure))
         a1 = _angle(n[1:], n[:-1])
         a2 = _angle(n[:, 1:], n[:, :-1])
-        ang = max(ang, float(a1.max(initial=0.0)), float(a2.max(initial=0.0)))
+        a3 = np.maximum(_angle(n[1:, 1:], n[:-1, :-1]), _angle(n[1:, :-1], n[:-1, 1:]))
+        ang = max(ang, *(float(a.max(initial=0.0)) for a in (a1, a2, a3)))
         nu, nv = len(us), len(vs)
         i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
         c00 = i * nv + j

@@ -381,7 +381,10 @@ def tessellate_trimmed(
         ang = min_angles(xy[tri])
         cc, rr = _circumcentres(xy[tri])
         small = rr < 1e-7 * float(np.max(scale * np.array([us[-1] - us[0], vs[-1] - vs[0]])))
-        bad = ((err > target) | (ang < min_angle)) & ~small
+        bad = (err > target) | (ang < min_angle)
+        if max_angle is not None:
+            bad |= _edge_normal_angles(srf.normals(allp[:, 0], allp[:, 1]), tri) > max_angle
+        bad &= ~small
         if not np.any(bad):
             break
         cand = cc[bad]
@@ -416,7 +419,15 @@ def tessellate_trimmed(
     remap[used] = np.arange(len(used))
     nrm = srf.normals(allp[used, 0], allp[used, 1])
     mesh = Mesh(pts3[used], remap[tri], normals=nrm, uvs=allp[used])
-    return Tessellation(mesh, float(err.max(initial=0.0)), 0.0, [(us, vs)])
+    nang = float(_edge_normal_angles(nrm, remap[tri]).max(initial=0.0))
+    return Tessellation(mesh, float(err.max(initial=0.0)), nang, [(us, vs)])
+
+
+def _edge_normal_angles(nrm: F64, tri: NDArray[np.int64]) -> F64:
+    """Largest angle between the vertex normals at the ends of each triangle's edges, (t,)."""
+    n = nrm[tri]
+    c = np.minimum.reduce([np.einsum("tx,tx->t", n[:, i], n[:, (i + 1) % 3]) for i in range(3)])
+    return np.arccos(np.clip(c, -1.0, 1.0))
 
 
 def tessellate_all(
