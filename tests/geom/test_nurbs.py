@@ -262,3 +262,24 @@ def test_objects_are_immutable() -> None:
         c.control_points[0, 0] = 5.0
     with pytest.raises(AttributeError):
         c.degree = 3  # type: ignore[misc]
+
+
+def test_fast_paths_agree_with_the_basis_algorithms() -> None:
+    rng = np.random.default_rng(11)
+    for p in (1, 2, 3, 5):
+        c = random_curve(rng, p)
+        for crv in (c, NurbsCurve(p, c.knots, c.control_points)):
+            u = rng.uniform(0, 1, 3000)
+            u[:3] = 0.0, 1.0, c.knots[p + 1]
+            fast = crv.evaluate(u)  # power-basis path (>= POWER_PATH_MIN parameters)
+            ref = crv.derivatives(u, 0)[0]  # A2.3 basis functions
+            assert np.abs(fast - ref).max() < 1e-13 * max(1.0, np.abs(ref).max())
+        s = random_surface(rng, p, 2)
+        us = rng.uniform(0, 1, 40)  # unsorted: spans grouped by index
+        vs = np.sort(rng.uniform(0, 1, 30))
+        g = s.evaluate_grid(us, vs)
+        uu, vv = np.meshgrid(us, vs, indexing="ij")
+        np.testing.assert_allclose(g.reshape(-1, 3), s.evaluate(uu.ravel(), vv.ravel()), atol=1e-13)
+        np.testing.assert_allclose(
+            g, s.evaluate_grid(np.sort(us), vs)[np.argsort(np.argsort(us))], atol=1e-13
+        )

@@ -205,10 +205,10 @@ def basis_matrix(
 def _check_params(u: ArrayLike, knots: F64, degree: int, name: str = "u") -> F64:
     uu = np.atleast_1d(np.asarray(u, dtype=np.float64)).ravel()
     a, b = knots[degree], knots[-degree - 1]
-    if not np.all(np.isfinite(uu)):
-        raise EnvshadeError(f"parameter {name}: must be finite")
     eps = 1e-12 * max(1.0, abs(a), abs(b))
-    lo, hi = uu.min(initial=a), uu.max(initial=b)
+    lo, hi = uu.min(initial=a), uu.max(initial=b)  # NaN and inf propagate into these
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise EnvshadeError(f"parameter {name}: must be finite")
     if lo < a - eps or hi > b + eps:
         bad = lo if lo < a - eps else hi
         raise EnvshadeError(f"parameter {name}={bad:g} outside the domain [{a:g}, {b:g}]")
@@ -467,6 +467,85 @@ def _split_rows(degree: int, knots: F64, pw: F64, u: float) -> tuple[tuple[F64, 
 
 
 # --------------------------------------------------------------------------------------------
+# Fast path for many parameters: per-segment power basis (Bézier decomposition, then
+# Bernstein -> monomial), a binned segment lookup, and Horner's rule per coordinate.
+# --------------------------------------------------------------------------------------------
+def bernstein_to_power(p: int) -> F64:
+    """(p+1, p+1) matrix M with sum_i B_{i,p}(t) P_i = sum_k t^k (M @ P)_k."""
+    m = np.zeros((p + 1, p + 1))
+    for i in range(p + 1):
+        for k in range(i, p + 1):
+            m[k, i] = comb(p, i, exact=True) * comb(p - i, k - i, exact=True) * (-1) ** (k - i)
+    return m
+
+
+class _PowerTable:
+    """Per-segment monomial coefficients of a curve's homogeneous (or polynomial) coordinates.
+
+    coef[k][c] : (s,) coefficient of t^k for coordinate c on each segment, t = (u - a_s) / h_s
+    in [0, 1]. Segments are found by binning the domain (bins of equal width, each mapped to
+    the segment containing its start), then stepping over the few breakpoints inside a bin.
+    """
+
+    __slots__ = ("brk", "inv_h", "coef", "bins", "scale", "lut", "steps")
+
+    def __init__(self, degree: int, knots: F64, pts: F64) -> None:
+        brk, seg = _decompose_rows(degree, knots, pts)
+        pw = np.einsum("ki,sid->skd", bernstein_to_power(degree), seg)  # (s, p+1, D)
+        self.brk = brk
+        self.inv_h = 1.0 / np.diff(brk)
+        self.coef = [[np.ascontiguousarray(pw[:, k, c]) for c in range(pw.shape[2])]
+                     for k in range(degree + 1)]  # fmt: skip
+        n_seg = len(brk) - 1
+        self.bins = max(64, 8 * n_seg)
+        a, b = brk[0], brk[-1]
+        self.scale = self.bins / (b - a)
+        starts = a + np.arange(self.bins) / self.scale
+        self.lut = np.clip(np.searchsorted(brk, starts, side="right") - 1, 0, n_seg - 1)
+        # The most breakpoints any bin holds decides how many correction steps are needed.
+        b_of = np.minimum(((brk[1:-1] - a) * self.scale).astype(np.intp), self.bins - 1)
+        self.steps = int(np.bincount(b_of, minlength=1).max()) if len(b_of) else 0
+
+    def segments(self, u: F64) -> NDArray[np.intp]:
+        b = ((u - self.brk[0]) * self.scale).astype(np.intp)
+        np.minimum(b, self.bins - 1, out=b)
+        seg = np.take(self.lut, b)
+        last = len(self.brk) - 2
+        for _ in range(self.steps):
+            nxt = np.take(self.brk, np.minimum(seg + 1, last + 1))
+            seg += (u >= nxt) & (seg < last)
+        return seg
+
+    def evaluate(self, u: F64, out: F64) -> F64:
+        """Values at u written into out (D, n): one row per coordinate.
+
+        Works through the parameters in cache-sized chunks with preallocated buffers (the
+        arithmetic is the same; fewer page faults and cache misses).
+        """
+        n = len(u)
+        chunk = 1 << 15
+        buf = np.empty(min(n, chunk))
+        t = np.empty(min(n, chunk))
+        for s in range(0, n, chunk):
+            uc = u[s : s + chunk]
+            m = len(uc)
+            seg = self.segments(uc)
+            tt, bb = t[:m], buf[:m]
+            np.take(self.brk, seg, out=bb)
+            np.subtract(uc, bb, out=tt)
+            np.take(self.inv_h, seg, out=bb)
+            tt *= bb
+            for c in range(len(self.coef[0])):
+                acc = out[c, s : s + m]
+                np.take(self.coef[-1][c], seg, out=acc)
+                for k in range(len(self.coef) - 2, -1, -1):
+                    acc *= tt
+                    np.take(self.coef[k][c], seg, out=bb)
+                    acc += bb
+        return out
+
+
+# --------------------------------------------------------------------------------------------
 # Curves
 # --------------------------------------------------------------------------------------------
 def _check_weights(w: ArrayLike | None, shape: tuple[int, ...], name: str = "weights") -> Any:
@@ -489,7 +568,10 @@ class NurbsCurve:
     control_points : (n, dim) float;  weights : (n,) positive, or None (polynomial B-spline).
     """
 
-    __slots__ = ("_p", "_u", "_cp", "_w", "_pw")
+    __slots__ = ("_p", "_u", "_cp", "_w", "_pw", "_pow")
+
+    #: From this many parameters on, :meth:`evaluate` uses the cached per-segment power basis.
+    POWER_PATH_MIN = 512
 
     def __init__(
         self,
@@ -498,6 +580,7 @@ class NurbsCurve:
         control_points: ArrayLike,
         weights: ArrayLike | None = None,
     ) -> None:
+        self._pow: _PowerTable | None = None
         cp = np.asarray(control_points, dtype=np.float64)
         if cp.ndim != 2 or cp.shape[1] < 1:
             raise EnvshadeError(f"control_points: must be (n, dim), got shape {cp.shape}")
@@ -574,8 +657,26 @@ class NurbsCurve:
         return basis_matrix(self._p, self._u, uu, deriv, sparse)
 
     def evaluate(self, u: ArrayLike) -> F64:
-        """Points at parameters u (n,) -> (n, dim) (A3.1 / A4.1, vectorized)."""
+        """Points at parameters u (n,) -> (n, dim).
+
+        Small arrays: A2.1 + A2.2 (vectorized Cox-de Boor) times the control points (A3.1 /
+        A4.1). From ``POWER_PATH_MIN`` parameters on: the curve's Bézier segments converted
+        once to monomial coefficients (cached), found by a binned lookup and evaluated by
+        Horner's rule per coordinate; both agree to ~1e-15 relative.
+        """
         uu = _check_params(u, self._u, self._p)
+        if len(uu) >= self.POWER_PATH_MIN:
+            if self._pow is None:
+                src = self._cp if self._w is None else self._pw
+                self._pow = _PowerTable(self._p, self._u, src)
+            d1 = self._pw.shape[1] if self._w is not None else self.dim
+            cols = self._pow.evaluate(uu, np.empty((d1, len(uu))))
+            if self._w is not None:
+                cols = cols[:-1] / cols[-1]
+            return cols.T
+        return self._evaluate_basis(uu)
+
+    def _evaluate_basis(self, uu: F64) -> F64:
         p = self._p
         span = find_span(p, self._u, uu)
         nb = basis_funs(span, uu, p, self._u)
@@ -781,28 +882,49 @@ class NurbsSurface:
     def evaluate_grid(self, us: ArrayLike, vs: ArrayLike) -> F64:
         """Points on the tensor grid us x vs: (len(us), len(vs), dim).
 
-        Two basis matrices Nu (len(us), nu) and Nv (len(vs), nv) are built once; each
-        homogeneous coordinate is Nu @ (w P)_c @ Nv^T, then divided by Nu @ w @ Nv^T.
+        Basis matrices Nu (len(us), nu) and Nv (len(vs), nv) are built once; the homogeneous
+        net is contracted with Nv (one dense product over all coordinates), then with Nu
+        span by span (each row of Nu has only p + 1 non-zeros, so rows sharing a knot span
+        multiply the same p + 1 rows: one small product per span instead of a dense one),
+        and finally divided by the weight: S = (Nu (w P) Nv^T) / (Nu w Nv^T).
         """
         uu = _check_params(us, self._u, self._p, "u")
         vv = _check_params(vs, self._v, self._q, "v")
-        nu = basis_matrix(self._p, self._u, uu)
         nv = basis_matrix(self._q, self._v, vv)
-        return self._grid_from_bases(nu, nv)
+        src = self._cp if self._w is None else self._pw
+        n_u, n_v, d1 = src.shape
+        t = nv @ src.transpose(1, 0, 2).reshape(n_v, n_u * d1)  # (b, nu * D)
+        t = np.ascontiguousarray(t.reshape(-1, n_u, d1).transpose(1, 0, 2).reshape(n_u, -1))
+        p = self._p
+        span = find_span(p, self._u, uu)
+        vals = basis_funs(span, uu, p, self._u)  # (a, p+1)
+        out = np.empty((len(uu), t.shape[1]))
+        if len(uu) > 1 and np.all(span[1:] >= span[:-1]):  # sorted: spans are row ranges
+            cuts = np.flatnonzero(np.diff(span)) + 1
+            starts = np.r_[0, cuts]
+            ends = np.r_[cuts, len(uu)]
+            for a, b in zip(starts.tolist(), ends.tolist(), strict=True):  # one per span
+                k = int(span[a])
+                np.matmul(vals[a:b], t[k - p : k + 1], out=out[a:b])
+        else:
+            for k in np.unique(span).tolist():  # one product per knot span
+                rows = np.flatnonzero(span == k)
+                out[rows] = vals[rows] @ t[k - p : k + 1]
+        out3 = out.reshape(len(uu), len(vv), d1)
+        if self._w is None:
+            return out3
+        return out3[..., :-1] / out3[..., -1:]
 
     def _grid_from_bases(self, nu: F64, nv: F64) -> F64:
-        d = self.dim
-        out = np.empty((nu.shape[0], nv.shape[0], d))
-        nvt = np.ascontiguousarray(nv.T)
+        """Dense variant: Nu (a, nu) and Nv (b, nv) applied to the net, (a, b, dim)."""
+        src = self._cp if self._w is None else self._pw
+        n_u, n_v, d1 = src.shape
+        t = nv @ src.transpose(1, 0, 2).reshape(n_v, n_u * d1)
+        t = t.reshape(-1, n_u, d1).transpose(1, 0, 2).reshape(n_u, -1)
+        out = (nu @ t).reshape(nu.shape[0], nv.shape[0], d1)
         if self._w is None:
-            for c in range(d):
-                out[:, :, c] = (nu @ self._cp[:, :, c]) @ nvt
             return out
-        den = (nu @ self._w) @ nvt
-        inv = 1.0 / den
-        for c in range(d):
-            out[:, :, c] = ((nu @ self._pw[:, :, c]) @ nvt) * inv
-        return out
+        return out[..., :-1] / out[..., -1:]
 
     def grid_derivatives(self, us: ArrayLike, vs: ArrayLike, order: int = 1) -> F64:
         """Grid derivatives (order+1, order+1, len(us), len(vs), dim); [k, l] = d^k_u d^l_v S."""
