@@ -124,3 +124,21 @@ def test_write_is_atomic(tmp_path: Path) -> None:
     with pytest.raises(AttributeError):
         write_surfaces(target, [object()])  # type: ignore[list-item]
     assert not target.exists() and not list(tmp_path.iterdir())
+
+
+def test_the_documented_example_reads_and_tessellates(tmp_path: Path) -> None:
+    from envshade.geom.trim import tessellate_all
+
+    doc = Path(__file__).resolve().parents[2] / "docs" / "surface-json.md"
+    text = doc.read_text().split("```json", 1)[1].split("```", 1)[0]
+    p = tmp_path / "example.json"
+    p.write_text(text)
+    m = read_surfaces(p)
+    ts = m.surfaces[0]
+    assert [lp.is_outer for lp in ts.loops] == [True, False]
+    res = tessellate_all(m.surfaces, 1e-3)
+    tri = res.mesh.vertices[res.mesh.triangles()]
+    area = (
+        0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    )
+    assert abs(area - (np.pi * 0.16 - 0.04)) < 2 * np.pi * 0.4 * 1e-3 + 0.8 * 1e-3

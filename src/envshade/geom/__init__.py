@@ -2,12 +2,15 @@
 
 from .bezier import bernstein_matrix, bezier_curve, bezier_patch_grid, bezier_patch_points
 from .mesh import Mesh, face_normals, triangulate_faces, vertex_normals, weld
+from .nurbs import NurbsCurve, NurbsSurface
 from .patches import orient_patches_outward, patch_grid_normals, tessellate_patches
 from .shapes import uv_sphere
 from .teapot import TEAPOT_GROUPS, teapot, teapot_patches
 
 __all__ = [
     "Mesh",
+    "NurbsCurve",
+    "NurbsSurface",
     "TEAPOT_GROUPS",
     "bernstein_matrix",
     "bezier_curve",
