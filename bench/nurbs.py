@@ -120,6 +120,23 @@ def main() -> None:
           f"envshade / splipy = {t_spc / t_ec:.2f}x; envshade / geomdl = "
           f"{(u.size / t_ec) / (len(us) / t_gc):.0f}x")  # fmt: skip
 
+    # ---------------- tessellation (no peer: reported for reference) ----------------
+    from envshade.geom.nurbs_shapes import teapot_nurbs
+    from envshade.geom.tessellate import tessellate_surfaces
+
+    print()
+    print("| teapot tessellation | vertices | triangles | chordal error | time (s) |")
+    print("| --- | ---: | ---: | ---: | ---: |")
+    pats = teapot_nurbs()
+    for tol in (1e-2, 3e-3, 1e-3):
+        t0 = time.perf_counter()
+        res = tessellate_surfaces(pats, tol)
+        dt = time.perf_counter() - t0
+        m = res.mesh
+        print(
+            f"| tol {tol:g} | {m.n_vertices} | {m.n_faces} | {res.chordal_error:.3g} | {dt:.2f} |"
+        )
+
 
 if __name__ == "__main__":
     main()
