@@ -62,3 +62,24 @@ def test_bad_3dm(tmp_path: Path) -> None:
         read_3dm(p)
     with pytest.raises(EnvshadeError, match="no such file"):
         read_3dm(tmp_path / "missing.3dm")
+
+
+def test_capped_cylinder_brep_area_and_orientation(tmp_path: Path) -> None:
+    from envshade.geom.trim import tessellate_all
+
+    f = rh.File3dm()
+    cyl = rh.Cylinder(rh.Circle(rh.Point3d(0, 0, 0), 1.0), 2.0)
+    f.Objects.AddBrep(rh.Brep.CreateFromCylinder(cyl, True, True))
+    path = tmp_path / "cyl.3dm"
+    assert f.Write(str(path), 7)
+    m = read_3dm(path)
+    assert sorted(len(s.loops) for s in m.surfaces) == [0, 1, 1]  # side, two trimmed caps
+    tol = 1e-3
+    res = tessellate_all(m.surfaces, tol)
+    p = res.mesh.vertices[res.mesh.triangles()]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum()
+    exact = 2 * np.pi * 1.0 * 2.0 + 2 * np.pi
+    assert abs(area - exact) <= tol * (2 * 2 * np.pi + 2 * 2 * np.pi)  # perimeters x tol
+    # Faces reversed in the Brep are flipped on import: every normal points out of the solid.
+    out = np.einsum("tx,tx->t", res.mesh.face_normals(), p.mean(axis=1) - [0.0, 0.0, 1.0])
+    assert np.all(out > 0)

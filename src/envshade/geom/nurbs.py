@@ -972,6 +972,13 @@ class NurbsSurface:
         vv = _check_params(v, self._v, self._q, "v")
         if uu.shape != vv.shape:
             raise EnvshadeError(f"u and v must have the same length ({uu.size} != {vv.size})")
+        chunk = 1 << 15  # bounded memory: (chunk, p+1, q+1, D) control blocks at a time
+        if len(uu) > chunk:
+            parts = [
+                self.derivatives(uu[s : s + chunk], vv[s : s + chunk], order)
+                for s in range(0, len(uu), chunk)
+            ]
+            return np.concatenate(parts, axis=2)
         p, q = self._p, self._q
         su = find_span(p, self._u, uu)
         sv = find_span(q, self._v, vv)
