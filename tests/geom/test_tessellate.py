@@ -100,15 +100,26 @@ def _open_patch_edges(patches: list[NurbsSurface]) -> list[np.ndarray]:
     return open_edges
 
 
-def test_teapot_is_crack_free_along_internal_seams() -> None:
+@pytest.mark.parametrize("conform", ["edges", "classes"])
+def test_teapot_is_crack_free_along_internal_seams(conform: str) -> None:
     from scipy.spatial import cKDTree
 
     patches = teapot_nurbs()
     tol = 1e-2
-    res = tessellate_surfaces(patches, tol)
+    res = tessellate_surfaces(patches, tol, conform=conform)
     assert res.chordal_error <= tol
     for s, (us, vs) in zip(patches, res.grids, strict=True):
         assert grid_chordal_error(s, us, vs, 24) <= tol
+    # Independent oracle (trimesh): random surface points are within tol of the mesh.
+    import trimesh
+    from trimesh.proximity import closest_point_naive
+
+    rng = np.random.default_rng(1)
+    samples = np.concatenate(
+        [s.evaluate(rng.uniform(0, 1, 8), rng.uniform(0, 1, 8)) for s in patches]
+    )
+    tm = trimesh.Trimesh(res.mesh.vertices, res.mesh.triangles(), process=False)
+    assert closest_point_naive(tm, samples)[1].max() <= tol
     tri = res.mesh.triangles()
     be = boundary_edges(tri)
     assert len(be) > 0  # the teapot has real openings
@@ -135,3 +146,5 @@ def test_bad_tessellation_input() -> None:
         tessellate_surfaces([nurbs_sphere()], 0.0)
     with pytest.raises(EnvshadeError, match="no surfaces"):
         tessellate_surfaces([], 0.1)
+    with pytest.raises(EnvshadeError, match="conform must be"):
+        tessellate_surfaces([nurbs_sphere()], 0.1, conform="none")

@@ -338,26 +338,42 @@ def _edge_samples(surfaces: Sequence[NurbsSurface]) -> tuple[F64, list[tuple[int
     return np.stack(samples), nodes
 
 
-def _shared_edges(surfaces: Sequence[NurbsSurface], tol: float) -> _Classes:
-    """Join the parameter directions of coinciding boundary edges (same or reversed)."""
-    cls = _Classes(2 * len(surfaces))
+def _edge_pairs(surfaces: Sequence[NurbsSurface], tol: float) -> list[tuple[int, int, int]]:
+    """Coinciding boundary edges: (edge a, edge b, reversed?) with edge id 4 * surface + k.
+
+    k = 0: v = v0 and k = 1: v = v1 (both run with u); k = 2: u = u0, k = 3: u = u1 (with v).
+    Edges match when samples at the same fractions of their parameter range agree (forward or
+    reversed) within ``tol``; collapsed edges never match.
+    """
     if not surfaces or surfaces[0].dim != 3:
-        return cls
-    smp, nodes = _edge_samples(surfaces)
+        return []
+    smp, _ = _edge_samples(surfaces)
     length = np.linalg.norm(np.diff(smp, axis=1), axis=-1).sum(axis=1)
     live = np.flatnonzero(length > 10 * tol)
+    if len(live) < 2:
+        return []
     from scipy.spatial import cKDTree
 
     mid = smp[live, 3]
     pairs = cKDTree(mid).query_pairs(tol, output_type="ndarray")
+    out = []
     for a, b in pairs.tolist():
-        ea, eb = live[a], live[b]
+        ea, eb = int(live[a]), int(live[b])
         fwd = np.abs(smp[ea] - smp[eb]).max()
         rev = np.abs(smp[ea] - smp[eb][::-1]).max()
         if min(fwd, rev) > tol:
             continue
-        na, nb = nodes[ea], nodes[eb]
-        cls.union(2 * na[0] + na[1], 2 * nb[0] + nb[1], 0 if fwd <= rev else 1)
+        out.append((ea, eb, 0 if fwd <= rev else 1))
+    return out
+
+
+def _shared_edges(surfaces: Sequence[NurbsSurface], tol: float) -> _Classes:
+    """Join the parameter directions of coinciding boundary edges (same or reversed)."""
+    cls = _Classes(2 * len(surfaces))
+    for ea, eb, rel in _edge_pairs(surfaces, tol):
+        na = 2 * (ea // 4) + (ea % 4) // 2
+        nb = 2 * (eb // 4) + (eb % 4) // 2
+        cls.union(na, nb, rel)
     return cls
 
 
@@ -384,17 +400,20 @@ def refine_grids(
     max_segments: int = 4096,
     check: int = 8,
     match_tol: float | None = None,
+    couple: bool = True,
 ) -> list[tuple[F64, F64]]:
-    """Adaptive rectilinear parameter grids (us, vs) per surface, shared edges kept identical.
+    """Adaptive rectilinear parameter grids (us, vs) per surface.
 
     Refines until every cell's chordal error (on a ``check`` sub-grid) is <= 0.9 tol and, with
-    ``max_angle``, adjacent corner normals differ by at most that angle.
+    ``max_angle``, adjacent corner normals differ by at most that angle. With ``couple`` the
+    directions of shared edges are joined into classes with one break list (identical grids
+    on both sides of every shared edge); without, every surface is refined on its own.
     """
     surfs = list(surfaces)
     if match_tol is None:
         allpts = np.concatenate([s.control_points.reshape(-1, s.dim) for s in surfs])
         match_tol = 1e-7 * max(float(np.ptp(allpts, axis=0).max()), 1e-300)
-    cls = _shared_edges(surfs, match_tol)
+    cls = _shared_edges(surfs, match_tol) if couple else _Classes(2 * len(surfs))
     nn = 2 * len(surfs)
     roots = [cls.find(i) for i in range(nn)]
     breaks: dict[int, F64] = {}
@@ -448,6 +467,112 @@ def refine_grids(
     return [(params(2 * si), params(2 * si + 1)) for si in range(len(surfs))]
 
 
+@dataclass
+class _PatchMesh:
+    pts: F64
+    nrm: F64
+    uv: F64
+    tri: NDArray[np.int64]
+    fan: NDArray[np.int64]
+    fan_cell: NDArray[np.int64]
+
+
+def _edge_extras(
+    surfs: Sequence[NurbsSurface], grids: list[tuple[F64, F64]], pairs: list[tuple[int, int, int]]
+) -> list[F64]:
+    """Per edge (4 per surface), the parameters its neighbour samples that it does not."""
+    fr = []
+    for s, (us, vs) in zip(surfs, grids, strict=True):
+        (a0, a1), (b0, b1) = s.domain
+        fu = (us - a0) / (a1 - a0)
+        fv = (vs - b0) / (b1 - b0)
+        fr += [fu, fu, fv, fv]
+    got: list[list[F64]] = [[] for _ in fr]
+    for ea, eb, rel in pairs:
+        got[ea].append(1.0 - fr[eb] if rel else fr[eb])
+        got[eb].append(1.0 - fr[ea] if rel else fr[ea])
+    out = []
+    for e, own in enumerate(fr):
+        if not got[e]:
+            out.append(np.zeros(0))
+            continue
+        cand = np.unique(np.concatenate(got[e]))
+        i = np.clip(np.searchsorted(own, cand), 1, len(own) - 1)
+        d = np.minimum(np.abs(cand - own[i - 1]), np.abs(cand - own[i]))
+        x = cand[(d > 1e-12) & (cand > 0.0) & (cand < 1.0)]
+        s = surfs[e // 4]
+        lo, hi = s.domain[0] if e % 4 < 2 else s.domain[1]
+        out.append(lo + x * (hi - lo))
+    return out
+
+
+def _patch_mesh(s: NurbsSurface, us: F64, vs: F64, extras: list[F64]) -> _PatchMesh:
+    """One surface's grid triangles, with cells that carry extra edge samples fanned."""
+    nu, nv = len(us), len(vs)
+    p = s.evaluate_grid(us, vs)
+    n = surface_normals_grid(s, us, vs)
+    uu, vv = np.meshgrid(us, vs, indexing="ij")
+    uv = [np.stack([uu, vv], -1).reshape(-1, 2)]
+    i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
+    c00 = i * nv + j
+    c10 = c00 + nv
+    c01 = c00 + 1
+    c11 = c10 + 1
+    special: dict[tuple[int, int], dict[int, list[int]]] = {}
+    nxt = nu * nv
+    (a0, a1), (b0, b1) = s.domain
+    for k, x in enumerate(extras):
+        if not len(x):
+            continue
+        if k < 2:
+            ci = np.clip(np.searchsorted(us, x) - 1, 0, nu - 2)
+            cj = np.full(len(x), 0 if k == 0 else nv - 2)
+            pts_uv = np.stack([x, np.full(len(x), b0 if k == 0 else b1)], -1)
+        else:
+            cj = np.clip(np.searchsorted(vs, x) - 1, 0, nv - 2)
+            ci = np.full(len(x), 0 if k == 2 else nu - 2)
+            pts_uv = np.stack([np.full(len(x), a0 if k == 2 else a1), x], -1)
+        uv.append(pts_uv)
+        for m, (ii, jj) in enumerate(zip(ci.tolist(), cj.tolist(), strict=True)):
+            special.setdefault((ii, jj), {}).setdefault(k, []).append(nxt + m)
+        nxt += len(x)
+    diag = _diagonals(p[:-1, :-1], p[1:, :-1], p[:-1, 1:], p[1:, 1:])
+    ta = np.where(diag[..., None], np.stack([c00, c10, c11], -1), np.stack([c00, c10, c01], -1))
+    tb = np.where(diag[..., None], np.stack([c00, c11, c01], -1), np.stack([c10, c11, c01], -1))
+    plain = np.ones((nu - 1, nv - 1), bool)
+    fans: list[list[int]] = []
+    fan_cell: list[tuple[int, int]] = []
+    centres: list[list[float]] = []
+    for (ii, jj), ex in special.items():  # only boundary cells that gained samples
+        plain[ii, jj] = False
+        g00, g10, g01, g11 = (int(c[ii, jj]) for c in (c00, c10, c01, c11))
+        poly = [g00, *ex.get(0, []), g10, *ex.get(3, []), g11]
+        poly += [*ex.get(1, [])[::-1], g01, *ex.get(2, [])[::-1]]
+        ctr = nxt + len(centres)
+        centres.append([0.5 * (us[ii] + us[ii + 1]), 0.5 * (vs[jj] + vs[jj + 1])])
+        for m in range(len(poly)):
+            fans.append([ctr, poly[m], poly[(m + 1) % len(poly)]])
+            fan_cell.append((ii, jj))
+    if centres:
+        uv.append(np.asarray(centres))
+    uv_all = np.concatenate(uv)
+    extra_uv = uv_all[nu * nv :]
+    pts = p.reshape(-1, 3)
+    nrm = n.reshape(-1, 3)
+    if len(extra_uv):
+        pts = np.concatenate([pts, s.evaluate(extra_uv[:, 0], extra_uv[:, 1])])
+        nrm = np.concatenate([nrm, s.normals(extra_uv[:, 0], extra_uv[:, 1])])
+    tri = np.concatenate([ta[plain], tb[plain]]).reshape(-1, 3)
+    return _PatchMesh(
+        pts,
+        nrm,
+        uv_all,
+        tri.astype(np.int64),
+        np.asarray(fans, dtype=np.int64).reshape(-1, 3),
+        np.asarray(fan_cell, dtype=np.int64).reshape(-1, 2),
+    )
+
+
 def tessellate_surfaces(
     surfaces: Sequence[NurbsSurface],
     tol: float,
@@ -456,6 +581,7 @@ def tessellate_surfaces(
     check: int = 8,
     measure: int = 12,
     weld_tol: float | None = None,
+    conform: str = "edges",
 ) -> Tessellation:
     """Tessellate untrimmed 3-D surfaces into one welded, crack-free triangle mesh.
 
@@ -464,6 +590,14 @@ def tessellate_surfaces(
     measure : sub-samples per cell edge while refining / when reporting the achieved error.
     Refinement aims at 0.9 tol on the ``check`` sub-grid; the returned ``chordal_error`` is
     re-measured on the ``measure`` sub-grid.
+
+    conform : how shared edges get identical samples. ``"edges"`` (default): every surface is
+    refined on its own, each shared edge is then sampled at the union of both sides' breaks,
+    and a grid cell that gets extra samples on its boundary is fanned from its centre (a
+    convex polygon in parameter space), so both sides carry the same vertices and the welded
+    mesh has neither cracks nor T-junctions. ``"classes"``: the directions of shared edges are
+    joined into classes sharing one break list (identical tensor grids across every seam;
+    simpler, but refinement spreads along chains of patches).
     """
     surfs = list(surfaces)
     if not surfs:
@@ -476,39 +610,57 @@ def tessellate_surfaces(
     allpts = np.concatenate([s.control_points.reshape(-1, 3) for s in surfs])
     scale = max(float(np.ptp(allpts, axis=0).max()), 1e-300)
     match_tol = 1e-7 * scale if weld_tol is None else weld_tol
-    grids0 = refine_grids(surfs, tol, max_angle, max_segments, check, match_tol)
-    # Build the mesh: one grid per surface, welded.
+    if conform == "classes":
+        grids = refine_grids(surfs, tol, max_angle, max_segments, check, match_tol)
+        pairs: list[tuple[int, int, int]] = []
+    elif conform == "edges":
+        grids = refine_grids(surfs, tol, max_angle, max_segments, check, match_tol, couple=False)
+        pairs = _edge_pairs(surfs, match_tol)
+    else:
+        raise EnvshadeError(f"conform must be 'edges' or 'classes', got {conform!r}")
+    for _ in range(12):
+        extras = _edge_extras(surfs, grids, pairs)
+        parts = [
+            _patch_mesh(s, us, vs, extras[4 * si : 4 * si + 4])
+            for si, (s, (us, vs)) in enumerate(zip(surfs, grids, strict=True))
+        ]
+        fan_err = [
+            triangle_chordal_error(s, pm.uv, pm.pts, pm.fan, check) if len(pm.fan) else None
+            for s, pm in zip(surfs, parts, strict=True)
+        ]
+        grew = False
+        for si, fe in enumerate(fan_err):
+            if fe is None or not np.any(fe > 0.9 * tol):
+                continue
+            cells = np.unique(parts[si].fan_cell[fe > 0.9 * tol], axis=0)
+            us, vs = grids[si]
+            nu_i = np.unique(cells[:, 0])
+            nv_j = np.unique(cells[:, 1])
+            grids[si] = (
+                np.sort(np.concatenate([us, 0.5 * (us[nu_i] + us[nu_i + 1])])),
+                np.sort(np.concatenate([vs, 0.5 * (vs[nv_j] + vs[nv_j + 1])])),
+            )
+            grew = True
+        if not grew:
+            break
     pts_all, nrm_all, uv_all, tri_all = [], [], [], []
-    grids = []
     err = 0.0
     ang = 0.0
     base = 0
-    for si, s in enumerate(surfs):
-        us, vs = grids0[si]
-        grids.append((us, vs))
-        p = s.evaluate_grid(us, vs)
-        n = surface_normals_grid(s, us, vs)
+    for s, (us, vs), pm in zip(surfs, grids, parts, strict=True):
         err = max(err, grid_chordal_error(s, us, vs, measure))
+        if len(pm.fan):
+            err = max(err, float(triangle_chordal_error(s, pm.uv, pm.pts, pm.fan, measure).max()))
+        n = pm.nrm[: len(us) * len(vs)].reshape(len(us), len(vs), 3)
         a1 = _angle(n[1:], n[:-1])
         a2 = _angle(n[:, 1:], n[:, :-1])
         a3 = np.maximum(_angle(n[1:, 1:], n[:-1, :-1]), _angle(n[1:, :-1], n[:-1, 1:]))
-        ang = max(ang, *(float(a.max(initial=0.0)) for a in (a1, a2, a3)))
-        nu, nv = len(us), len(vs)
-        i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
-        c00 = i * nv + j
-        c10 = c00 + nv
-        c01 = c00 + 1
-        c11 = c10 + 1
-        diag = _diagonals(p[:-1, :-1], p[1:, :-1], p[:-1, 1:], p[1:, 1:])
-        ta = np.where(diag[..., None], np.stack([c00, c10, c11], -1), np.stack([c00, c10, c01], -1))
-        tb = np.where(diag[..., None], np.stack([c00, c11, c01], -1), np.stack([c10, c11, c01], -1))
-        tri = np.concatenate([ta.reshape(-1, 3), tb.reshape(-1, 3)]) + base
-        uu, vv = np.meshgrid(us, vs, indexing="ij")
-        pts_all.append(p.reshape(-1, 3))
-        nrm_all.append(n.reshape(-1, 3))
-        uv_all.append(np.stack([uu, vv], -1).reshape(-1, 2))
-        tri_all.append(tri)
-        base += nu * nv
+        ang = max(ang, *(float(x.max(initial=0.0)) for x in (a1, a2, a3)))
+        pts_all.append(pm.pts)
+        nrm_all.append(pm.nrm)
+        uv_all.append(pm.uv)
+        tri_all.append(np.concatenate([pm.tri, pm.fan]) + base)
+        base += len(pm.pts)
     pts = np.concatenate(pts_all)
     nrm = np.concatenate(nrm_all)
     uv = np.concatenate(uv_all)
@@ -522,4 +674,4 @@ def tessellate_surfaces(
     t = lab[tri]
     keep = (t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2])
     mesh = Mesh(pts[first], t[keep], normals=acc, uvs=uv[first])
-    return Tessellation(mesh, err, ang, grids)
+    return Tessellation(mesh, err, ang, [(np.asarray(u), np.asarray(v)) for u, v in grids])
