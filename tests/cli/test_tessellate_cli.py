@@ -100,3 +100,24 @@ def test_bad_options(tmp_path: Path) -> None:
     assert r.returncode == 2 and "missing.json" in r.stderr
     assert not (tmp_path / "o.obj").exists()
     assert np.isfinite(1.0)
+
+
+def test_tessellate_3dm(tmp_path: Path) -> None:
+    import rhino3dm as rh
+
+    f = rh.File3dm()
+    circ = rh.Circle(rh.Point3d(0.0, 0.0, 0.0), 0.5).ToNurbsCurve()
+    f.Objects.AddBrep(rh.Brep.CreateTrimmedPlane(rh.Plane.WorldXY(), circ))
+    src = tmp_path / "disc.3dm"
+    assert f.Write(str(src), 7)
+    out = tmp_path / "disc.ply"
+    r = run("tessellate", str(src), "-o", str(out), "--tol", "1e-4")
+    assert r.returncode == 0, r.stderr
+    mesh = read_mesh(out)
+    p = mesh.vertices[mesh.triangles()]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum()
+    assert abs(area - np.pi * 0.25) <= 2 * np.pi * 0.5 * 1e-4
+    bad = tmp_path / "bad.3dm"
+    bad.write_text("nope")
+    r = run("tessellate", str(bad), "-o", str(tmp_path / "x.obj"))
+    assert r.returncode == 2 and "not a readable Rhino .3dm file" in r.stderr

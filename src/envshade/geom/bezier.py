@@ -3,6 +3,12 @@
 Evaluation of many parameters at once is ``B(t) @ P``: B is the (n, degree+1) matrix of
 Bernstein polynomials (or their derivatives) and P the control points, so no Python loop runs
 per point (Farin, "Curves and Surfaces for CAGD", ch. 4-5 and 14).
+
+Rational curves and patches use homogeneous control points (w P, w), weights last: the same
+matrix products give the homogeneous curve, then one division (and the quotient rule for
+derivatives). De Casteljau subdivision and degree elevation act on control polygons of any
+dimension, homogeneous ones included; ``circular_arc_bezier`` is the exact rational
+quadratic arc (middle weight cos(theta / 2)).
 """
 
 from __future__ import annotations
