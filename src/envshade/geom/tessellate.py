@@ -518,43 +518,58 @@ def _patch_mesh(s: NurbsSurface, us: F64, vs: F64, extras: list[F64]) -> _PatchM
     c10 = c00 + nv
     c01 = c00 + 1
     c11 = c10 + 1
-    special: dict[tuple[int, int], dict[int, list[int]]] = {}
+    # Cells that gained samples on their boundary become convex polygons in parameter space:
+    # every vertex gets a perimeter position (corners 0..3 counter-clockwise from 00, extras in
+    # between), vertices are sorted by (cell, position) and fanned from the cell's centre.
     nxt = nu * nv
     (a0, a1), (b0, b1) = s.domain
-    for k, x in enumerate(extras):
+    e_cell, e_pos, e_idx = [], [], []
+    for k, x in enumerate(extras):  # the four edges
         if not len(x):
             continue
         if k < 2:
             ci = np.clip(np.searchsorted(us, x) - 1, 0, nu - 2)
             cj = np.full(len(x), 0 if k == 0 else nv - 2)
-            pts_uv = np.stack([x, np.full(len(x), b0 if k == 0 else b1)], -1)
+            uv.append(np.stack([x, np.full(len(x), b0 if k == 0 else b1)], -1))
+            f = (x - us[ci]) / (us[ci + 1] - us[ci])
+            pos = f if k == 0 else 3.0 - f
         else:
             cj = np.clip(np.searchsorted(vs, x) - 1, 0, nv - 2)
             ci = np.full(len(x), 0 if k == 2 else nu - 2)
-            pts_uv = np.stack([np.full(len(x), a0 if k == 2 else a1), x], -1)
-        uv.append(pts_uv)
-        for m, (ii, jj) in enumerate(zip(ci.tolist(), cj.tolist(), strict=True)):
-            special.setdefault((ii, jj), {}).setdefault(k, []).append(nxt + m)
+            uv.append(np.stack([np.full(len(x), a0 if k == 2 else a1), x], -1))
+            f = (x - vs[cj]) / (vs[cj + 1] - vs[cj])
+            pos = 4.0 - f if k == 2 else 1.0 + f
+        e_cell.append(ci * (nv - 1) + cj)
+        e_pos.append(pos)
+        e_idx.append(nxt + np.arange(len(x)))
         nxt += len(x)
     diag = _diagonals(p[:-1, :-1], p[1:, :-1], p[:-1, 1:], p[1:, 1:])
     ta = np.where(diag[..., None], np.stack([c00, c10, c11], -1), np.stack([c00, c10, c01], -1))
     tb = np.where(diag[..., None], np.stack([c00, c11, c01], -1), np.stack([c10, c11, c01], -1))
-    plain = np.ones((nu - 1, nv - 1), bool)
-    fans: list[list[int]] = []
-    fan_cell: list[tuple[int, int]] = []
-    centres: list[list[float]] = []
-    for (ii, jj), ex in special.items():  # only boundary cells that gained samples
-        plain[ii, jj] = False
-        g00, g10, g01, g11 = (int(c[ii, jj]) for c in (c00, c10, c01, c11))
-        poly = [g00, *ex.get(0, []), g10, *ex.get(3, []), g11]
-        poly += [*ex.get(1, [])[::-1], g01, *ex.get(2, [])[::-1]]
-        ctr = nxt + len(centres)
-        centres.append([0.5 * (us[ii] + us[ii + 1]), 0.5 * (vs[jj] + vs[jj + 1])])
-        for m in range(len(poly)):
-            fans.append([ctr, poly[m], poly[(m + 1) % len(poly)]])
-            fan_cell.append((ii, jj))
-    if centres:
-        uv.append(np.asarray(centres))
+    plain = np.ones((nu - 1) * (nv - 1), bool)
+    fan = np.zeros((0, 3), np.int64)
+    fan_cell = np.zeros((0, 2), np.int64)
+    if e_cell:
+        ecell = np.concatenate(e_cell)
+        cells = np.unique(ecell)
+        plain[cells] = False
+        ci, cj = cells // (nv - 1), cells % (nv - 1)
+        corners = np.stack([c00[ci, cj], c10[ci, cj], c11[ci, cj], c01[ci, cj]], -1)
+        v_cell = np.concatenate([np.repeat(cells, 4), ecell])
+        v_pos = np.concatenate([np.tile(np.arange(4.0), len(cells)), np.concatenate(e_pos)])
+        v_idx = np.concatenate([corners.ravel(), np.concatenate(e_idx)])
+        order = np.lexsort((v_pos, v_cell))
+        v_cell, v_idx = v_cell[order], v_idx[order]
+        start = np.r_[True, v_cell[1:] != v_cell[:-1]]
+        gstart = np.maximum.accumulate(np.where(start, np.arange(len(v_cell)), 0))
+        nxt_i = np.arange(1, len(v_cell) + 1)
+        end = np.r_[v_cell[1:] != v_cell[:-1], True]
+        nxt_i[end] = gstart[end]
+        slot = np.searchsorted(cells, v_cell)
+        ctr = nxt + slot
+        uv.append(np.stack([0.5 * (us[ci] + us[ci + 1]), 0.5 * (vs[cj] + vs[cj + 1])], -1))
+        fan = np.stack([ctr, v_idx, v_idx[nxt_i]], -1)
+        fan_cell = np.stack([ci[slot], cj[slot]], -1)
     uv_all = np.concatenate(uv)
     extra_uv = uv_all[nu * nv :]
     pts = p.reshape(-1, 3)
@@ -562,15 +577,9 @@ def _patch_mesh(s: NurbsSurface, us: F64, vs: F64, extras: list[F64]) -> _PatchM
     if len(extra_uv):
         pts = np.concatenate([pts, s.evaluate(extra_uv[:, 0], extra_uv[:, 1])])
         nrm = np.concatenate([nrm, s.normals(extra_uv[:, 0], extra_uv[:, 1])])
-    tri = np.concatenate([ta[plain], tb[plain]]).reshape(-1, 3)
-    return _PatchMesh(
-        pts,
-        nrm,
-        uv_all,
-        tri.astype(np.int64),
-        np.asarray(fans, dtype=np.int64).reshape(-1, 3),
-        np.asarray(fan_cell, dtype=np.int64).reshape(-1, 2),
-    )
+    pl = plain.reshape(nu - 1, nv - 1)
+    tri = np.concatenate([ta[pl], tb[pl]]).reshape(-1, 3)
+    return _PatchMesh(pts, nrm, uv_all, tri.astype(np.int64), fan.astype(np.int64), fan_cell)
 
 
 def tessellate_surfaces(

@@ -244,11 +244,9 @@ class _Boundary:
         # Segments close each loop: the last point of a loop connects to its first.
         loop = np.asarray(self.loop_of)[pc]
         nxt = np.arange(len(uv)) + 1
-        first_of_loop: dict[int, int] = {}
-        for i, lp in enumerate(loop.tolist()):
-            first_of_loop.setdefault(lp, i)
+        ids, first = np.unique(loop, return_index=True)
         last = np.r_[loop[1:] != loop[:-1], True]
-        nxt[last] = [first_of_loop[lp] for lp in loop[last].tolist()]
+        nxt[last] = first[np.searchsorted(ids, loop[last])]
         return uv, np.stack([np.arange(len(uv)), nxt], 1), pc, lc
 
     def loops_polylines(self, uv: F64) -> list[F64]:
@@ -400,15 +398,16 @@ def tessellate_trimmed(
             r = rr[bad][ok]
             order = np.argsort(-r)
             new, r = new[order], r[order]
-            taken = np.zeros(len(new), bool)
-            tree = cKDTree(new)
-            blocked = np.zeros(len(new), bool)
-            for i in range(len(new)):  # one pass over candidates (not over mesh points)
-                if blocked[i]:
-                    continue
-                taken[i] = True
-                for j in tree.query_ball_point(new[i], 0.5 * r[i]):
-                    blocked[j] = True
+            # Of two candidates closer than half the larger circumradius, drop the one with
+            # the smaller radius (it comes back in a later round if still needed).
+            pairs = cKDTree(new).query_pairs(0.5 * float(r[0]), output_type="ndarray")
+            if len(pairs):
+                lo, hi = pairs.min(axis=1), pairs.max(axis=1)  # sorted: lo has the larger r
+                close = np.linalg.norm(new[lo] - new[hi], axis=1) < 0.5 * r[lo]
+                taken = np.ones(len(new), bool)
+                taken[hi[close]] = False
+            else:
+                taken = np.ones(len(new), bool)
             interior = np.concatenate([interior, new[taken] / scale])
         if not len(new) and not len(split_seg):
             break
