@@ -283,3 +283,12 @@ def test_fast_paths_agree_with_the_basis_algorithms() -> None:
         np.testing.assert_allclose(
             g, s.evaluate_grid(np.sort(us), vs)[np.argsort(np.argsort(us))], atol=1e-13
         )
+
+
+def test_fast_curve_path_with_clustered_knots() -> None:
+    rng = np.random.default_rng(12)
+    kn = np.r_[np.zeros(4), 0.5, 0.5 + 1e-9, 0.5 + 2e-9, 0.7, np.ones(4)]
+    c = NurbsCurve(3, kn, rng.normal(size=(8, 2)), rng.uniform(0.5, 2, 8))
+    u = np.r_[rng.uniform(0, 1, 2000), 0.5 + rng.uniform(0, 3e-9, 500), kn[4:8]]
+    ref = c.derivatives(u, 0)[0]
+    assert np.abs(c.evaluate(u) - ref).max() < 1e-12 * max(1.0, np.abs(ref).max())

@@ -487,7 +487,7 @@ class _PowerTable:
     the segment containing its start), then stepping over the few breakpoints inside a bin.
     """
 
-    __slots__ = ("brk", "inv_h", "coef", "bins", "scale", "lut", "steps")
+    __slots__ = ("brk", "inv_h", "coef", "bins", "scale", "lut", "thr", "steps")
 
     def __init__(self, degree: int, knots: F64, pts: F64) -> None:
         brk, seg = _decompose_rows(degree, knots, pts)
@@ -497,21 +497,33 @@ class _PowerTable:
         self.coef = [[np.ascontiguousarray(pw[:, k, c]) for c in range(pw.shape[2])]
                      for k in range(degree + 1)]  # fmt: skip
         n_seg = len(brk) - 1
-        self.bins = max(64, 8 * n_seg)
         a, b = brk[0], brk[-1]
+        # Bins narrower than half the smallest segment hold at most one breakpoint each, so
+        # seg = lut[bin] + (u >= thr[bin]) is exact; very uneven knots cap the table size and
+        # fall back to a few extra correction steps.
+        gap = float(np.diff(brk).min())
+        self.bins = int(min(1 << 18, max(64, 8 * n_seg, np.ceil(2.0 * (b - a) / gap))))
         self.scale = self.bins / (b - a)
         starts = a + np.arange(self.bins) / self.scale
         self.lut = np.clip(np.searchsorted(brk, starts, side="right") - 1, 0, n_seg - 1)
-        # The most breakpoints any bin holds decides how many correction steps are needed.
-        b_of = np.minimum(((brk[1:-1] - a) * self.scale).astype(np.intp), self.bins - 1)
-        self.steps = int(np.bincount(b_of, minlength=1).max()) if len(b_of) else 0
+        inner = brk[1:-1]
+        b_of = np.minimum(((inner - a) * self.scale).astype(np.intp), self.bins - 1)
+        self.thr = np.full(self.bins, np.inf)
+        counts = np.bincount(b_of, minlength=self.bins) if len(inner) else np.zeros(1, np.intp)
+        one = counts[b_of] == 1 if len(inner) else np.zeros(0, bool)
+        # A breakpoint alone in its bin: bins starting before it step over it by threshold.
+        self.thr[b_of[one]] = inner[one]
+        self.lut[b_of[one]] = np.searchsorted(brk, inner[one], side="left") - 1
+        self.steps = int(counts.max()) if np.any(counts > 1) else 0
 
     def segments(self, u: F64) -> NDArray[np.intp]:
         b = ((u - self.brk[0]) * self.scale).astype(np.intp)
         np.minimum(b, self.bins - 1, out=b)
         seg = np.take(self.lut, b)
+        seg += u >= np.take(self.thr, b)
         last = len(self.brk) - 2
-        for _ in range(self.steps):
+        np.minimum(seg, last, out=seg)
+        for _ in range(self.steps):  # only for bins holding several breakpoints
             nxt = np.take(self.brk, np.minimum(seg + 1, last + 1))
             seg += (u >= nxt) & (seg < last)
         return seg
