@@ -1,0 +1,62 @@
+"""Surface model files by extension (.json envshade surfaces, .3dm Rhino) and their meshes.
+
+``tessellate_file`` is what ``envshade tessellate`` (and a renderer loading ``--model``) runs:
+read, pick the tolerance, tessellate every surface (see :func:`envshade.geom.trim.tessellate_all`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import EnvshadeError
+from ..geom.tessellate import Tessellation
+from .surface_json import SurfaceModel
+
+__all__ = ["read_surface_model", "default_tolerance", "tessellate_file"]
+
+
+def read_surface_model(path: str | os.PathLike[str]) -> SurfaceModel:
+    """Read surfaces from an envshade .json or a Rhino .3dm file (by extension)."""
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext == ".json":
+        from .surface_json import read_surfaces
+
+        return read_surfaces(p)
+    if ext == ".3dm":
+        from .rhino import read_3dm
+
+        return read_3dm(p)
+    raise EnvshadeError(f"{p}: unsupported surface format {ext or '(none)'}; use .json or .3dm")
+
+
+def default_tolerance(model: SurfaceModel, fraction: float = 1e-3) -> float:
+    """``fraction`` of the diagonal of the control points' bounding box (model units)."""
+    pts = np.concatenate([t.surface.control_points.reshape(-1, 3) for t in model.surfaces])
+    return fraction * max(float(np.linalg.norm(np.ptp(pts, axis=0))), 1e-300)
+
+
+def tessellate_file(
+    path: str | os.PathLike[str], tol: float | None = None, max_angle_deg: float | None = None
+) -> tuple[Tessellation, float, SurfaceModel]:
+    """Read and tessellate a surface file: (result, tolerance used, model).
+
+    tol : chordal tolerance in model units (default :func:`default_tolerance`);
+    max_angle_deg : optional normal tolerance in degrees.
+    """
+    from ..geom.trim import tessellate_all
+
+    if tol is not None and not (math.isfinite(tol) and tol > 0):
+        raise EnvshadeError(f"--tol must be a positive number, got {tol:g}")
+    if max_angle_deg is not None and not 0 < max_angle_deg < 180:
+        raise EnvshadeError(f"--max-angle must lie in (0, 180) degrees, got {max_angle_deg:g}")
+    model = read_surface_model(path)
+    if not model.surfaces:
+        raise EnvshadeError(f"{path}: holds curves only; nothing to tessellate")
+    t_eff = tol if tol is not None else default_tolerance(model)
+    ang = None if max_angle_deg is None else math.radians(max_angle_deg)
+    return tessellate_all(model.surfaces, t_eff, ang), t_eff, model
