@@ -927,17 +927,6 @@ class NurbsSurface:
             return out3
         return out3[..., :-1] / out3[..., -1:]
 
-    def _grid_from_bases(self, nu: F64, nv: F64) -> F64:
-        """Dense variant: Nu (a, nu) and Nv (b, nv) applied to the net, (a, b, dim)."""
-        src = self._cp if self._w is None else self._pw
-        n_u, n_v, d1 = src.shape
-        t = nv @ src.transpose(1, 0, 2).reshape(n_v, n_u * d1)
-        t = t.reshape(-1, n_u, d1).transpose(1, 0, 2).reshape(n_u, -1)
-        out = (nu @ t).reshape(nu.shape[0], nv.shape[0], d1)
-        if self._w is None:
-            return out
-        return out[..., :-1] / out[..., -1:]
-
     def grid_derivatives(self, us: ArrayLike, vs: ArrayLike, order: int = 1) -> F64:
         """Grid derivatives (order+1, order+1, len(us), len(vs), dim); [k, l] = d^k_u d^l_v S."""
         uu = _check_params(us, self._u, self._p, "u")

@@ -17,9 +17,12 @@ angle, so the normals at the ends of every mesh edge are within ``max_angle``.
 
 Shared edges. Boundary edges of different surfaces (or of one closed surface) that coincide
 with the same parametrisation (up to reversal), like the teapot's patch seams, are detected by
-sampling. Their parameter directions are joined into classes (union-find with a reversal
-parity) that share one break list, so both sides of every shared edge get identical samples:
-after welding the mesh has no cracks and no T-junctions along them.
+sampling. By default (``conform="edges"``) every surface keeps its own grid; each shared edge
+is then sampled at the union of both sides' breaks, and a boundary cell that gains samples is
+fanned from its centre, so both sides carry exactly the same edge vertices: after welding the
+mesh has no cracks and no T-junctions. With ``conform="classes"`` the parameter directions of
+shared edges are instead joined into classes (union-find with a reversal parity) that share
+one break list, giving identical tensor grids across every seam.
 """
 
 from __future__ import annotations
@@ -54,8 +57,9 @@ class Tessellation:
     mesh : triangle Mesh with per-vertex unit normals and (u, v) of the surface that produced
     each vertex; chordal_error : measured maximum over all triangles (model units);
     max_normal_angle : largest angle (radians) between the surface normals at two corners of
-    a grid cell (0 for trimmed surfaces, which do not track it);
-    grids : per input surface, the (u values, v values) of its grid (empty for trimmed ones).
+    a grid cell (for trimmed surfaces: at the two ends of a mesh edge);
+    grids : per input surface, the (u values, v values) of its adaptive grid (for a trimmed
+    surface, the grid that seeded its interior).
     """
 
     mesh: Mesh
@@ -67,21 +71,6 @@ class Tessellation:
 # --------------------------------------------------------------------------------------------
 # Error of a grid of cells
 # --------------------------------------------------------------------------------------------
-def _fine(breaks: F64, k: int) -> F64:
-    """Every interval of ``breaks`` subdivided into k equal parts: (k (len-1) + 1,)."""
-    a, b = breaks[:-1], breaks[1:]
-    s = np.arange(k) / k
-    inner = (a[:, None] + (b - a)[:, None] * s).ravel()
-    return np.concatenate([inner, breaks[-1:]])
-
-
-def _cell_blocks(fine: F64, nu: int, nv: int, k: int) -> F64:
-    """(nu k + 1, nv k + 1, d) samples -> (nu, nv, k + 1, k + 1, d) per-cell blocks."""
-    iu = np.arange(nu)[:, None] * k + np.arange(k + 1)
-    iv = np.arange(nv)[:, None] * k + np.arange(k + 1)
-    return fine[iu[:, None, :, None], iv[None, :, None, :]]
-
-
 def _diagonals(p00: F64, p10: F64, p01: F64, p11: F64) -> NDArray[np.bool_]:
     """True where a cell is split along 00-11 (the shorter 3-D diagonal), else along 10-01."""
     return np.linalg.norm(p11 - p00, axis=-1) <= np.linalg.norm(p10 - p01, axis=-1)
