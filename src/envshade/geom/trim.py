@@ -302,6 +302,77 @@ def _encroached(pts: F64, seg_a: F64, seg_b: F64) -> tuple[NDArray[np.bool_], ND
     return any_hit, which
 
 
+def _label_regions(
+    dl: Delaunay,
+    simp: NDArray[np.int64],
+    skey: NDArray[np.int64],
+    uv: F64,
+    polys: list[F64],
+) -> NDArray[np.bool_]:
+    """Which Delaunay triangles lie in the trimmed region, (t,) bool.
+
+    Triangles connected across edges that are not boundary segments form regions (sparse
+    connected components); one winding-number test of a centroid per region labels it.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    t = len(simp)
+    nb = dl.neighbors  # (t, 3): neighbour opposite vertex k, -1 on the hull
+    opp = [(1, 2), (2, 0), (0, 1)]
+    keys = np.stack(
+        [np.minimum(simp[:, a], simp[:, b]) * len(uv) + np.maximum(simp[:, a], simp[:, b])
+         for a, b in opp], 1
+    )  # fmt: skip
+    link = (nb >= 0) & ~np.isin(keys, skey)
+    rows = np.repeat(np.arange(t), 3)[link.ravel()]
+    cols = nb.ravel()[link.ravel()]
+    g = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(t, t))
+    n_comp, lab = connected_components(g, directed=False)
+    first = np.full(n_comp, t, dtype=np.int64)
+    np.minimum.at(first, lab, np.arange(t))
+    cen = uv[simp[first]].mean(axis=1)
+    inside_comp = winding_numbers(cen, polys) > 0
+    return np.asarray(inside_comp[lab])
+
+
+class _ErrorCache:
+    """Chordal errors of triangles by the coordinates of their corners (unchanged triangles
+    keep their value from one refinement round to the next)."""
+
+    def __init__(self, srf: NurbsSurface, k: int) -> None:
+        self.srf, self.k = srf, k
+        self.keys = np.zeros(0, np.uint64)
+        self.vals = np.zeros(0)
+
+    @staticmethod
+    def _point_hash(uv: F64) -> NDArray[np.uint64]:
+        bits = np.ascontiguousarray(uv).view(np.uint64)
+        with np.errstate(over="ignore"):
+            h = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15) ^ bits[:, 1] * np.uint64(
+                0xC2B2AE3D27D4EB4F
+            )
+            return h ^ (h >> np.uint64(29))
+
+    def errors(self, uv: F64, pts: F64, tri: NDArray[np.int64]) -> F64:
+        ph = self._point_hash(uv)
+        with np.errstate(over="ignore"):
+            key = ph[tri[:, 0]] + ph[tri[:, 1]] + ph[tri[:, 2]]  # order-free
+        out = np.empty(len(tri))
+        if len(self.keys):
+            pos = np.clip(np.searchsorted(self.keys, key), 0, len(self.keys) - 1)
+            hit = self.keys[pos] == key
+            out[hit] = self.vals[pos[hit]]
+        else:
+            hit = np.zeros(len(tri), bool)
+        miss = ~hit
+        if np.any(miss):
+            out[miss] = triangle_chordal_error(self.srf, uv, pts, tri[miss], self.k)
+        order = np.argsort(key)
+        self.keys, self.vals = key[order], out[order]
+        return out
+
+
 def tessellate_trimmed(
     ts: TrimmedSurface,
     tol: float,
@@ -333,17 +404,15 @@ def tessellate_trimmed(
     uu, vv = np.meshgrid(us, vs, indexing="ij")
     grid = np.stack([uu.ravel(), vv.ravel()], -1)
     target = 0.9 * tol
+    cache = _ErrorCache(srf, 6)
     interior = np.zeros((0, 2))
     tri = np.zeros((0, 3), np.int64)
     allp = grid
     for it in range(max_iter):
         buv, segs, seg_piece, seg_local = bnd.points()
         polys = bnd.loops_polylines(buv)
-        if it == 0:
-            keep = winding_numbers(grid, polys) > 0
-            interior = grid[keep]
-        else:
-            interior = interior[winding_numbers(interior, polys) > 0]
+        if it == 0:  # once: the grid points inside (later points are inserted inside)
+            interior = grid[winding_numbers(grid, polys) > 0]
         sa, sb = buv[segs[:, 0]] * scale, buv[segs[:, 1]] * scale
         enc, which = _encroached(interior * scale, sa, sb)
         seglen = np.linalg.norm(sb - sa, axis=1)
@@ -355,9 +424,19 @@ def tessellate_trimmed(
         allp = np.concatenate([buv, interior])
         xy = allp * scale
         dl = Delaunay(xy)
-        tri = dl.simplices.astype(np.int64)
-        cen = xy[tri].mean(axis=1) / scale
-        tri = tri[winding_numbers(cen, polys) > 0]
+        simp = dl.simplices.astype(np.int64)
+        # Conformity: every boundary segment must be an edge of the triangulation.
+        npt = len(allp)
+        ed = np.sort(np.concatenate([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [2, 0]]]), axis=1)
+        ekey = ed[:, 0] * npt + ed[:, 1]
+        sk = np.sort(segs, axis=1)
+        skey = sk[:, 0] * npt + sk[:, 1]
+        missing = ~np.isin(skey, ekey)
+        if np.any(missing):
+            bnd.split(seg_piece[missing], seg_local[missing])
+            continue
+        inside_simp = _label_regions(dl, simp, skey, xy / scale, polys)
+        tri = simp[inside_simp]
         # Orientation: counter-clockwise in (u, v).
         p = xy[tri]
         area = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 2, 0] - p[:, 0, 0]) * (
@@ -365,17 +444,9 @@ def tessellate_trimmed(
         )
         tri = np.where((area < 0)[:, None], tri[:, [0, 2, 1]], tri)
         tri = tri[np.abs(area) > 1e-14]
-        # Conformity: every boundary segment must be a mesh edge.
-        ed = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
-        ekey = ed[:, 0] * len(allp) + ed[:, 1]
-        sk = np.sort(segs, axis=1)
-        missing = ~np.isin(sk[:, 0] * len(allp) + sk[:, 1], ekey)
-        if np.any(missing):
-            bnd.split(seg_piece[missing], seg_local[missing])
-            continue
         # Quality and chordal error.
         pts3 = srf.evaluate(allp[:, 0], allp[:, 1])
-        err = triangle_chordal_error(srf, allp, pts3, tri, 6)
+        err = cache.errors(allp, pts3, tri)
         ang = min_angles(xy[tri])
         cc, rr = _circumcentres(xy[tri])
         small = rr < 1e-7 * float(np.max(scale * np.array([us[-1] - us[0], vs[-1] - vs[0]])))
