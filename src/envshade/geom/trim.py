@@ -15,12 +15,15 @@ surface (:func:`~envshade.geom.tessellate.refine_grids`) has unit spacing on ave
    on the trim curves (to rounding), with no stair-steps.
 2. The grid points inside the region that do not encroach upon a boundary segment (lie in its
    diametral circle) seed the interior.
-3. Delaunay triangulation (scipy/Qhull); triangles whose centroid is outside the region are
-   dropped. A boundary segment that is not an edge, or that a point encroaches upon, is split
-   at its parameter midpoint on the trim curve (Ruppert 1995).
+3. Delaunay triangulation (scipy/Qhull). A boundary segment that is not an edge, or that a
+   point encroaches upon, is split at its parameter midpoint on the trim curve (Ruppert
+   1995). Once all segments are edges, the triangles connected without crossing a segment
+   form regions (sparse connected components), and one winding-number test per region keeps
+   those inside.
 4. Triangles with an angle below ``min_angle`` (default 20 degrees, in the scaled parameter
    plane) or a chordal error above 0.9 tol get their circumcentre inserted, or, when that would
-   encroach upon a boundary segment, the segment is split instead; steps 3-4 repeat.
+   encroach upon a boundary segment, the segment is split instead; steps 3-4 repeat (the
+   errors of unchanged triangles are cached between rounds).
 
 The result has per-vertex normals and (u, v) uvs.
 """
