@@ -133,3 +133,16 @@ def test_bad_trim_loops() -> None:
     with pytest.raises(EnvshadeError, match="encloses no area"):
         TrimLoop([np.array([[0, 0], [1, 0], [0, 0]])])
     assert isinstance(nurbs_circle(0.2, C), NurbsCurve)
+
+
+def test_trimmed_normal_angle_bound() -> None:
+    srf = nurbs_sphere()
+    loop = TrimLoop([nurbs_circle(0.25, (0.5, 0.5))])
+    lim = np.radians(8.0)
+    res = tessellate_trimmed(TrimmedSurface(srf, (loop,)), 0.05, max_angle=lim)
+    assert res.max_normal_angle <= lim
+    n = res.mesh.normals[res.mesh.triangles()]
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        c = np.einsum("tx,tx->t", n[:, a], n[:, b])
+        assert np.arccos(np.clip(c, -1, 1)).max() <= lim + 1e-9
+    assert res.chordal_error <= 0.05
