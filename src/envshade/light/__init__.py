@@ -3,7 +3,7 @@
 from .bake import Bake, BakeOptions, bake
 from .irradiance import (
     direct_irradiance,
-    irradiance,
+    irradiance_at,
     irradiance_error,
     irradiance_map,
     relative_error,
@@ -30,7 +30,7 @@ __all__ = [
     "cube_to_latlong",
     "direct_irradiance",
     "ggx_reference",
-    "irradiance",
+    "irradiance_at",
     "irradiance_error",
     "irradiance_map",
     "median_cut",

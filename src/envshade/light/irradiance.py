@@ -4,15 +4,15 @@ Three methods, all through the :class:`~envshade.envmap.EnvMap` interface (any l
 
 ``brute``
     The sum over every input texel, max(0, d.n) L(d) dOmega(d) (texel centres, exact solid
-    angles), as a blocked matrix product. Source texels are cut into spatially coherent tiles of
-    1024 and normals into groups of 16 (both ordered by a coarse cube cell); for each
-    (group, tile) pair the cones bounding their directions decide whether every d.n is >= 0
-    (then the tile's sum is exactly n . sum(d w), its first moment), every d.n <= 0 (then it is
-    0), or the pair straddles the horizon, in which case the clamped product is formed
-    explicitly, max(0, N D^T) W, in float32 blocks of at most 16 x 65536 (4 MiB) with float64
-    accumulation. Nothing is approximated: the moment shortcut is the same sum, reordered.
-    Memory: a float32 copy of the texel directions and weights (24 bytes per texel for RGB),
-    the (groups x tiles) classification, and the 4 MiB working block.
+    angles), as a blocked matrix product. Source texels are grouped into tiles of about 1024
+    (the cells of a coarse cube); for each (normal, tile) pair the cone bounding the tile's
+    directions decides whether every d.n is >= 0 (then the tile's sum is exactly
+    n . sum(d w), its first moment, summed for all such tiles in one matrix product), every
+    d.n <= 0 (then it is 0), or the tile straddles the horizon of n, in which case the clamped
+    product max(0, N D^T) W is formed explicitly in float32 blocks of at most 2^22 elements
+    (16 MiB), accumulated in float64. The moment shortcut is the same sum, reordered.
+    Memory: the sorted copy of the texel directions and weights (float64 and float32, about
+    80 bytes per RGB texel), the (normals x tiles) classification, and the 16 MiB block.
 
 ``sh``
     The order-2 projection (9 coefficients) and the band factors A0 = pi, A1 = 2 pi / 3,
@@ -20,16 +20,21 @@ Three methods, all through the :class:`~envshade.envmap.EnvMap` interface (any l
 
 ``fast`` (default)
     Brute force over an energy-preserving reduction of the source. The texels are binned into
-    the cells of a 16 x 16-per-face cube (1536 cells, about 5.6 degrees wide); each cell keeps
+    the cells of a 32 x 32-per-face cube (6144 cells, about 2.8 degrees wide); each cell keeps
     its exact per-channel first moment M_c = sum d w_c. A cell entirely above the horizon of n
     contributes n . M_c exactly (the clamped cosine is linear there), one entirely below
     contributes 0; only cells cut by the horizon are approximated, by max(0, n . M_c), which
-    errs by at most sin(cell radius) times the part of the cell's power below the horizon. The
-    brightest texels (the 1024 with the largest luminance x solid angle, the sun, lamps) are
-    taken out of their cells and summed exactly. Measured on the six shared panoramas against
-    brute force (32^2 cube): mean relative error under 0.1 % and max under 1 % (see
-    ``bench/README.md``); the bound above makes it exact for any map whose cells cut by a
-    horizon carry no more than a few percent of E(n).
+    underestimates by at most sin(cell radius) times the part of the cell's power below the
+    horizon. The 1024 brightest texels (largest luminance x solid angle: the sun, lamps) are
+    taken out of their cells and summed exactly. Measured against brute force on the six
+    shared panoramas (32^2 cube, per-normal max-over-channels relative error): mean < 0.05 %,
+    max < 1.5 % (studio, the worst); numbers per map in ``bench/README.md``.
+
+Both sums are normalised by the same sum taken for a constant map, pi / sum max(0, d.n)
+dOmega: the quadrature's own value of the cosine integral, within 2e-6 of pi at 1024 x 512
+(7e-4 at 64 x 32). A constant environment L therefore gives exactly pi L at every normal for
+every method (white furnace), and the brute-force map still matches the plain sum
+(:func:`direct_irradiance`) to the quadrature error.
 
 Maps store E(n)/pi by default (``scale="radiance"``: the radiance leaving a white Lambertian
 surface, so shading is albedo x lookup) or E(n) (``scale="irradiance"``).
@@ -49,10 +54,11 @@ from .sh import sh_irradiance, sh_project
 __all__ = [
     "METHODS",
     "SCALES",
-    "irradiance",
+    "irradiance_at",
     "irradiance_map",
     "irradiance_error",
     "direct_irradiance",
+    "relative_error",
 ]
 
 METHODS = ("fast", "sh", "brute")
@@ -76,15 +82,18 @@ def _luma(x: NDArray) -> NDArray:
     return x.mean(axis=-1)
 
 
-def _texels(env: EnvMap) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Directions (T, 3) and weights L dOmega (T, C) of the texels with non-zero solid angle."""
+def _texels(
+    env: EnvMap,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Directions (T, 3), weights L dOmega (T, C) and solid angles (T,) of the texels with
+    non-zero solid angle."""
     d = env.directions().reshape(-1, 3)
     sa = env.solid_angles().reshape(-1)
     w = env.data.reshape(-1, env.channels).astype(np.float64) * sa[:, None]
     keep = sa > 0
     if not keep.all():
-        d, w = d[keep], w[keep]
-    return d, w
+        d, w, sa = d[keep], w[keep], sa[keep]
+    return d, w, sa
 
 
 def _cell_ids(d: NDArray[np.float64], g: int) -> NDArray[np.intp]:
@@ -171,14 +180,17 @@ def _brute(
 
 
 def _fast(
-    d: NDArray[np.float64], w: NDArray[np.float64], normals: NDArray[np.float64]
+    d: NDArray[np.float64],
+    w: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    rank: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     c = w.shape[1]
     nrm = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     g = _FAST_CELLS
     ncell = 6 * g * g
     k = min(_FAST_BRIGHT, d.shape[0])
-    lum = np.abs(_luma(w))
+    lum = np.abs(_luma(rank))
     bright = np.argpartition(lum, -k)[-k:] if k < d.shape[0] else np.arange(d.shape[0])
     wd = w.copy()
     wb = w[bright]
@@ -200,7 +212,7 @@ def _fast(
     return e
 
 
-def irradiance(
+def irradiance_at(
     env: EnvMap,
     normals: ArrayLike,
     method: str = "fast",
@@ -217,8 +229,13 @@ def irradiance(
     if method == "sh":
         e = sh_irradiance(sh_project(env, 2), nr)
     elif method in ("brute", "fast"):
-        d, w = _texels(env)
-        e = _brute(d, w, nr, progress) if method == "brute" else _fast(d, w, nr)
+        d, w, sa = _texels(env)
+        # The solid angle rides along as an extra channel: its sum is the quadrature's own
+        # value of the cosine integral (pi), by which the result is normalised.
+        wa = np.concatenate([w, sa[:, None]], axis=1)
+        ea = _brute(d, wa, nr, progress) if method == "brute" else _fast(d, wa, nr, w)
+        k = ea[:, -1:]
+        e = math.pi * ea[:, :-1] / np.where(k > 0, k, 1.0)
     else:
         raise ValueError(f"unknown irradiance method {method!r}: use one of {', '.join(METHODS)}")
     return e.reshape(shape + (env.channels,))
@@ -252,7 +269,7 @@ def irradiance_map(
     if size < 1:
         raise ValueError(f"irradiance map size must be >= 1, got {size}")
     dirs, make = _out_map(int(size), layout)
-    e = irradiance(env, dirs, method, progress)
+    e = irradiance_at(env, dirs, method, progress)
     if scale == "radiance":
         e = e / math.pi
     return make(e.astype(np.float32))
@@ -296,6 +313,6 @@ def direct_irradiance(env: EnvMap, normal: ArrayLike) -> NDArray[np.float64]:
     """
     n = np.asarray(normal, dtype=np.float64)
     n = n / np.linalg.norm(n)
-    d, w = _texels(env)
+    d, w, _ = _texels(env)
     cos = np.maximum(d @ n, 0.0)
     return np.asarray((cos[:, None] * w).sum(axis=0))

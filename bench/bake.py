@@ -1,0 +1,82 @@
+"""Benchmark of envshade.light on a 2048 x 1024 lat-long (a shared panorama, upsampled 2x).
+
+(a) ``fast`` and ``sh`` 32^2 irradiance cubes, (b) brute-force 32^2 irradiance cube,
+(c) GGX prefilter 256^2, 9 mips; plus the per-panorama SH and fast errors against brute force
+(32^2 cube, native 1024 x 512). Each timing is the best of ``--repeat`` runs (the first run
+of each, with cold caches, is printed too). cmft (C++, 2 threads) is not installed here; its
+times on this kind of 2-core machine are quoted from issue 4 as the reference.
+
+    .venv/bin/python bench/bake.py [--panorama sunset] [--repeat 3] [--skip-errors]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from envshade.envmap import LatLongMap
+from envshade.io import load_env
+from envshade.light import irradiance_error, irradiance_map, prefilter_specular
+
+HDRI = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
+
+CMFT = {
+    "a": "0.41-0.67 s (SH, incl. projection)",
+    "b": "-",
+    "c": "6.6-6.9 s (Phong, 2 threads; no GGX)",
+}
+GOALS = {"a": "<= 0.3 s", "b": "< 10 s", "c": "<= 5 s"}
+
+
+def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return times[0], min(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--panorama", default="sunset")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--skip-errors", action="store_true")
+    args = ap.parse_args()
+    src = load_env(HDRI / f"{args.panorama}.hdr")
+    big = LatLongMap(np.repeat(np.repeat(src.data, 2, axis=0), 2, axis=1))
+    print(f"input: {args.panorama}.hdr upsampled to {big.data.shape[1]}x{big.data.shape[0]}")
+    rows = [
+        ("a", "fast irradiance 32^2 cube", lambda: irradiance_map(big, 32, "fast")),
+        ("a", "SH irradiance 32^2 cube (incl. projection)", lambda: irradiance_map(big, 32, "sh")),
+        ("b", "brute-force irradiance 32^2 cube", lambda: irradiance_map(big, 32, "brute")),
+        ("c", "GGX prefilter 256^2, 9 mips", lambda: prefilter_specular(big, 256, 9, "ggx")),
+    ]
+    print("| step | task | envshade first run | envshade best | goal | cmft (issue 4) |")
+    print("|---|---|---|---|---|---|")
+    for key, name, fn in rows:
+        reps = 1 if key == "b" else args.repeat
+        first, best = timed(fn, reps)
+        print(f"| ({key}) | {name} | {first:.3f} s | {best:.3f} s | {GOALS[key]} | {CMFT[key]} |")
+    if args.skip_errors:
+        return
+    print()
+    print("| panorama | SH mean | SH max | fast mean | fast max |")
+    print("|---|---|---|---|---|")
+    for p in sorted(HDRI.glob("*.hdr")):
+        env = load_env(p)
+        ref = irradiance_map(env, 32, "brute")
+        sh = irradiance_error(env, "sh", reference=ref)  # type: ignore[arg-type]
+        fast = irradiance_error(env, "fast", reference=ref)  # type: ignore[arg-type]
+        print(
+            f"| {p.stem} | {100 * sh['mean']:.2f} % | {100 * sh['max']:.1f} % "
+            f"| {100 * fast['mean']:.3f} % | {100 * fast['max']:.3f} % |"
+        )
+
+
+if __name__ == "__main__":
+    main()

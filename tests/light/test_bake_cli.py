@@ -1,0 +1,122 @@
+"""``envshade bake``: outputs, manifest, layouts, errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from envshade.cli.main import main
+from envshade.conventions import CUBE_FACE_SUFFIXES
+from envshade.io import load_env, read_image, write_image
+
+from ..conftest import HDRI
+from ._maps import downsample
+
+
+@pytest.fixture(scope="module")
+def small_hdr(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    env = load_env(HDRI / "sunset.hdr")
+    path = tmp_path_factory.mktemp("src") / "sunset64.hdr"
+    write_image(path, downsample(env, 16).data)  # 64 x 32
+    return path
+
+
+def _run(args: list[str]) -> int:
+    try:
+        main(args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
+def test_bake_writes_every_output_and_manifest(small_hdr: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "bake"
+    rc = _run(
+        [
+            "bake", str(small_hdr), "-o", str(out), "--irradiance", "8", "--specular", "16",
+            "--lights", "8", "--lut", "16", "--sh", "3", "--report",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "sh irradiance vs brute force" in text and "fast irradiance" in text
+    manifest = json.loads((out / "manifest.json").read_text())
+    paths = {f["path"] for f in manifest["files"]}
+    expected = {"sh.json", "irradiance.exr", "lights.json", "brdf_lut.exr", "report.png"}
+    expected |= {f"specular_mip{k}.exr" for k in range(5)}
+    assert paths == expected
+    for p in paths:
+        assert (out / p).is_file()
+    sh = json.loads((out / "sh.json").read_text())
+    assert sh["order"] == 3 and len(sh["coefficients"]) == 16 and "convention" in sh
+    lights = json.loads((out / "lights.json").read_text())["lights"]
+    assert len(lights) == 8 and set(lights[0]) == {"direction", "rgb"}
+    irr = read_image(out / "irradiance.exr")
+    assert irr.shape == (24, 32, 3)  # hcross of 8^2 faces
+    assert read_image(out / "specular_mip4.exr").shape == (3, 4, 3)
+    lut = read_image(out / "brdf_lut.exr")
+    assert lut.shape == (16, 16, 3)
+    entry = next(f for f in manifest["files"] if f["path"] == "irradiance.exr")
+    assert (
+        entry["layout"] == "hcross" and entry["scale"] == "radiance" and entry["method"] == "fast"
+    )
+    assert not list(out.glob(".*"))  # no temporary files left behind
+
+
+@pytest.mark.parametrize(
+    ("layout", "irr_files", "shape"),
+    [
+        ("vcross", ["irradiance.hdr"], (32, 24, 3)),
+        ("cube-faces", [f"irradiance_{s}.hdr" for s in CUBE_FACE_SUFFIXES], (8, 8, 3)),
+        ("latlong", ["irradiance.hdr"], (16, 32, 3)),
+    ],
+)  # fmt: skip
+def test_layouts(small_hdr: Path, tmp_path: Path, layout: str, irr_files: list[str], shape) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / layout
+    args = ["bake", str(small_hdr), "-o", str(out), "--irradiance", "8", "--specular", "8"]
+    rc = _run(args + ["--layout", layout, "--format", "hdr", "--lut", "0", "--scale", "irradiance"])
+    assert rc == 0
+    for name in irr_files:
+        assert read_image(out / name).shape == shape
+    manifest = json.loads((out / "manifest.json").read_text())
+    kinds = [f["kind"] for f in manifest["files"]]
+    assert kinds.count("specular") == 4 * len(irr_files)
+    assert all(f.get("layout", layout) == layout for f in manifest["files"])
+
+
+def test_irradiance_scale_option(small_hdr: Path, tmp_path: Path) -> None:
+    a, b = tmp_path / "a", tmp_path / "b"
+    base = ["bake", str(small_hdr), "--irradiance", "4", "--specular", "0", "--lut", "0"]
+    assert _run(base + ["-o", str(a)]) == 0
+    assert _run(base + ["-o", str(b), "--scale", "irradiance", "--method", "brute"]) == 0
+    ra = read_image(a / "irradiance.exr")
+    rb = read_image(b / "irradiance.exr")
+    np.testing.assert_allclose(rb, np.pi * ra, rtol=0.01, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["nope.hdr"], "nope.hdr"),
+        (["{bad}"], "lat-long needs 2:1"),
+        (["{src}", "--method", "magic"], "--method"),
+        (["{src}", "--layout", "octahedral"], "--layout"),
+        (["{src}", "--specular", "100"], "power of two"),
+        (["{src}", "--format", "png"], "--format"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_no_output(  # type: ignore[no-untyped-def]
+    small_hdr: Path, tmp_path: Path, capsys, args: list[str], needle: str
+) -> None:
+    bad = tmp_path / "square.hdr"
+    write_image(bad, np.ones((8, 8, 3), np.float32))
+    out = tmp_path / "out"
+    argv = [a.replace("{src}", str(small_hdr)).replace("{bad}", str(bad)) for a in args]
+    rc = _run(["bake", *argv, "-o", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert len(err) == 1 and needle in err[0] and err[0].startswith("envshade: error:")
+    assert not out.exists()
