@@ -49,6 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..envmap import CubeMap, EnvMap, LatLongMap, cube_lookup
+from ._blas import single_blas
 from .sh import sh_irradiance, sh_project
 
 __all__ = [
@@ -179,36 +180,99 @@ def _brute(
     return out
 
 
-def _fast(
-    d: NDArray[np.float64],
-    w: NDArray[np.float64],
-    normals: NDArray[np.float64],
-    rank: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    c = w.shape[1]
-    nrm = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+def _fast_reduce_generic(
+    env: EnvMap,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Cell moments (3, C+1, cells) and the bright texels' directions (K, 3) and weights
+    (K, C+1), for any layout (the last weight channel is the solid angle)."""
+    d, w, sa = _texels(env)
+    wa = np.concatenate([w, sa[:, None]], axis=1)
+    c = wa.shape[1]
     g = _FAST_CELLS
     ncell = 6 * g * g
     k = min(_FAST_BRIGHT, d.shape[0])
-    lum = np.abs(_luma(rank))
+    lum = np.abs(_luma(w))
     bright = np.argpartition(lum, -k)[-k:] if k < d.shape[0] else np.arange(d.shape[0])
-    wd = w.copy()
-    wb = w[bright]
-    wd[bright] = 0.0
+    wb = wa[bright]
+    wa[bright] = 0.0
     cell = _cell_ids(d, g)
     mom = np.empty((3, c, ncell))
     for i in range(3):
         for ch in range(c):
-            mom[i, ch] = np.bincount(cell, weights=d[:, i] * wd[:, ch], minlength=ncell)
+            mom[i, ch] = np.bincount(cell, weights=d[:, i] * wa[:, ch], minlength=ncell)
+    return mom, d[bright], wb
+
+
+def _fast_reduce_latlong(
+    env: LatLongMap,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Same as the generic reduction for a lat-long, without per-texel directions: the first
+    moments of b x b texel blocks are separable sums (rows share theta, columns share phi),
+    and the blocks are then binned into the cube cells by their centroids."""
+    data = env.data
+    h, w, c0 = data.shape
+    b = 1
+    while h % (2 * b) == 0 and w % (2 * b) == 0 and 2 * b <= w // 128:
+        b *= 2
+    theta = np.pi * (np.arange(h) + 0.5) / h
+    phi = 2.0 * np.pi * (np.arange(w) + 0.5) / w
+    ct = np.cos(np.pi * np.arange(h + 1) / h)
+    sa_row = (2.0 * np.pi / w) * (ct[:-1] - ct[1:])
+    la = np.concatenate([data, np.ones((h, w, 1), np.float32)], axis=2)
+    c = c0 + 1
+    # Bright texels (luminance x solid angle), taken out and summed exactly.
+    lum = np.abs(_luma(data)) * sa_row[:, None].astype(np.float32)
+    k = min(_FAST_BRIGHT, h * w)
+    flat = np.argpartition(lum.reshape(-1), -k)[-k:]
+    bj, bi = np.divmod(flat, w)
+    st, ctt = np.sin(theta[bj]), np.cos(theta[bj])
+    bd = np.stack([-np.sin(phi[bi]) * st, ctt, np.cos(phi[bi]) * st], axis=1)
+    bw = la[bj, bi].astype(np.float64) * sa_row[bj, None]
+    # Column sums within blocks: plain, x sin(phi), x cos(phi).
+    lb = la.reshape(h, w // b, b, c)
+    sphi = np.sin(phi).reshape(w // b, b).astype(np.float32)
+    cphi = np.cos(phi).reshape(w // b, b).astype(np.float32)
+    s0 = lb.sum(axis=2, dtype=np.float64)
+    ss = np.einsum("jIkc,Ik->jIc", lb, sphi, dtype=np.float64)
+    sc = np.einsum("jIkc,Ik->jIc", lb, cphi, dtype=np.float64)
+    # Row sums within blocks with sin/cos(theta) x solid angle.
+    ws = (np.sin(theta) * sa_row).reshape(h // b, b)
+    wc = (np.cos(theta) * sa_row).reshape(h // b, b)
+
+    def rows(a: NDArray, wt: NDArray) -> NDArray:
+        return np.einsum("JkIc,Jk->JIc", a.reshape(h // b, b, w // b, c), wt)
+
+    mx = -rows(ss, ws)
+    my = rows(s0, wc)
+    mz = rows(sc, ws)
+    blk = np.stack([mx, my, mz], axis=0).reshape(3, -1, c)  # (3, blocks, C+1)
+    cen = blk[:, :, -1].T  # solid-angle centroids (blocks, 3)
+    g = _FAST_CELLS
+    ncell = 6 * g * g
+    cell = _cell_ids(cen, g)
+    blk_of = (bj // b) * (w // b) + bi // b
+    np.subtract.at(blk, (slice(None), blk_of), (bd[:, :, None] * bw[:, None, :]).transpose(1, 0, 2))
+    mom = np.empty((3, c, ncell))
+    for i in range(3):
+        for ch in range(c):
+            mom[i, ch] = np.bincount(cell, weights=blk[i, :, ch], minlength=ncell)
+    return mom, bd, bw
+
+
+def _fast(env: EnvMap, normals: NDArray[np.float64]) -> NDArray[np.float64]:
+    nrm = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    if isinstance(env, LatLongMap):
+        mom, bd, bw = _fast_reduce_latlong(env)
+    else:
+        mom, bd, bw = _fast_reduce_generic(env)
+    c, ncell = mom.shape[1], mom.shape[2]
     n32 = nrm.astype(np.float32)
-    e = np.empty((nrm.shape[0], c))
-    per = max(1, _BLOCK // (ncell * c))
-    m32 = mom.reshape(3, c * ncell).astype(np.float32)
-    for a in range(0, nrm.shape[0], per):
-        dots = n32[a : a + per] @ m32
-        np.maximum(dots, 0.0, out=dots)
-        e[a : a + per] = dots.reshape(-1, c, ncell).sum(axis=-1, dtype=np.float64)
-    e += np.maximum(nrm @ d[bright].T, 0.0) @ wb
+    # A cell counts where its solid-angle centroid is above the horizon: [n . M_omega > 0].
+    side = (n32 @ mom[:, -1, :].astype(np.float32)) > 0.0  # (N, cells)
+    m32 = mom.transpose(2, 0, 1).reshape(ncell, 3 * c).astype(np.float32)
+    acc = (side.astype(np.float32) @ m32).astype(np.float64).reshape(-1, 3, c)
+    e = np.einsum("ni,nic->nc", nrm, acc)
+    e += np.maximum(nrm @ bd.T, 0.0) @ bw
     return e
 
 
@@ -226,19 +290,29 @@ def irradiance_at(
     nr = np.asarray(normals, dtype=np.float64)
     shape = nr.shape[:-1]
     nr = nr.reshape(-1, 3)
+    with single_blas():
+        e = _irradiance(env, nr, method, progress)
+    return e.reshape(shape + (env.channels,))
+
+
+def _irradiance(
+    env: EnvMap, nr: NDArray[np.float64], method: str, progress: Progress | None
+) -> NDArray[np.float64]:
     if method == "sh":
         e = sh_irradiance(sh_project(env, 2), nr)
     elif method in ("brute", "fast"):
-        d, w, sa = _texels(env)
         # The solid angle rides along as an extra channel: its sum is the quadrature's own
         # value of the cosine integral (pi), by which the result is normalised.
-        wa = np.concatenate([w, sa[:, None]], axis=1)
-        ea = _brute(d, wa, nr, progress) if method == "brute" else _fast(d, wa, nr, w)
+        if method == "brute":
+            d, w, sa = _texels(env)
+            ea = _brute(d, np.concatenate([w, sa[:, None]], axis=1), nr, progress)
+        else:
+            ea = _fast(env, nr)
         k = ea[:, -1:]
         e = math.pi * ea[:, :-1] / np.where(k > 0, k, 1.0)
     else:
         raise ValueError(f"unknown irradiance method {method!r}: use one of {', '.join(METHODS)}")
-    return e.reshape(shape + (env.channels,))
+    return e
 
 
 def _out_map(size: int, layout: str) -> tuple[NDArray[np.float64], Callable[[NDArray], EnvMap]]:

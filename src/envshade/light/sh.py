@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..envmap import EnvMap
+from ._blas import single_blas
 
 __all__ = [
     "sh_count",
@@ -142,10 +143,11 @@ def sh_project(env: EnvMap, order: int = 2, window: str = "none") -> NDArray[np.
     if not keep.all():
         d, w, data = d[keep], w[keep], data[keep]
     out = np.zeros((sh_count(order), env.channels), dtype=np.float64)
-    for a in range(0, d.shape[0], _BLOCK):
-        b = slice(a, a + _BLOCK)
-        y = sh_basis(d[b], order)
-        out += y.T @ (data[b] * w[b][:, None])
+    with single_blas():
+        for a in range(0, d.shape[0], _BLOCK):
+            b = slice(a, a + _BLOCK)
+            y = sh_basis(d[b], order)
+            out += y.T @ (data[b] * w[b][:, None])
     return sh_window(out, window) if window != "none" else out
 
 

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..envmap import CubeMap, EnvMap, LatLongMap, cube_direction
+from ._blas import single_blas
 
 __all__ = [
     "MODELS",
@@ -242,6 +243,18 @@ def prefilter_specular(
         raise ValueError(f"need size >= 1 and mips >= 1, got size={size}, mips={mips}")
     if size & (size - 1):
         raise ValueError(f"specular size must be a power of two, got {size}")
+    with single_blas():
+        return _prefilter(env, size, mips, model, samples, progress)
+
+
+def _prefilter(
+    env: EnvMap,
+    size: int,
+    mips: int,
+    model: str,
+    samples: int | None,
+    progress: Progress | None,
+) -> list[CubeMap]:
     base = env.to_cube(int(size)) if not (isinstance(env, CubeMap) and env.size == size) else env
     chain = _Chain(base.data)
     omega_p = 4.0 * np.pi / (6.0 * size * size)
