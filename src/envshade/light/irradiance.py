@@ -218,7 +218,6 @@ def _fast_reduce_latlong(
     phi = 2.0 * np.pi * (np.arange(w) + 0.5) / w
     ct = np.cos(np.pi * np.arange(h + 1) / h)
     sa_row = (2.0 * np.pi / w) * (ct[:-1] - ct[1:])
-    la = np.concatenate([data, np.ones((h, w, 1), np.float32)], axis=2)
     c = c0 + 1
     # Bright texels (luminance x solid angle), taken out and summed exactly.
     lum = np.abs(_luma(data)) * sa_row[:, None].astype(np.float32)
@@ -227,14 +226,15 @@ def _fast_reduce_latlong(
     bj, bi = np.divmod(flat, w)
     st, ctt = np.sin(theta[bj]), np.cos(theta[bj])
     bd = np.stack([-np.sin(phi[bi]) * st, ctt, np.cos(phi[bi]) * st], axis=1)
-    bw = la[bj, bi].astype(np.float64) * sa_row[bj, None]
-    # Column sums within blocks: plain, x sin(phi), x cos(phi).
-    lb = la.reshape(h, w // b, b, c)
-    sphi = np.sin(phi).reshape(w // b, b).astype(np.float32)
-    cphi = np.cos(phi).reshape(w // b, b).astype(np.float32)
-    s0 = lb.sum(axis=2, dtype=np.float64)
-    ss = np.einsum("jIkc,Ik->jIc", lb, sphi, dtype=np.float64)
-    sc = np.einsum("jIkc,Ik->jIc", lb, cphi, dtype=np.float64)
+    bw = np.concatenate([data[bj, bi], np.ones((k, 1), np.float32)], axis=1).astype(np.float64)
+    bw *= sa_row[bj, None]
+    # Column sums within blocks, weighted by 1, sin(phi), cos(phi): one pass over the data.
+    trig = np.stack([np.ones(w), np.sin(phi), np.cos(phi)], axis=-1).reshape(w // b, b, 3)
+    lb = data.reshape(h, w // b, b, c0).transpose(1, 0, 3, 2)  # (I, j, c, k) view
+    f = np.matmul(lb, trig.astype(np.float32)[:, None, :, :]).transpose(1, 0, 2, 3)
+    fo = np.broadcast_to(trig.sum(axis=1)[None, :, None, :], (h, w // b, 1, 3))
+    f = np.concatenate([f.astype(np.float64), fo], axis=2)  # solid-angle channel: L = 1
+    s0, ss, sc = f[..., 0], f[..., 1], f[..., 2]
     # Row sums within blocks with sin/cos(theta) x solid angle.
     ws = (np.sin(theta) * sa_row).reshape(h // b, b)
     wc = (np.cos(theta) * sa_row).reshape(h // b, b)
@@ -251,7 +251,7 @@ def _fast_reduce_latlong(
     ncell = 6 * g * g
     cell = _cell_ids(cen, g)
     blk_of = (bj // b) * (w // b) + bi // b
-    np.subtract.at(blk, (slice(None), blk_of), (bd[:, :, None] * bw[:, None, :]).transpose(1, 0, 2))
+    np.subtract.at(blk.transpose(1, 0, 2), blk_of, bd[:, :, None] * bw[:, None, :])
     mom = np.empty((3, c, ncell))
     for i in range(3):
         for ch in range(c):

@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..envmap import EnvMap
+from ..envmap import EnvMap, LatLongMap
 from ._blas import single_blas
 
 __all__ = [
@@ -136,6 +136,9 @@ def sh_project(env: EnvMap, order: int = 2, window: str = "none") -> NDArray[np.
     basis is at most 65536 x (order+1)^2 float64. ``window`` as in :func:`sh_window`.
     """
     order = _check_order(order)
+    if isinstance(env, LatLongMap):
+        out = _project_latlong(env, order)
+        return sh_window(out, window) if window != "none" else out
     d = env.directions().reshape(-1, 3)
     w = env.solid_angles().reshape(-1)
     data = env.data.reshape(-1, env.channels)
@@ -149,6 +152,41 @@ def sh_project(env: EnvMap, order: int = 2, window: str = "none") -> NDArray[np.
             y = sh_basis(d[b], order)
             out += y.T @ (data[b] * w[b][:, None])
     return sh_window(out, window) if window != "none" else out
+
+
+#: d' = _LL_FRAME d maps the lat-long's own spherical frame (polar axis +Y, azimuth phi of
+#: ``conventions``) onto the SH frame (polar axis +Z, azimuth from +X): d' = (d_z, -d_x, d_y).
+_LL_FRAME = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def _project_latlong(env: LatLongMap, order: int) -> NDArray[np.float64]:
+    """Separable projection of a lat-long: the same sum as the generic path, reordered.
+
+    In the frame d' = _LL_FRAME d the texel grid is (theta_j, phi_j), so Y_lm(d') =
+    A_l|m|(theta) T_m(phi) and sum_texels = sum_j A(theta_j) dOmega_j sum_i T_m(phi_i) L_ji:
+    one (H, W, C) x (W, 2 order + 1) product, then a small sum over rows. The coefficients in
+    the SH frame follow by the exact rotation :func:`sh_rotate` (by _LL_FRAME^T).
+    """
+    h, w, c = env.data.shape
+    theta = np.pi * (np.arange(h) + 0.5) / h
+    phi = 2.0 * np.pi * (np.arange(w) + 0.5) / w
+    ct = np.cos(np.pi * np.arange(h + 1) / h)
+    sa_row = (2.0 * np.pi / w) * (ct[:-1] - ct[1:])
+    ms = np.arange(-order, order + 1)
+    trig = np.where(
+        ms[:, None] >= 0, np.cos(np.abs(ms)[:, None] * phi), np.sin(np.abs(ms)[:, None] * phi)
+    )  # (2 order + 1, W)
+    with single_blas():
+        # float32 sums along each row (W terms), float64 across rows.
+        f = np.matmul(trig.astype(np.float32)[None], env.data).astype(np.float64)
+    # Associated-Legendre parts at phi = 0 (x' = sin theta, y' = 0, z' = cos theta).
+    a = sh_basis(np.stack([np.sin(theta), np.zeros(h), np.cos(theta)], axis=1), order)
+    out = np.zeros((sh_count(order), c))
+    for l in range(order + 1):
+        for m in range(-l, l + 1):
+            col = a[:, l * (l + 1) + abs(m)] * sa_row
+            out[l * (l + 1) + m] = col @ f[:, m + order, :]
+    return sh_rotate(out, _LL_FRAME.T)
 
 
 def sh_eval(coeffs: ArrayLike, dirs: ArrayLike) -> NDArray[np.float64]:

@@ -220,8 +220,8 @@ _ELEMENTS = 1 << 20
 
 
 def _default_samples(k: int) -> int:
-    """Samples for mip k >= 1: 32 at mip 1, four times more per mip (constant work), <= 1024."""
-    return int(min(1024, 32 * 4 ** max(0, k - 1)))
+    """Samples for mip k >= 1: 32 at mip 1, three times more per mip, at most 1024."""
+    return int(min(1024, 32 * 3 ** max(0, k - 1)))
 
 
 def prefilter_specular(
