@@ -2,8 +2,9 @@
 
 (a) ``fast`` and ``sh`` 32^2 irradiance cubes, (b) brute-force 32^2 irradiance cube,
 (c) GGX prefilter 256^2, 9 mips; plus the per-panorama SH and fast errors against brute force
-(32^2 cube, native 1024 x 512). Each timing is the best of ``--repeat`` runs (the first run
-of each, with cold caches, is printed too). cmft (C++, 2 threads) is not installed here; its
+(32^2 cube, native 1024 x 512). Each timing is the best of ``--repeat`` runs, wall clock and
+process CPU time (the machine is shared; CPU time shows what contention hides); the first
+run's wall time is printed too. cmft (C++, 2 threads) is not installed here; its
 times on this kind of 2-core machine are quoted from issue 4 as the reference.
 
     .venv/bin/python bench/bake.py [--panorama sunset] [--repeat 3] [--skip-errors]
@@ -32,13 +33,15 @@ CMFT = {
 GOALS = {"a": "<= 0.3 s", "b": "< 10 s", "c": "<= 5 s"}
 
 
-def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
-    times = []
+def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float, float]:
+    """First-run wall time, best wall time and best CPU time (process) over ``repeat`` runs."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         fn()
-        times.append(time.perf_counter() - t0)
-    return times[0], min(times)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return walls[0], min(walls), min(cpus)
 
 
 def main() -> None:
@@ -56,12 +59,14 @@ def main() -> None:
         ("b", "brute-force irradiance 32^2 cube", lambda: irradiance_map(big, 32, "brute")),
         ("c", "GGX prefilter 256^2, 9 mips", lambda: prefilter_specular(big, 256, 9, "ggx")),
     ]
-    print("| step | task | envshade first run | envshade best | goal | cmft (issue 4) |")
-    print("|---|---|---|---|---|---|")
+    print("| step | task | first run (wall) | best wall | best CPU | goal | cmft (issue 4) |")
+    print("|---|---|---|---|---|---|---|")
     for key, name, fn in rows:
-        reps = 1 if key == "b" else args.repeat
-        first, best = timed(fn, reps)
-        print(f"| ({key}) | {name} | {first:.3f} s | {best:.3f} s | {GOALS[key]} | {CMFT[key]} |")
+        first, best, cpu = timed(fn, args.repeat)
+        print(
+            f"| ({key}) | {name} | {first:.3f} s | {best:.3f} s | {cpu:.3f} s "
+            f"| {GOALS[key]} | {CMFT[key]} |"
+        )
     if args.skip_errors:
         return
     print()
