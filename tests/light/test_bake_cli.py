@@ -101,7 +101,7 @@ def test_irradiance_scale_option(small_hdr: Path, tmp_path: Path) -> None:
     ("args", "needle"),
     [
         (["nope.hdr"], "nope.hdr"),
-        (["{bad}"], "lat-long needs 2:1"),
+        (["{bad}"], "cannot detect the layout"),
         (["{src}", "--method", "magic"], "--method"),
         (["{src}", "--layout", "octahedral"], "--layout"),
         (["{src}", "--specular", "100"], "power of two"),
@@ -120,3 +120,20 @@ def test_bad_input_is_one_line_exit_2_and_no_output(  # type: ignore[no-untyped-
     assert rc == 2
     assert len(err) == 1 and needle in err[0] and err[0].startswith("envshade: error:")
     assert not out.exists()
+
+
+def test_bake_reads_any_layout(small_hdr: Path, tmp_path: Path) -> None:
+    from envshade.io import save_env
+
+    cross = tmp_path / "cross.exr"
+    save_env(load_env(small_hdr).to_cube(16), cross, layout="hcross")
+    out = tmp_path / "o"
+    args = ["bake", str(cross), "-o", str(out), "--irradiance", "4", "--specular", "8"]
+    assert _run(args + ["--lights", "4", "--lut", "0"]) == 0
+    assert len(json.loads((out / "lights.json").read_text())["lights"]) == 4
+    ball = tmp_path / "ball.exr"
+    save_env(load_env(small_hdr).convert("mirrorball", 32), ball)
+    out2 = tmp_path / "o2"
+    args = ["bake", str(ball), "--input-layout", "mirrorball", "-o", str(out2)]
+    assert _run(args + ["--irradiance", "4", "--specular", "0", "--lut", "0"]) == 0
+    assert (out2 / "irradiance.exr").is_file()

@@ -137,3 +137,12 @@ def test_bad_arguments() -> None:
         irradiance_map(env, 4, scale="lux")
     with pytest.raises(ValueError, match="layout"):
         irradiance_map(env, 4, layout="octahedral")
+
+
+@pytest.mark.parametrize("name", ["studio", "sunset"])
+def test_fast_on_other_layouts(name: str) -> None:
+    # The generic path (any layout): cube and mirror ball made from the panorama.
+    env = _env(name)
+    for other in (env.to_cube(128), env.convert("mirrorball", 256)):
+        err = irradiance_error(other, "fast", size=16)
+        assert err["mean"] < 0.01 and err["max"] < 0.03, (other, err)

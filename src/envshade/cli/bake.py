@@ -12,7 +12,7 @@ import typer
 def register(app: typer.Typer) -> None:
     @app.command()
     def bake(
-        source: Annotated[Path, typer.Argument(help="Input environment map (lat-long .hdr/.exr).")],
+        source: Annotated[Path, typer.Argument(help="Input environment map (.hdr/.exr/...).")],
         out: Annotated[Path, typer.Option("-o", "--out", help="Output folder.")] = Path("bake"),
         sh: Annotated[int, typer.Option("--sh", help="SH order of sh.json.")] = 2,
         irradiance: Annotated[
@@ -41,6 +41,10 @@ def register(app: typer.Typer) -> None:
         scale: Annotated[
             str, typer.Option("--scale", help="Irradiance map stores radiance (E/pi) or E.")
         ] = "radiance",
+        input_layout: Annotated[
+            str,
+            typer.Option("--input-layout", help="Layout of IN (default: from its aspect)."),
+        ] = "auto",
         report: Annotated[
             bool, typer.Option("--report", help="Print errors vs brute force, write report.png.")
         ] = False,
@@ -79,7 +83,7 @@ def register(app: typer.Typer) -> None:
         except ValueError as exc:
             raise EnvshadeError(str(exc)) from None
         t0 = time.perf_counter()
-        env = load_env(source)
+        env = load_env(source, layout=input_layout)
         console = Console(stderr=True)
         with Progress(
             TextColumn("{task.description:<28}"),

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from .._imaging import png_bytes, tonemap
 from ..conventions import CUBE_FACE_SUFFIXES, latlong_dir_to_uv
 from ..envmap import CubeMap, EnvMap, LatLongMap
+from ..envmap.cubelayouts import pack_cube
 from ..light.bake import SH_CONVENTION, Bake
 from ..light.irradiance import relative_error
 from ..light.specular import cube_to_latlong, mip_sizes
@@ -41,20 +42,6 @@ __all__ = ["BAKE_LAYOUTS", "BAKE_FORMATS", "write_bake", "report_image", "pack_c
 BAKE_LAYOUTS = ("hcross", "vcross", "cube-faces", "latlong")
 BAKE_FORMATS = ("exr", "hdr")
 
-#: (rows, cols, {face: (row, col, quarter turns)}) of the crosses.
-_CROSS = {
-    "hcross": (
-        3,
-        4,
-        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (1, 3, 0)},
-    ),
-    "vcross": (
-        4,
-        3,
-        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (3, 1, 2)},
-    ),
-}
-
 CONVENTION = {
     "world": "right-handed, +Y up, camera looks down -Z",
     "cube": "OpenGL face order +X,-X,+Y,-Y,+Z,-Z; face row j at t=(j+0.5)/N",
@@ -64,20 +51,15 @@ CONVENTION = {
 
 
 def pack_cross(faces: NDArray, name: str) -> NDArray:
-    """(6, N, N, C) faces -> one (rows N, cols N, C) cross image (``hcross`` / ``vcross``)."""
-    rows, cols, slots = _CROSS[name]
-    n = faces.shape[1]
-    img = np.zeros((rows * n, cols * n) + faces.shape[3:], dtype=faces.dtype)
-    for f, (r, c, rot) in slots.items():
-        img[r * n : (r + 1) * n, c * n : (c + 1) * n] = np.rot90(faces[f], rot)
-    return img
+    """(6, N, N, C) faces -> one ``hcross`` / ``vcross`` image (envshade.envmap.cubelayouts)."""
+    return pack_cube(faces, name)
 
 
 def _write_cube(
     out: Path, stem: str, cube: CubeMap, layout: str, fmt: str, latlong: EnvMap | None = None
 ) -> list[str]:
     """Write one cube map; returns the file names (relative to ``out``)."""
-    if layout in _CROSS:
+    if layout in ("hcross", "vcross"):
         name = f"{stem}.{fmt}"
         write_image(out / name, pack_cross(cube.data, layout))
         return [name]
