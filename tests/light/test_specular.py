@@ -10,7 +10,7 @@ from scipy.integrate import dblquad
 
 from envshade.envmap import CubeMap, LatLongMap, cube_lookup
 from envshade.light import brdf_lut, cube_to_latlong, ggx_reference, prefilter_specular
-from envshade.light.specular import mip_sizes
+from envshade.light.specular import mip_sizes, source_cube
 
 
 def _smooth() -> LatLongMap:
@@ -34,7 +34,10 @@ def test_roughness_zero_mip_is_the_source() -> None:
     mips = prefilter_specular(src, 16, 3)
     np.testing.assert_array_equal(mips[0].data, src.data)
     env = _smooth()
-    np.testing.assert_array_equal(prefilter_specular(env, 16, 2)[0].data, env.to_cube(16).data)
+    mip0 = prefilter_specular(env, 16, 2)[0]
+    np.testing.assert_array_equal(mip0.data, source_cube(env, 16).data)
+    ref = env.sample(mip0.directions().reshape(-1, 3)).reshape(mip0.data.shape)
+    np.testing.assert_allclose(mip0.data, ref, rtol=0.02)
 
 
 def test_ggx_mips_match_brute_force_convolution_within_2_percent() -> None:

@@ -19,16 +19,20 @@ Three methods, all through the :class:`~envshade.envmap.EnvMap` interface (any l
     A2 = pi / 4 (Ramamoorthi & Hanrahan 2001).
 
 ``fast`` (default)
-    Brute force over an energy-preserving reduction of the source. The texels are binned into
-    the cells of a 32 x 32-per-face cube (6144 cells, about 2.8 degrees wide); each cell keeps
-    its exact per-channel first moment M_c = sum d w_c. A cell entirely above the horizon of n
-    contributes n . M_c exactly (the clamped cosine is linear there), one entirely below
-    contributes 0; only cells cut by the horizon are approximated, by max(0, n . M_c), which
-    underestimates by at most sin(cell radius) times the part of the cell's power below the
-    horizon. The 1024 brightest texels (largest luminance x solid angle: the sun, lamps) are
-    taken out of their cells and summed exactly. Measured against brute force on the six
-    shared panoramas (32^2 cube, per-normal max-over-channels relative error): mean < 0.05 %,
-    max < 1.5 % (studio, the worst); numbers per map in ``bench/README.md``.
+    Brute force over an energy-preserving reduction of the source. The texels are gathered
+    into the cells of a 32 x 32-per-face cube (6144 cells, about 2.8 degrees wide), each cell
+    keeping its exact per-channel first moment M_c = sum d w_c (for a lat-long this is done
+    without per-texel directions: the moments of b x b texel blocks are separable sums, and
+    the blocks go to the cell holding their centroid). A cell counts for normal n when its
+    solid-angle centroid is above the horizon of n, and then contributes n . M_c: exact for
+    every cell entirely above the horizon (the clamped cosine is linear there) or entirely
+    below it; a cell cut by the horizon errs by at most sin(cell radius) times its power.
+    The 1024 brightest texels (largest luminance x solid angle: the sun, lamps) are taken out
+    of their cells and summed exactly. Cost: one (normals x cells) sign matrix and one
+    (normals x cells) x (cells x 3 C) product, independent of the source size after the
+    reduction. Measured against brute force on the six shared panoramas (32^2 cube,
+    per-normal max-over-channels relative error): mean <= 0.04 %, max <= 2.1 % (night; studio
+    0.8 %); numbers per map in ``bench/README.md``.
 
 Both sums are normalised by the same sum taken for a constant map, pi / sum max(0, d.n)
 dOmega: the quadrature's own value of the cosine integral, within 2e-6 of pi at 1024 x 512

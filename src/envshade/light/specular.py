@@ -6,7 +6,7 @@ environment convolved with a specular lobe,
 - ``ggx``: roughness r_k = k / (mips - 1), alpha = r_k^2, the split-sum approximation with
   n = v = r (Karis 2013, "Real Shading in Unreal Engine 4"): mip k at direction n is
   integral L(l) D(h) (n.l)+ dl / integral D(h) (n.l)+ dl, h = normalize(n + l). Mip 0
-  (roughness 0) is the source resampled to the cube, unfiltered.
+  (roughness 0) is the source resampled to the cube (:func:`source_cube`), unfiltered.
 - ``phong``: (r.l)^e lobes and ``blinn``: (n.h)^(4 e) lobes weighted by (n.l)+, with cmft's
   exponents e_k = 2^(10 g_k + 1), gloss g_k = 1 - k / (mips - 1) (2048 at mip 0, 2 at the last);
   every mip, mip 0 included, is filtered (cmft parity).
@@ -30,7 +30,9 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from ..conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
 from ..envmap import CubeMap, EnvMap, LatLongMap, cube_direction
+from ..envmap.latlong import sample_latlong
 from ._blas import single_blas
 
 __all__ = [
@@ -41,6 +43,7 @@ __all__ = [
     "hammersley",
     "mip_sizes",
     "cube_to_latlong",
+    "source_cube",
 ]
 
 MODELS = ("ggx", "phong", "blinn")
@@ -247,6 +250,39 @@ def prefilter_specular(
         return _prefilter(env, size, mips, model, samples, progress)
 
 
+def _cube_dirs(size: int) -> NDArray[np.float64]:
+    """Unit texel-centre directions (6, size, size, 3), from the OpenGL table per face."""
+    c = (np.arange(size) + 0.5) / size * 2.0 - 1.0
+    tc, sc = np.meshgrid(c, c, indexing="ij")
+    inv = 1.0 / np.sqrt(1.0 + sc * sc + tc * tc)
+    out = np.empty((6, size, size, 3))
+    for f in range(6):
+        out[f, ..., CUBE_MAJOR_AXIS[f]] = CUBE_MAJOR_SIGN[f] * inv
+        out[f, ..., CUBE_SC[f, 0]] = CUBE_SC[f, 1] * sc * inv
+        out[f, ..., CUBE_TC[f, 0]] = CUBE_TC[f, 1] * tc * inv
+    return out
+
+
+def source_cube(env: EnvMap, size: int) -> CubeMap:
+    """The source resampled to the ``size``^2 cube that mip 0 holds and the filter reads.
+
+    A cube of that size is used as it is. A lat-long is first box-filtered 2 x 2 while its
+    texels are under half a cube texel wide (W > 8 size), then sampled bilinearly at the cube
+    texel centres (fast, and enough: the filter reads box-filtered mips of it). Other layouts
+    go through ``env.to_cube`` (envshade.envmap.convert).
+    """
+    if isinstance(env, CubeMap) and env.size == size:
+        return env
+    if isinstance(env, LatLongMap):
+        img = env.data
+        while img.shape[1] > 8 * size and img.shape[0] % 2 == 0 and img.shape[1] % 2 == 0:
+            h, w, c = img.shape
+            img = img.reshape(h // 2, 2, w // 2, 2, c).mean(axis=(1, 3))
+        d = _cube_dirs(size)
+        return CubeMap(sample_latlong(img, d.reshape(-1, 3)).reshape(6, size, size, -1))
+    return env.to_cube(size)
+
+
 def _prefilter(
     env: EnvMap,
     size: int,
@@ -255,7 +291,7 @@ def _prefilter(
     samples: int | None,
     progress: Progress | None,
 ) -> list[CubeMap]:
-    base = env.to_cube(int(size)) if not (isinstance(env, CubeMap) and env.size == size) else env
+    base = source_cube(env, int(size))
     chain = _Chain(base.data)
     omega_p = 4.0 * np.pi / (6.0 * size * size)
     out: list[CubeMap] = []
@@ -282,7 +318,7 @@ def _filter(
     count = samples if samples is not None else _default_samples(k)
     ldir, weight, pdf = _lobe_samples(model, k, mips, count)
     lod = 0.5 * np.log2(np.maximum(1.0 / (count * pdf * omega_p), 1e-30))
-    nrm = CubeMap(np.zeros((6, n, n, 1), np.float32)).directions().reshape(-1, 3)
+    nrm = _cube_dirs(n).reshape(-1, 3)
     t, b = _frame(nrm)
     t32, b32, n32 = t.astype(np.float32), b.astype(np.float32), nrm.astype(np.float32)
     acc = np.zeros((nrm.shape[0], chain.c))
