@@ -136,7 +136,17 @@ def test_bad_arguments() -> None:
     with pytest.raises(ValueError, match="scale"):
         irradiance_map(env, 4, scale="lux")
     with pytest.raises(ValueError, match="layout"):
-        irradiance_map(env, 4, layout="octahedral")
+        irradiance_map(env, 4, layout="hexagonal")
+
+
+def test_irradiance_in_other_layouts() -> None:
+    env = LatLongMap(np.full((16, 32, 3), 0.5, np.float32))
+    for layout in ("mirrorball", "octahedral", "paraboloid"):
+        m = irradiance_map(env, 16, "fast", layout)
+        assert m.layout == layout
+        v = m.valid()
+        np.testing.assert_allclose(m.data[v], 0.5, rtol=1e-5)
+        assert np.all(m.data[~v] == 0)
 
 
 @pytest.mark.parametrize("name", ["studio", "sunset"])

@@ -319,12 +319,20 @@ def _irradiance(
     return e
 
 
-def _out_map(size: int, layout: str) -> tuple[NDArray[np.float64], Callable[[NDArray], EnvMap]]:
+def _out_map(size: int, layout: str) -> EnvMap:
+    """An all-zero map of ``layout`` at ``size`` (the template whose normals are evaluated)."""
     if layout == "cube":
-        return CubeMap(np.zeros((6, size, size, 1), np.float32)).directions(), CubeMap
+        return CubeMap(np.zeros((6, size, size, 1), np.float32))
     if layout == "latlong":
-        return LatLongMap(np.zeros((size, 2 * size, 1), np.float32)).directions(), LatLongMap
-    raise ValueError(f"unknown irradiance layout {layout!r}: use 'cube' or 'latlong'")
+        return LatLongMap(np.zeros((size, 2 * size, 1), np.float32))
+    from ..envmap.convert import convert
+    from ..envmap.layouts import IMAGE_LAYOUTS
+
+    if layout not in IMAGE_LAYOUTS:
+        raise ValueError(
+            f"unknown irradiance layout {layout!r}: use one of {', '.join(IMAGE_LAYOUTS)}"
+        )
+    return convert(CubeMap(np.zeros((6, 1, 1, 1), np.float32)), layout, size)
 
 
 def irradiance_map(
@@ -338,7 +346,9 @@ def irradiance_map(
     """Diffuse irradiance environment map of ``env``.
 
     size : face edge of the cube (or height of the lat-long, width 2 size);
-    layout : ``cube`` (6, size, size, C) or ``latlong`` (size, 2 size, C);
+    layout : ``cube`` (6, size, size, C), ``latlong`` (size, 2 size, C) or any in-memory
+    layout of :mod:`envshade.envmap.layouts` (mirrorball, angular, octahedral, ...; texels
+    outside a probe's disc are 0);
     scale : ``radiance`` stores E(n)/pi (albedo x lookup shades a Lambertian surface),
     ``irradiance`` stores E(n). A constant environment L gives L (resp. pi L) everywhere.
     """
@@ -346,11 +356,13 @@ def irradiance_map(
         raise ValueError(f"unknown scale {scale!r}: use one of {', '.join(SCALES)}")
     if size < 1:
         raise ValueError(f"irradiance map size must be >= 1, got {size}")
-    dirs, make = _out_map(int(size), layout)
-    e = irradiance_at(env, dirs, method, progress)
+    tmpl = _out_map(int(size), layout)
+    e = irradiance_at(env, tmpl.directions(), method, progress)
     if scale == "radiance":
         e = e / math.pi
-    return make(e.astype(np.float32))
+    if layout not in ("cube", "latlong"):
+        e = np.where(tmpl.valid()[..., None], e, 0.0)  # outside a probe's disc
+    return tmpl.with_data(e.astype(np.float32))
 
 
 def relative_error(approx: ArrayLike, ref: ArrayLike) -> NDArray[np.float64]:
