@@ -29,8 +29,9 @@ CMFT = {
     "a": "0.41-0.67 s (SH, incl. projection)",
     "b": "-",
     "c": "6.6-6.9 s (Phong, 2 threads; no GGX)",
+    "d": "6.6-6.9 s (2 threads)",
 }
-GOALS = {"a": "<= 0.3 s", "b": "< 10 s", "c": "<= 5 s"}
+GOALS = {"a": "<= 0.3 s", "b": "< 10 s", "c": "<= 5 s", "d": "-"}
 
 
 def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float, float]:
@@ -53,11 +54,16 @@ def main() -> None:
     src = load_env(HDRI / f"{args.panorama}.hdr")
     big = LatLongMap(np.repeat(np.repeat(src.data, 2, axis=0), 2, axis=1))
     print(f"input: {args.panorama}.hdr upsampled to {big.data.shape[1]}x{big.data.shape[0]}")
+
+    def phong() -> object:
+        return prefilter_specular(big, 256, 9, "phong")
+
     rows = [
         ("a", "fast irradiance 32^2 cube", lambda: irradiance_map(big, 32, "fast")),
         ("a", "SH irradiance 32^2 cube (incl. projection)", lambda: irradiance_map(big, 32, "sh")),
         ("b", "brute-force irradiance 32^2 cube", lambda: irradiance_map(big, 32, "brute")),
         ("c", "GGX prefilter 256^2, 9 mips", lambda: prefilter_specular(big, 256, 9, "ggx")),
+        ("d", "Phong prefilter 256^2, 9 mips (cmft's filter)", phong),
     ]
     print("| step | task | first run (wall) | best wall | best CPU | goal | cmft (issue 4) |")
     print("|---|---|---|---|---|---|---|")

@@ -11,8 +11,9 @@ Three methods, all through the :class:`~envshade.envmap.EnvMap` interface (any l
     d.n <= 0 (then it is 0), or the tile straddles the horizon of n, in which case the clamped
     product max(0, N D^T) W is formed explicitly in float32 blocks of at most 2^22 elements
     (16 MiB), accumulated in float64. The moment shortcut is the same sum, reordered.
-    Memory: the sorted copy of the texel directions and weights (float64 and float32, about
-    80 bytes per RGB texel), the (normals x tiles) classification, and the 16 MiB block.
+    Memory: float64 and float32 copies of the texel directions and weights (about 200 bytes
+    per RGB texel in all), per chunk of 4096 normals a float32 (4096 x tiles) classification
+    (tiles = texels / 1024: 8 MiB for a 2048 x 1024 source), and the 16 MiB block.
 
 ``sh``
     The order-2 projection (9 coefficients) and the band factors A0 = pi, A1 = 2 pi / 3,
@@ -74,6 +75,7 @@ _LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 _TILE = 1024  # source texels per tile (brute)
 _BLOCK = 1 << 22  # elements of one explicit (normals x texels) float32 block: 16 MiB
+_NORMALS = 4096  # normals classified at a time (brute): a float32 (4096 x tiles) matrix
 _FAST_CELLS = 32  # cells per cube-face edge (fast)
 _FAST_BRIGHT = 1024  # texels summed exactly (fast)
 
@@ -155,32 +157,42 @@ def _brute(
         return np.zeros((n_out, c))
     cells = _Cells(d, w, _TILE)
     nt = len(cells)
-    # Angle between each normal and each tile axis, against the tile's half-angle.
-    beta = np.arccos(np.clip(nrm @ cells.axis.T, -1.0, 1.0))
-    eps = 1e-6
-    pos = beta + cells.half[None, :] < 0.5 * np.pi - eps
-    neg = beta - cells.half[None, :] > 0.5 * np.pi + eps
-    mid = ~(pos | neg)
-    mom = pos.astype(np.float64) @ cells.moment.reshape(nt, 3 * c)
-    out = np.einsum("ni,nic->nc", nrm, mom.reshape(n_out, 3, c))
+    # Normal n and tile t (axis a, half-angle h): every d.n > 0 iff angle(n, a) + h < pi/2,
+    # i.e. n.a > sin h; every d.n < 0 iff n.a < -sin h (a small margin keeps it safe).
+    sinh = np.where(cells.half < 0.5 * np.pi, np.sin(np.minimum(cells.half, 0.5 * np.pi)), 2.0)
+    sinh = (sinh + 1e-5).astype(np.float32)
+    axis32 = cells.axis.T.astype(np.float32)
+    mom32 = cells.moment.reshape(nt, 3 * c).astype(np.float32)
     d32 = cells.d.astype(np.float32)
     w32 = cells.w.astype(np.float32)
     n32 = nrm.astype(np.float32)
-    step = max(1, nt // 100)
-    for t in range(nt):
-        sel = np.flatnonzero(mid[:, t])
-        if sel.size:
-            a = int(cells.offsets[t])
-            cnt = int(cells.counts[t])
-            b = slice(a, a + cnt)
-            per = max(1, _BLOCK // cnt)
-            for k in range(0, sel.size, per):
-                sk = sel[k : k + per]
-                gm = n32[sk] @ d32[b].T
-                np.maximum(gm, 0.0, out=gm)
-                out[sk] += gm @ w32[b]
-        if progress is not None and (t % step == 0 or t == nt - 1):
-            progress(t + 1, nt)
+    out = np.zeros((n_out, c))
+    chunks = range(0, n_out, _NORMALS)
+    total = len(chunks) * nt
+    step = max(1, total // 100)
+    done = 0
+    for a0 in chunks:
+        nb = n32[a0 : a0 + _NORMALS]
+        cosb = nb @ axis32  # (normals, tiles)
+        pos = cosb > sinh
+        mid = np.ascontiguousarray((~pos & (cosb >= -sinh)).T)  # (tiles, normals)
+        mom = (pos.astype(np.float32) @ mom32).astype(np.float64).reshape(-1, 3, c)
+        out[a0 : a0 + _NORMALS] = np.einsum("ni,nic->nc", nrm[a0 : a0 + _NORMALS], mom)
+        for t in range(nt):
+            sel = np.flatnonzero(mid[t])
+            if sel.size:
+                a = int(cells.offsets[t])
+                cnt = int(cells.counts[t])
+                b = slice(a, a + cnt)
+                per = max(1, _BLOCK // cnt)
+                for k in range(0, sel.size, per):
+                    sk = sel[k : k + per]
+                    gm = nb[sk] @ d32[b].T
+                    np.maximum(gm, 0.0, out=gm)
+                    out[a0 + sk] += gm @ w32[b]
+            done += 1
+            if progress is not None and (done % step == 0 or done == total):
+                progress(done, total)
     return out
 
 
