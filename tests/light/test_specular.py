@@ -10,7 +10,7 @@ from scipy.integrate import dblquad
 
 from envshade.envmap import CubeMap, LatLongMap, cube_lookup
 from envshade.light import brdf_lut, cube_to_latlong, ggx_reference, prefilter_specular
-from envshade.light.specular import mip_sizes, source_cube
+from envshade.light.specular import lobe_reference, mip_sizes, source_cube
 
 
 def _smooth() -> LatLongMap:
@@ -74,6 +74,19 @@ def test_no_seams_at_face_edges() -> None:
                 steps.append(np.abs(inner - prev).max())
             # A seam shows as a jump across the edge much larger than the step inside it.
             assert max(jumps) <= 3.0 * max(steps) + 1e-4, (model, n, max(jumps), max(steps))
+
+
+@pytest.mark.parametrize("model", ["phong", "blinn"])
+def test_phong_and_blinn_mips_match_brute_force_within_2_percent(model: str) -> None:
+    env = _smooth()
+    mips = prefilter_specular(env, 32, 6, model)
+    rng = np.random.default_rng(4)
+    for k in (0, 2, 5):
+        cube = mips[k]
+        dirs = cube.directions().reshape(-1, 3)
+        idx = rng.choice(len(dirs), min(12, len(dirs)), replace=False)
+        ref = np.array([lobe_reference(env, dirs[i], model, k, 6) for i in idx])
+        np.testing.assert_allclose(cube.data.reshape(-1, 3)[idx], ref, rtol=0.02)
 
 
 def test_edge_texels_match_brute_force() -> None:

@@ -44,6 +44,8 @@ __all__ = [
     "mip_sizes",
     "cube_to_latlong",
     "source_cube",
+    "lobe_reference",
+    "phong_exponent",
 ]
 
 MODELS = ("ggx", "phong", "blinn")
@@ -198,8 +200,7 @@ def _lobe_samples(
         cos_h = np.sqrt((1.0 - u[:, 0]) / (1.0 + (alpha * alpha - 1.0) * u[:, 0]))
         pdf_h = _ggx_d(cos_h, alpha) * cos_h
     else:
-        gloss = 1.0 - k / (mips - 1) if mips > 1 else 1.0
-        e = 2.0 ** (10.0 * gloss + 1.0)
+        e = phong_exponent(k, mips)
         if model == "phong":
             cos_l = (1.0 - u[:, 0]) ** (1.0 / (e + 1.0))
             sin_l = np.sqrt(np.maximum(0.0, 1.0 - cos_l**2))
@@ -223,8 +224,11 @@ _ELEMENTS = 1 << 20
 
 
 def _default_samples(k: int) -> int:
-    """Samples for mip k >= 1: 32 at mip 1, three times more per mip, at most 1024."""
-    return int(min(1024, 32 * 3 ** max(0, k - 1)))
+    """Samples for mip k: 16 at mip 0 (Phong/Blinn only: the narrowest lobe, read from the
+    finest mips), 32 at mip 1, three times more per mip, at most 1024."""
+    if k == 0:
+        return 16
+    return int(min(1024, 32 * 3 ** (k - 1)))
 
 
 def prefilter_specular(
@@ -237,8 +241,8 @@ def prefilter_specular(
 ) -> list[CubeMap]:
     """Prefiltered specular cube mip chain of ``env``: ``mips`` CubeMaps, edges size >> k.
 
-    ``samples`` per texel (default 32 at mip 1, x4 per mip up to 1024); ``progress(done,
-    total)`` counts mips. See the module docstring for the lobes, sampling and seams.
+    ``samples`` per texel (default 16 at mip 0, 32 at mip 1, x3 per mip up to 1024);
+    ``progress(done, total)`` counts mips. See the module docstring for lobes and seams.
     """
     if model not in MODELS:
         raise ValueError(f"unknown specular model {model!r}: use one of {', '.join(MODELS)}")
@@ -370,6 +374,37 @@ def ggx_reference(env: EnvMap, direction: NDArray, roughness: float) -> NDArray[
     h /= np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-30)
     alpha = max(roughness * roughness, 1e-4)
     w = np.where(ndl > 0, _ggx_d(h @ n, alpha) * ndl * sa, 0.0)
+    return (w[:, None] * env.data.reshape(-1, env.channels)).sum(axis=0) / w.sum()
+
+
+def phong_exponent(k: int, mips: int) -> float:
+    """cmft's Phong exponent of mip k: 2^(10 g + 1), gloss g = 1 - k / (mips - 1)."""
+    gloss = 1.0 - k / (mips - 1) if mips > 1 else 1.0
+    return float(2.0 ** (10.0 * gloss + 1.0))
+
+
+def lobe_reference(
+    env: EnvMap, direction: NDArray, model: str, k: int, mips: int
+) -> NDArray[np.float64]:
+    """Brute-force value of mip k (of ``mips``) at one direction, over every texel: (C,).
+
+    ggx: weight D(h) (n.l)+ with roughness k / (mips - 1); phong: (r.l)+^e; blinn:
+    (n.h)^(4 e) (n.l)+, e = :func:`phong_exponent`; normalised by the summed weights.
+    """
+    if model == "ggx":
+        return ggx_reference(env, direction, k / (mips - 1) if mips > 1 else 0.0)
+    n = np.asarray(direction, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    d = env.directions().reshape(-1, 3)
+    sa = env.solid_angles().reshape(-1)
+    ndl = d @ n
+    e = phong_exponent(k, mips)
+    if model == "phong":
+        w = np.where(ndl > 0, np.maximum(ndl, 0.0) ** e * sa, 0.0)
+    else:
+        h = d + n
+        h /= np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-30)
+        w = np.where(ndl > 0, np.maximum(h @ n, 0.0) ** (4.0 * e) * ndl * sa, 0.0)
     return (w[:, None] * env.data.reshape(-1, env.channels)).sum(axis=0) / w.sum()
 
 
