@@ -197,8 +197,9 @@ def report_image(result: Bake, env: EnvMap, height: int = 256) -> bytes:
     err = relative_error(shm, brute)
 
     def expose(img: NDArray, ref: NDArray) -> NDArray[np.float32]:
-        m = float(np.median(ref)) if np.median(ref) > 0 else 1.0
-        return tonemap(img, math.log2(0.18 / m))
+        # Reinhard's key: map the log-average luminance of ``ref`` to 0.18.
+        key = float(np.exp(np.mean(np.log(np.maximum(ref.mean(axis=-1), 0.0) + 1e-6))))
+        return tonemap(img, math.log2(0.18 / max(key, 1e-6)))
 
     left = expose(src, src)
     lights = result.report_lights
