@@ -13,8 +13,8 @@ environment convolved with a specular lobe,
 
 Filtered importance sampling (Krivanek & Colbert 2008, GPU Gems 3 ch. 20): the same
 Hammersley samples of the lobe are used for every texel; sample j, whose pdf in l is p_j, reads
-the source cube's box-filtered mip chain at level 0.5 log2(Omega_s / Omega_p) with
-Omega_s = 1 / (S p_j) and Omega_p = 4 pi / (6 size^2), so a few dozen samples give a smooth,
+(bilinearly) the source cube's box-filtered mip level nearest to 0.5 log2(Omega_s / Omega_p),
+where Omega_s = 1 / (S p_j) and Omega_p = 4 pi / (6 size^2), so a few dozen samples give a smooth,
 firefly-free result. Estimates are normalised by their weights, so a constant environment is
 returned exactly (white furnace).
 
@@ -137,7 +137,7 @@ class _Chain:
         z: NDArray[np.floating],
         lod: NDArray,
     ) -> list[NDArray[np.float32]]:
-        """Trilinear lookup of directions given as planar x, y, z (k,) at levels of detail (k,).
+        """Lookup of directions given as planar x, y, z (k,) at levels of detail (k,).
 
         Returns one (k,) array per channel. Face selection follows the OpenGL table in
         ``conventions`` (ties: X before Y before Z, a zero major component is positive).
@@ -154,14 +154,12 @@ class _Chain:
         s = sc * inv + 0.5
         t = tc * inv + 0.5
         face = 2 * np.where(is_x, 0, np.where(is_y, 1, 2)) + neg
+        # The nearest level (no blend between two): the level of a sample depends only on
+        # its pdf, the same for every texel, so this adds no spatial seams, and over the
+        # dozens of samples per texel it is as accurate as trilinear at half the cost.
         top = len(self.sizes) - 1
-        lod = np.clip(lod, 0.0, float(top))
-        l0 = np.minimum(np.floor(lod).astype(np.intp), top)
-        f = (lod - l0).astype(np.float32)
-        l1 = np.minimum(l0 + 1, top)
-        a = self._bilinear(face, s, t, l0)
-        b = self._bilinear(face, s, t, l1)
-        return [u + f * (v - u) for u, v in zip(a, b, strict=True)]
+        level = np.clip(np.rint(lod), 0, top).astype(np.intp)
+        return self._bilinear(face, s, t, level)
 
     def _bilinear(self, face, s, t, level):  # type: ignore[no-untyped-def]
         n = self.sizes[level]
