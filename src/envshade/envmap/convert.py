@@ -10,9 +10,9 @@ Method (area-weighted supersampling)
 
     a solid-angle-weighted box filter over the output texel's true footprint on the sphere
     (upsampling, k = 1, is plain bilinear). The sub-sample count follows the local ratio of
-    output to source texel solid angle, k_t = ceil(1.5 sqrt(omega_t / omega_src(d_t))), capped at
-    ``max_supersample``, so sub-samples are never farther apart than source texels and every
-    source texel is read: no aliasing, and total power sum(omega L) is kept. Reductions by
+    output to source texel solid angle r = omega_t / omega_src(d_t): k_t = 1 for r <= 1.05,
+    else ceil(1.5 sqrt(r)), capped at ``max_supersample``, so sub-samples are closer together
+    than source texels and every source texel is read: no aliasing. Reductions by
     more than 8x in texel count first descend the source's mip chain (2 x 2 solid-angle-
     weighted boxes, power-exact) to the level with at least twice the target's texels.
 
@@ -24,7 +24,9 @@ Power bound
     12 rounds, or after 60 rounds). Rows summing to 1 keep constant maps exact (the white
     furnace); the residual column error bounds the power error for any input. The tests
     check 0.5 % on a real HDR panorama (studio, peak 3500) for every layout pair at two
-    sizes, up and down; measured errors are below 0.1 % for moderate ratios.
+    sizes, up and down; measured on studio.hdr at sizes 32, 128 and 256 for every layout the
+    worst error was 0.13 %, and under 0.012 % for lat-long -> cube 296 -> lat-long of all six
+    shared panoramas.
 
 The matrix for a (source layout, source shape, target layout, target shape, rotation) is built
 once and cached (:func:`resample_matrix`); applying it is one sparse product per conversion.
@@ -33,8 +35,9 @@ once and cached (:func:`resample_matrix`); applying it is one sparse product per
 from __future__ import annotations
 
 import functools
+import itertools
 import math
-from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -42,7 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .cubelayouts import CUBE_ARRANGEMENTS
 from .layouts import ALL_LAYOUTS, POLE_N, Layout, Shape, get_layout
-from .maps import MAP_TYPES, CubeMap, EnvMap
+from .maps import MAP_TYPES, EnvMap
 from .sampling import mip_chain, nearest_taps, taps_at
 
 __all__ = [
@@ -56,6 +59,7 @@ __all__ = [
 
 #: Largest sub-sample grid per output texel edge.
 MAX_SUPERSAMPLE = 8
+_CHUNK = 1 << 17
 _BALANCE_ITERS = 60
 _BALANCE_TOL = 1e-3
 
@@ -111,7 +115,7 @@ def _flat_centres(geo: Layout, shape: Shape) -> tuple[NDArray[np.intp], NDArray,
     return p.ravel(), x.ravel(), y.ravel()
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=8)
 def resample_matrix(
     src: str,
     src_shape: Shape,
@@ -135,8 +139,7 @@ def resample_matrix(
     def src_dirs(d: NDArray[np.float64]) -> NDArray[np.float64]:
         return d if rot is None else d @ rot  # row vectors: (R^T d)^T = d^T R
 
-    dc, _ = dg.texel_to_dir(p, x, y, dst_shape)
-    dc = src_dirs(dc)
+    dc = src_dirs(dg.texel_directions(dst_shape).reshape(-1, 3))
     if filter == "nearest":
         rows = np.nonzero(dvalid)[0]
         cols = nearest_taps(sg, src_shape, dc[rows])
@@ -162,11 +165,13 @@ def resample_matrix(
     for kk in np.unique(k):
         if kk == 0:
             continue
-        sel = np.nonzero(k == kk)[0]
+        sel_all = np.nonzero(k == kk)[0]
         off = (np.arange(kk) + 0.5) / kk - 0.5
-        ps, xs, ys = p[sel], x[sel], y[sel]
-        for oy in off:
-            for ox in off:
+        # Work in chunks so that the temporaries stay in cache.
+        for c0 in range(0, len(sel_all), _CHUNK):
+            sel = sel_all[c0 : c0 + _CHUNK]
+            ps, xs, ys = p[sel], x[sel], y[sel]
+            for oy, ox in itertools.product(off, off):
                 xq, yq = xs + ox, ys + oy
                 d, ok = dg.texel_to_dir(ps, xq, yq, dst_shape)
                 jac = dg.jacobian(ps, xq, yq, dst_shape) * ok
@@ -270,7 +275,7 @@ def convert(
     rotation: ArrayLike | None = None,
     filter: str = "bilinear",
     antialias: bool = True,
-    progress: Any = None,
+    matrices: Callable[..., sp.csr_matrix] | None = None,
 ) -> EnvMap:
     """Resample ``env`` into ``layout`` (any name in ALL_LAYOUTS) at ``size``.
 
@@ -279,6 +284,8 @@ def convert(
         vstrip, faces) give a :class:`CubeMap`; :func:`envshade.io.save_env` arranges it.
     rotation : 3x3 rotation matrix or (yaw, pitch, roll) radians: radiance from d moves to R d.
     filter : ``bilinear`` (anti-aliased supersampling when ``antialias``) or ``nearest``.
+    matrices : where resampling matrices come from (default :func:`resample_matrix`, cached in
+        memory); the CLI passes :func:`envshade.io.matrixcache.disk_cached_matrix`.
     Returns a new map; converting to the same layout and size with no rotation returns ``env``.
     """
     name = _target(layout)
@@ -291,7 +298,8 @@ def convert(
     if name == env.layout and dst_shape == env.plane_shape and rot is None:
         return env
     src = _mip_source(env, geo, dst_shape) if antialias and filter == "bilinear" else env
-    m = resample_matrix(src.layout, src.plane_shape, name, dst_shape, rot, bool(antialias), filter)
+    get = resample_matrix if matrices is None else matrices
+    m = get(src.layout, src.plane_shape, name, dst_shape, rot, bool(antialias), filter)
     out = apply_matrix(m, src.flat())
     data = out.reshape(geo.array_shape(dst_shape) + (env.channels,))
     return MAP_TYPES[name](data)
@@ -301,7 +309,7 @@ def _mip_source(env: EnvMap, geo: Layout, dst_shape: Shape) -> EnvMap:
     # Large reductions first go down the source's power-exact mip chain, to the level whose
     # texel count is still at least twice the target's, so the sub-sample grid stays small.
     n_src = float(np.count_nonzero(env.solid_angles()))
-    n_dst = float(np.count_nonzero(geo.valid(dst_shape)))
+    n_dst = float(np.count_nonzero(geo.valid(dst_shape)) if geo.masked else np.prod(dst_shape))
     ratio = n_src / max(n_dst, 1.0)
     if ratio < 8.0:
         return env
@@ -330,7 +338,3 @@ def apply_matrix(m: sp.csr_matrix, flat: NDArray[np.floating]) -> NDArray[np.flo
 def rotate(env: EnvMap, rotation: ArrayLike) -> EnvMap:
     """``env`` turned by a 3x3 rotation or (yaw, pitch, roll) radians, same layout and size."""
     return convert(env, env.layout, env.size, rotation=rotation)
-
-
-# CubeMap is re-exported for callers that type against the conversion result.
-_ = CubeMap

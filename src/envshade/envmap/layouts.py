@@ -37,9 +37,10 @@ Layouts (``size`` is the argument of :func:`envshade.envmap.convert`):
                the lower half folds into the corners. d omega = dA / |p|^3 on the octahedron.
 
 The solid angles of the disc and octahedral layouts integrate the Jacobian over each texel with
-4 x 4 midpoint sub-samples (error O(h^2) per texel); a texel belongs to the disc when its
-centre does, so their sum differs from 4 pi only by the lattice count at the rim (< 0.5 % for
-N >= 32, measured in the tests).
+4 x 4 midpoint sub-samples (16 x 16 for texels cut by a disc's rim); a texel belongs to the
+disc when its centre does, and the slivers of the disc in texels whose centre lies outside
+are added to the nearest texel inside, so the footprints tile the sphere. Measured sums differ
+from 4 pi by under 1e-4 (octahedral under 1e-8) for N = 16 .. 256.
 """
 
 from __future__ import annotations
@@ -130,6 +131,8 @@ class Layout:
 
     def valid(self, shape: Shape) -> NDArray[np.bool_]:
         """(P, H, W) bool: texels that hold data."""
+        if not self.masked:
+            return _all_valid(tuple(shape))
         return _texel_directions(self, tuple(shape))[1]
 
     def solid_angles(self, shape: Shape) -> F64:
@@ -204,6 +207,13 @@ def _texel_directions(layout: Layout, shape: Shape) -> tuple[F64, NDArray[np.boo
     ok = np.asarray(ok, dtype=bool)
     ok.setflags(write=False)
     return d, ok
+
+
+@functools.lru_cache(maxsize=32)
+def _all_valid(shape: Shape) -> NDArray[np.bool_]:
+    ok = np.ones(shape, bool)
+    ok.setflags(write=False)
+    return ok
 
 
 @functools.lru_cache(maxsize=32)
