@@ -236,7 +236,8 @@ def _fast_reduce_latlong(
     sa_row = (2.0 * np.pi / w) * (ct[:-1] - ct[1:])
     c = c0 + 1
     # Bright texels (luminance x solid angle), taken out and summed exactly.
-    lum = np.abs(_luma(data)) * sa_row[:, None].astype(np.float32)
+    lum = np.abs(data @ _LUMA.astype(np.float32) if c0 == 3 else data.mean(axis=-1))
+    lum *= sa_row[:, None].astype(np.float32)
     k = min(_FAST_BRIGHT, h * w)
     flat = np.argpartition(lum.reshape(-1), -k)[-k:]
     bj, bi = np.divmod(flat, w)
@@ -284,11 +285,17 @@ def _fast(env: EnvMap, normals: NDArray[np.float64]) -> NDArray[np.float64]:
     c, ncell = mom.shape[1], mom.shape[2]
     n32 = nrm.astype(np.float32)
     # A cell counts where its solid-angle centroid is above the horizon: [n . M_omega > 0].
-    side = (n32 @ mom[:, -1, :].astype(np.float32)) > 0.0  # (N, cells)
+    # In chunks of 256 normals: the (normals x cells) matrices stay a few MiB.
+    a32 = mom[:, -1, :].astype(np.float32)
     m32 = mom.transpose(2, 0, 1).reshape(ncell, 3 * c).astype(np.float32)
-    acc = (side.astype(np.float32) @ m32).astype(np.float64).reshape(-1, 3, c)
-    e = np.einsum("ni,nic->nc", nrm, acc)
-    e += np.maximum(nrm @ bd.T, 0.0) @ bw
+    acc = np.empty((nrm.shape[0], 3 * c))
+    for a in range(0, nrm.shape[0], 256):
+        side = (n32[a : a + 256] @ a32) > 0.0
+        acc[a : a + 256] = side.astype(np.float32) @ m32
+    e = np.einsum("ni,nic->nc", nrm, acc.reshape(-1, 3, c))
+    cos = n32 @ bd.T.astype(np.float32)
+    np.maximum(cos, 0.0, out=cos)
+    e += cos @ bw.astype(np.float32)
     return e
 
 
