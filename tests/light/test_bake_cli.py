@@ -85,6 +85,11 @@ def test_layouts(small_hdr: Path, tmp_path: Path, layout: str, irr_files: list[s
     kinds = [f["kind"] for f in manifest["files"]]
     assert kinds.count("specular") == 4 * len(irr_files)
     assert all(f.get("layout", layout) == layout for f in manifest["files"])
+    irr = next(f for f in manifest["files"] if f["kind"] == "irradiance")
+    if layout == "latlong":
+        assert (irr["height"], irr["width"]) == shape[:2]
+    else:
+        assert irr["face_size"] == 8
 
 
 def test_irradiance_scale_option(small_hdr: Path, tmp_path: Path) -> None:

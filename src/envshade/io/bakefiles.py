@@ -76,6 +76,13 @@ def _write_cube(
     return [name]
 
 
+def _dims(layout: str, face: int) -> dict[str, object]:
+    """Manifest size fields: the cube face edge, or the lat-long's (height, width)."""
+    if layout == "latlong":
+        return {"height": 2 * face, "width": 4 * face}
+    return {"face_size": face}
+
+
 def _write_json(path: Path, obj: object) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(obj, indent=1) + "\n")
@@ -118,7 +125,7 @@ def write_bake(
             names,
             kind="irradiance",
             layout=layout,
-            face_size=result.irradiance.size,
+            **_dims(layout, result.irradiance.size),
             method=opts.method,
             scale=opts.scale,
             meaning="E(n)/pi: radiance of a white Lambertian surface (multiply by albedo)"
@@ -135,7 +142,7 @@ def write_bake(
             g = 1.0 - k / (opts.mip_count - 1) if opts.mip_count > 1 else 1.0
             e = 2.0 ** (10.0 * g + 1.0)
             lobe["exponent"] = e if opts.model == "phong" else 4.0 * e
-        add(names, kind="specular", mip=k, layout=layout, face_size=sizes[k], **lobe)
+        add(names, kind="specular", mip=k, layout=layout, **_dims(layout, sizes[k]), **lobe)
     if result.lights is not None:
         _write_json(out / "lights.json", result.lights.to_json())
         add(
