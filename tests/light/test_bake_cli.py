@@ -142,3 +142,11 @@ def test_bake_reads_any_layout(small_hdr: Path, tmp_path: Path) -> None:
     args = ["bake", str(ball), "--input-layout", "mirrorball", "-o", str(out2)]
     assert _run(args + ["--irradiance", "4", "--specular", "0", "--lut", "0"]) == 0
     assert (out2 / "irradiance.exr").is_file()
+
+
+def test_output_path_that_is_a_file(small_hdr: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    target = tmp_path / "file.txt"
+    target.write_text("x")
+    rc = _run(["bake", str(small_hdr), "-o", str(target), "--specular", "0", "--lut", "0"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "not a folder" in err[0]

@@ -82,6 +82,8 @@ def register(app: typer.Typer) -> None:
             opts.validate()
         except ValueError as exc:
             raise EnvshadeError(str(exc)) from None
+        if out.exists() and not out.is_dir():
+            raise EnvshadeError(f"{out}: exists and is not a folder")
         t0 = time.perf_counter()
         env = load_env(source, layout=input_layout)
         console = Console(stderr=True)

@@ -31,6 +31,7 @@ from .._imaging import png_bytes, tonemap
 from ..conventions import CUBE_FACE_SUFFIXES, latlong_dir_to_uv
 from ..envmap import CubeMap, EnvMap, LatLongMap
 from ..envmap.cubelayouts import pack_cube
+from ..errors import EnvshadeError
 from ..light.bake import SH_CONVENTION, Bake
 from ..light.irradiance import relative_error
 from ..light.specular import cube_to_latlong, mip_sizes
@@ -107,6 +108,8 @@ def write_bake(
     if fmt not in BAKE_FORMATS:
         raise ValueError(f"unknown format {fmt!r}: use one of {', '.join(BAKE_FORMATS)}")
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise EnvshadeError(f"{out}: exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
     opts = result.options
     files: list[dict[str, object]] = []
