@@ -10,20 +10,23 @@ Method (area-weighted supersampling)
 
     a solid-angle-weighted box filter over the output texel's true footprint on the sphere
     (upsampling, k = 1, is plain bilinear). The sub-sample count follows the local ratio of
-    output to source texel solid angle, k_t = ceil(1.5 sqrt(omega_t / omega_src(d_t))), capped at
-    ``max_supersample``, so sub-samples are never farther apart than source texels and every
-    source texel is read: no aliasing, and total power sum(omega L) is kept. Reductions by
+    output to source texel solid angle r = omega_t / omega_src(d_t): k_t = 1 for r <= 1.05,
+    else ceil(1.5 sqrt(r)), capped at ``max_supersample``, so sub-samples are closer together
+    than source texels and every source texel is read: no aliasing. Reductions by
     more than 8x in texel count first descend the source's mip chain (2 x 2 solid-angle-
     weighted boxes, power-exact) to the level with at least twice the target's texels.
 
 Power bound
     The weights are then balanced so that each source texel's power goes out exactly: with
     c_s = sum_t omega_t M_ts, column s is scaled towards omega_s / c_s and the rows
-    renormalised to sum 1 (Sinkhorn balancing, 16 over-relaxed iterations on the scaling
-    vector). Rows summing to 1 keep constant maps exact (the white furnace); the residual
-    column error bounds the power error for any input. The tests check 0.5 % on a real HDR
-    panorama (studio, peak 3500) for every layout pair at two sizes, up and down; measured
-    errors are below 0.1 % for moderate ratios.
+    renormalised to sum 1 (Sinkhorn balancing with over-relaxed updates of the scaling vector,
+    until every column is within 0.1 %, or the solid-angle weighted mean within 0.2 % after
+    12 rounds, or after 60 rounds). Rows summing to 1 keep constant maps exact (the white
+    furnace); the residual column error bounds the power error for any input. The tests
+    check 0.5 % on a real HDR panorama (studio, peak 3500) for every layout pair at two
+    sizes, up and down; measured on studio.hdr at sizes 32, 128 and 256 for every layout the
+    worst error was 0.13 %, and under 0.012 % for lat-long -> cube 296 -> lat-long of all six
+    shared panoramas.
 
 The matrix for a (source layout, source shape, target layout, target shape, rotation) is built
 once and cached (:func:`resample_matrix`); applying it is one sparse product per conversion.
@@ -32,16 +35,17 @@ once and cached (:func:`resample_matrix`); applying it is one sparse product per
 from __future__ import annotations
 
 import functools
+import itertools
 import math
-from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from .cubelayouts import CUBE_ARRANGEMENTS
-from .layouts import ALL_LAYOUTS, Layout, Shape, get_layout
-from .maps import MAP_TYPES, CubeMap, EnvMap
+from .layouts import ALL_LAYOUTS, POLE_N, Layout, Shape, get_layout
+from .maps import MAP_TYPES, EnvMap
 from .sampling import mip_chain, nearest_taps, taps_at
 
 __all__ = [
@@ -55,7 +59,9 @@ __all__ = [
 
 #: Largest sub-sample grid per output texel edge.
 MAX_SUPERSAMPLE = 8
-_BALANCE_ITERS = 16
+_CHUNK = 1 << 17
+_BALANCE_ITERS = 60
+_BALANCE_TOL = 1e-3
 
 
 def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> NDArray[np.float64]:
@@ -109,7 +115,7 @@ def _flat_centres(geo: Layout, shape: Shape) -> tuple[NDArray[np.intp], NDArray,
     return p.ravel(), x.ravel(), y.ravel()
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=8)
 def resample_matrix(
     src: str,
     src_shape: Shape,
@@ -133,8 +139,7 @@ def resample_matrix(
     def src_dirs(d: NDArray[np.float64]) -> NDArray[np.float64]:
         return d if rot is None else d @ rot  # row vectors: (R^T d)^T = d^T R
 
-    dc, _ = dg.texel_to_dir(p, x, y, dst_shape)
-    dc = src_dirs(dc)
+    dc = src_dirs(dg.texel_directions(dst_shape).reshape(-1, 3))
     if filter == "nearest":
         rows = np.nonzero(dvalid)[0]
         cols = nearest_taps(sg, src_shape, dc[rows])
@@ -160,19 +165,27 @@ def resample_matrix(
     for kk in np.unique(k):
         if kk == 0:
             continue
-        sel = np.nonzero(k == kk)[0]
+        sel_all = np.nonzero(k == kk)[0]
         off = (np.arange(kk) + 0.5) / kk - 0.5
-        ps, xs, ys = p[sel], x[sel], y[sel]
-        for oy in off:
-            for ox in off:
+        # Work in chunks so that the temporaries stay in cache.
+        for c0 in range(0, len(sel_all), _CHUNK):
+            sel = sel_all[c0 : c0 + _CHUNK]
+            ps, xs, ys = p[sel], x[sel], y[sel]
+            for oy, ox in itertools.product(off, off):
                 xq, yq = xs + ox, ys + oy
                 d, ok = dg.texel_to_dir(ps, xq, yq, dst_shape)
                 jac = dg.jacobian(ps, xq, yq, dst_shape) * ok
                 sp_, sx, sy = sg.dir_to_texel(src_dirs(d), src_shape)
                 idx, w = taps_at(sg, src_shape, sp_, sx, sy)
-                rows_l.append(np.repeat(sel.astype(np.int32), 4))
-                cols_l.append(idx.astype(np.int32).ravel())
-                vals_l.append((w * jac[:, None]).astype(np.float32).ravel())
+                rr = np.repeat(sel.astype(np.int32), 4)
+                cc = idx.astype(np.int32).ravel()
+                vv = (w * jac[:, None]).astype(np.float32).ravel()
+                pole = cc < 0
+                if pole.any():
+                    rr, cc, vv = _expand_poles(rr, cc, vv, pole, src_shape)
+                rows_l.append(rr)
+                cols_l.append(cc)
+                vals_l.append(vv)
     if not rows_l:
         return sp.csr_matrix((n_dst, n_src), dtype=np.float32)
     m = sp.coo_matrix(
@@ -188,19 +201,54 @@ def resample_matrix(
     return m
 
 
+def _expand_poles(
+    rr: NDArray, cc: NDArray, vv: NDArray, pole: NDArray[np.bool_], shape: Shape
+) -> tuple[NDArray, NDArray, NDArray]:
+    # A lat-long pole tap reads the mean of the first (last) row: spread it over that row.
+    _, H, W = shape
+    keep = ~pole & (vv != 0)
+    pr, pc, pv = rr[pole], cc[pole], vv[pole]
+    start = np.where(pc == POLE_N, 0, (H - 1) * W).astype(np.int32)
+    cols = (start[:, None] + np.arange(W, dtype=np.int32)[None, :]).ravel()
+    rows = np.repeat(pr, W)
+    vals = np.repeat(pv / W, W).astype(np.float32)
+    nz = vals != 0
+    return (
+        np.concatenate([rr[keep], rows[nz]]),
+        np.concatenate([cc[keep], cols[nz]]),
+        np.concatenate([vv[keep], vals[nz]]),
+    )
+
+
 def _balance(m: sp.csr_matrix, omega_t: NDArray, omega_s: NDArray) -> sp.csr_matrix:
     # Sinkhorn balancing on the scaling vector only: find column factors f so that
     # M' = diag(1 / (M f)) M diag(f) has rows summing to 1 and sum_t omega_t M'_ts = omega_s.
     # Over-relaxed multiplicative updates (exponent 1.5) converge in a few iterations.
     mt = m.T.tocsr()
-    f = np.ones(m.shape[1])
-    for _ in range(_BALANCE_ITERS):
-        r = m @ f
-        c = f * (mt @ np.where(r > 0, omega_t / np.where(r > 0, r, 1.0), 0.0))
-        f *= np.where(c > 0, (omega_s / np.where(c > 0, c, 1.0)) ** 1.5, 1.0)
+    f = np.ones(m.shape[1], np.float32)
+    ot = np.asarray(omega_t, np.float32)
+    os_ = np.asarray(omega_s, np.float32)
+    wsum = float(omega_s.sum())
+    for it in range(_BALANCE_ITERS):
+        r = _matvec(m, f)
+        c = f * _matvec(mt, np.where(r > 0, ot / np.where(r > 0, r, 1.0), 0.0).astype(np.float32))
+        q = np.where(c > 0, os_ / np.where(c > 0, c, 1.0), 1.0).astype(np.float32)
+        e = np.abs(q - 1.0)
+        # Stop when every column is within 0.1 %, or, after 12 rounds, when the solid-angle
+        # weighted mean is within 0.2 % (lat-long polar rows converge very slowly and carry
+        # almost no solid angle).
+        if e.max() < _BALANCE_TOL or (
+            it >= 12 and float((os_ * e).sum()) < 2 * _BALANCE_TOL * wsum
+        ):
+            break
+        f *= q**1.5
     m = m.copy()
     m.data *= f[m.indices].astype(m.data.dtype)
     return _normalise_rows(m)
+
+
+def _matvec(m: sp.csr_matrix, v: NDArray[np.float32]) -> NDArray[np.float32]:
+    return apply_matrix(m, v[:, None])[:, 0]
 
 
 def _normalise_rows(m: sp.csr_matrix) -> sp.csr_matrix:
@@ -227,7 +275,7 @@ def convert(
     rotation: ArrayLike | None = None,
     filter: str = "bilinear",
     antialias: bool = True,
-    progress: Any = None,
+    matrices: Callable[..., sp.csr_matrix] | None = None,
 ) -> EnvMap:
     """Resample ``env`` into ``layout`` (any name in ALL_LAYOUTS) at ``size``.
 
@@ -236,6 +284,8 @@ def convert(
         vstrip, faces) give a :class:`CubeMap`; :func:`envshade.io.save_env` arranges it.
     rotation : 3x3 rotation matrix or (yaw, pitch, roll) radians: radiance from d moves to R d.
     filter : ``bilinear`` (anti-aliased supersampling when ``antialias``) or ``nearest``.
+    matrices : where resampling matrices come from (default :func:`resample_matrix`, cached in
+        memory); the CLI passes :func:`envshade.io.matrixcache.disk_cached_matrix`.
     Returns a new map; converting to the same layout and size with no rotation returns ``env``.
     """
     name = _target(layout)
@@ -248,9 +298,10 @@ def convert(
     if name == env.layout and dst_shape == env.plane_shape and rot is None:
         return env
     src = _mip_source(env, geo, dst_shape) if antialias and filter == "bilinear" else env
-    m = resample_matrix(src.layout, src.plane_shape, name, dst_shape, rot, bool(antialias), filter)
-    out = m @ src.flat()
-    data = np.asarray(out, dtype=np.float32).reshape(geo.array_shape(dst_shape) + (env.channels,))
+    get = resample_matrix if matrices is None else matrices
+    m = get(src.layout, src.plane_shape, name, dst_shape, rot, bool(antialias), filter)
+    out = apply_matrix(m, src.flat())
+    data = out.reshape(geo.array_shape(dst_shape) + (env.channels,))
     return MAP_TYPES[name](data)
 
 
@@ -258,7 +309,7 @@ def _mip_source(env: EnvMap, geo: Layout, dst_shape: Shape) -> EnvMap:
     # Large reductions first go down the source's power-exact mip chain, to the level whose
     # texel count is still at least twice the target's, so the sub-sample grid stays small.
     n_src = float(np.count_nonzero(env.solid_angles()))
-    n_dst = float(np.count_nonzero(geo.valid(dst_shape)))
+    n_dst = float(np.count_nonzero(geo.valid(dst_shape)) if geo.masked else np.prod(dst_shape))
     ratio = n_src / max(n_dst, 1.0)
     if ratio < 8.0:
         return env
@@ -269,10 +320,21 @@ def _mip_source(env: EnvMap, geo: Layout, dst_shape: Shape) -> EnvMap:
     return env.with_data(lev if env.data.ndim == 4 else lev[0])
 
 
+def apply_matrix(m: sp.csr_matrix, flat: NDArray[np.floating]) -> NDArray[np.float32]:
+    """out = M @ flat for (n_src, C) texels, float32, in one pass over the matrix."""
+    x = np.ascontiguousarray(flat, dtype=np.float32)
+    try:
+        from scipy.sparse import _sparsetools
+
+        y = np.zeros((m.shape[0], x.shape[1]), np.float32)
+        _sparsetools.csr_matvecs(
+            m.shape[0], m.shape[1], x.shape[1], m.indptr, m.indices, m.data, x.ravel(), y.ravel()
+        )
+        return y
+    except (ImportError, AttributeError, TypeError, ValueError):  # private API moved: fall back
+        return np.asarray(m @ x, dtype=np.float32)
+
+
 def rotate(env: EnvMap, rotation: ArrayLike) -> EnvMap:
     """``env`` turned by a 3x3 rotation or (yaw, pitch, roll) radians, same layout and size."""
     return convert(env, env.layout, env.size, rotation=rotation)
-
-
-# CubeMap is re-exported for callers that type against the conversion result.
-_ = CubeMap

@@ -1,14 +1,20 @@
 """Geometry: meshes, Bézier curves and patches, tessellation, the Utah teapot."""
 
+from .analysis import MeshReport, analyze, teapot_report
 from .bezier import bernstein_matrix, bezier_curve, bezier_patch_grid, bezier_patch_points
 from .mesh import Mesh, face_normals, triangulate_faces, vertex_normals, weld
+from .nurbs import NurbsCurve, NurbsSurface
 from .patches import orient_patches_outward, patch_grid_normals, tessellate_patches
 from .shapes import uv_sphere
 from .teapot import TEAPOT_GROUPS, teapot, teapot_patches
 
 __all__ = [
     "Mesh",
+    "MeshReport",
+    "NurbsCurve",
+    "NurbsSurface",
     "TEAPOT_GROUPS",
+    "analyze",
     "bernstein_matrix",
     "bezier_curve",
     "bezier_patch_grid",
@@ -17,6 +23,7 @@ __all__ = [
     "orient_patches_outward",
     "patch_grid_normals",
     "teapot",
+    "teapot_report",
     "teapot_patches",
     "tessellate_patches",
     "triangulate_faces",

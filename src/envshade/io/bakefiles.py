@@ -30,6 +30,8 @@ from numpy.typing import NDArray
 from .._imaging import png_bytes, tonemap
 from ..conventions import CUBE_FACE_SUFFIXES, latlong_dir_to_uv
 from ..envmap import CubeMap, EnvMap, LatLongMap
+from ..envmap.cubelayouts import pack_cube
+from ..errors import EnvshadeError
 from ..light.bake import SH_CONVENTION, Bake
 from ..light.irradiance import relative_error
 from ..light.specular import cube_to_latlong, mip_sizes
@@ -41,20 +43,6 @@ __all__ = ["BAKE_LAYOUTS", "BAKE_FORMATS", "write_bake", "report_image", "pack_c
 BAKE_LAYOUTS = ("hcross", "vcross", "cube-faces", "latlong")
 BAKE_FORMATS = ("exr", "hdr")
 
-#: (rows, cols, {face: (row, col, quarter turns)}) of the crosses.
-_CROSS = {
-    "hcross": (
-        3,
-        4,
-        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (1, 3, 0)},
-    ),
-    "vcross": (
-        4,
-        3,
-        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (3, 1, 2)},
-    ),
-}
-
 CONVENTION = {
     "world": "right-handed, +Y up, camera looks down -Z",
     "cube": "OpenGL face order +X,-X,+Y,-Y,+Z,-Z; face row j at t=(j+0.5)/N",
@@ -64,20 +52,15 @@ CONVENTION = {
 
 
 def pack_cross(faces: NDArray, name: str) -> NDArray:
-    """(6, N, N, C) faces -> one (rows N, cols N, C) cross image (``hcross`` / ``vcross``)."""
-    rows, cols, slots = _CROSS[name]
-    n = faces.shape[1]
-    img = np.zeros((rows * n, cols * n) + faces.shape[3:], dtype=faces.dtype)
-    for f, (r, c, rot) in slots.items():
-        img[r * n : (r + 1) * n, c * n : (c + 1) * n] = np.rot90(faces[f], rot)
-    return img
+    """(6, N, N, C) faces -> one ``hcross`` / ``vcross`` image (envshade.envmap.cubelayouts)."""
+    return pack_cube(faces, name)
 
 
 def _write_cube(
     out: Path, stem: str, cube: CubeMap, layout: str, fmt: str, latlong: EnvMap | None = None
 ) -> list[str]:
     """Write one cube map; returns the file names (relative to ``out``)."""
-    if layout in _CROSS:
+    if layout in ("hcross", "vcross"):
         name = f"{stem}.{fmt}"
         write_image(out / name, pack_cross(cube.data, layout))
         return [name]
@@ -92,6 +75,13 @@ def _write_cube(
     name = f"{stem}.{fmt}"
     write_image(out / name, ll.data)
     return [name]
+
+
+def _dims(layout: str, face: int) -> dict[str, object]:
+    """Manifest size fields: the cube face edge, or the lat-long's (height, width)."""
+    if layout == "latlong":
+        return {"height": 2 * face, "width": 4 * face}
+    return {"face_size": face}
 
 
 def _write_json(path: Path, obj: object) -> None:
@@ -118,6 +108,8 @@ def write_bake(
     if fmt not in BAKE_FORMATS:
         raise ValueError(f"unknown format {fmt!r}: use one of {', '.join(BAKE_FORMATS)}")
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise EnvshadeError(f"{out}: exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
     opts = result.options
     files: list[dict[str, object]] = []
@@ -136,7 +128,7 @@ def write_bake(
             names,
             kind="irradiance",
             layout=layout,
-            face_size=result.irradiance.size,
+            **_dims(layout, result.irradiance.size),
             method=opts.method,
             scale=opts.scale,
             meaning="E(n)/pi: radiance of a white Lambertian surface (multiply by albedo)"
@@ -153,7 +145,7 @@ def write_bake(
             g = 1.0 - k / (opts.mip_count - 1) if opts.mip_count > 1 else 1.0
             e = 2.0 ** (10.0 * g + 1.0)
             lobe["exponent"] = e if opts.model == "phong" else 4.0 * e
-        add(names, kind="specular", mip=k, layout=layout, face_size=sizes[k], **lobe)
+        add(names, kind="specular", mip=k, layout=layout, **_dims(layout, sizes[k]), **lobe)
     if result.lights is not None:
         _write_json(out / "lights.json", result.lights.to_json())
         add(
@@ -215,8 +207,9 @@ def report_image(result: Bake, env: EnvMap, height: int = 256) -> bytes:
     err = relative_error(shm, brute)
 
     def expose(img: NDArray, ref: NDArray) -> NDArray[np.float32]:
-        m = float(np.median(ref)) if np.median(ref) > 0 else 1.0
-        return tonemap(img, math.log2(0.18 / m))
+        # Reinhard's key: map the log-average luminance of ``ref`` to 0.18.
+        key = float(np.exp(np.mean(np.log(np.maximum(ref.mean(axis=-1), 0.0) + 1e-6))))
+        return tonemap(img, math.log2(0.18 / max(key, 1e-6)))
 
     left = expose(src, src)
     lights = result.report_lights

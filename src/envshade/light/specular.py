@@ -6,15 +6,15 @@ environment convolved with a specular lobe,
 - ``ggx``: roughness r_k = k / (mips - 1), alpha = r_k^2, the split-sum approximation with
   n = v = r (Karis 2013, "Real Shading in Unreal Engine 4"): mip k at direction n is
   integral L(l) D(h) (n.l)+ dl / integral D(h) (n.l)+ dl, h = normalize(n + l). Mip 0
-  (roughness 0) is the source resampled to the cube, unfiltered.
+  (roughness 0) is the source resampled to the cube (:func:`source_cube`), unfiltered.
 - ``phong``: (r.l)^e lobes and ``blinn``: (n.h)^(4 e) lobes weighted by (n.l)+, with cmft's
   exponents e_k = 2^(10 g_k + 1), gloss g_k = 1 - k / (mips - 1) (2048 at mip 0, 2 at the last);
   every mip, mip 0 included, is filtered (cmft parity).
 
 Filtered importance sampling (Krivanek & Colbert 2008, GPU Gems 3 ch. 20): the same
 Hammersley samples of the lobe are used for every texel; sample j, whose pdf in l is p_j, reads
-the source cube's box-filtered mip chain at level 0.5 log2(Omega_s / Omega_p) with
-Omega_s = 1 / (S p_j) and Omega_p = 4 pi / (6 size^2), so a few dozen samples give a smooth,
+(bilinearly) the source cube's box-filtered mip level nearest to 0.5 log2(Omega_s / Omega_p),
+where Omega_s = 1 / (S p_j) and Omega_p = 4 pi / (6 size^2), so a few dozen samples give a smooth,
 firefly-free result. Estimates are normalised by their weights, so a constant environment is
 returned exactly (white furnace).
 
@@ -30,7 +30,10 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from ..conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
 from ..envmap import CubeMap, EnvMap, LatLongMap, cube_direction
+from ..envmap.latlong import sample_latlong
+from ._blas import single_blas
 
 __all__ = [
     "MODELS",
@@ -40,6 +43,9 @@ __all__ = [
     "hammersley",
     "mip_sizes",
     "cube_to_latlong",
+    "source_cube",
+    "lobe_reference",
+    "phong_exponent",
 ]
 
 MODELS = ("ggx", "phong", "blinn")
@@ -131,7 +137,7 @@ class _Chain:
         z: NDArray[np.floating],
         lod: NDArray,
     ) -> list[NDArray[np.float32]]:
-        """Trilinear lookup of directions given as planar x, y, z (k,) at levels of detail (k,).
+        """Lookup of directions given as planar x, y, z (k,) at levels of detail (k,).
 
         Returns one (k,) array per channel. Face selection follows the OpenGL table in
         ``conventions`` (ties: X before Y before Z, a zero major component is positive).
@@ -148,14 +154,12 @@ class _Chain:
         s = sc * inv + 0.5
         t = tc * inv + 0.5
         face = 2 * np.where(is_x, 0, np.where(is_y, 1, 2)) + neg
+        # The nearest level (no blend between two): the level of a sample depends only on
+        # its pdf, the same for every texel, so this adds no spatial seams, and over the
+        # dozens of samples per texel it is as accurate as trilinear at half the cost.
         top = len(self.sizes) - 1
-        lod = np.clip(lod, 0.0, float(top))
-        l0 = np.minimum(np.floor(lod).astype(np.intp), top)
-        f = (lod - l0).astype(np.float32)
-        l1 = np.minimum(l0 + 1, top)
-        a = self._bilinear(face, s, t, l0)
-        b = self._bilinear(face, s, t, l1)
-        return [u + f * (v - u) for u, v in zip(a, b, strict=True)]
+        level = np.clip(np.rint(lod), 0, top).astype(np.intp)
+        return self._bilinear(face, s, t, level)
 
     def _bilinear(self, face, s, t, level):  # type: ignore[no-untyped-def]
         n = self.sizes[level]
@@ -194,8 +198,7 @@ def _lobe_samples(
         cos_h = np.sqrt((1.0 - u[:, 0]) / (1.0 + (alpha * alpha - 1.0) * u[:, 0]))
         pdf_h = _ggx_d(cos_h, alpha) * cos_h
     else:
-        gloss = 1.0 - k / (mips - 1) if mips > 1 else 1.0
-        e = 2.0 ** (10.0 * gloss + 1.0)
+        e = phong_exponent(k, mips)
         if model == "phong":
             cos_l = (1.0 - u[:, 0]) ** (1.0 / (e + 1.0))
             sin_l = np.sqrt(np.maximum(0.0, 1.0 - cos_l**2))
@@ -219,8 +222,11 @@ _ELEMENTS = 1 << 20
 
 
 def _default_samples(k: int) -> int:
-    """Samples for mip k >= 1: 32 at mip 1, four times more per mip (constant work), <= 1024."""
-    return int(min(1024, 32 * 4 ** max(0, k - 1)))
+    """Samples for mip k: 16 at mip 0 (Phong/Blinn only: the narrowest lobe, read from the
+    finest mips), 32 at mip 1, three times more per mip, at most 1024."""
+    if k == 0:
+        return 16
+    return int(min(1024, 32 * 3 ** (k - 1)))
 
 
 def prefilter_specular(
@@ -233,8 +239,8 @@ def prefilter_specular(
 ) -> list[CubeMap]:
     """Prefiltered specular cube mip chain of ``env``: ``mips`` CubeMaps, edges size >> k.
 
-    ``samples`` per texel (default 32 at mip 1, x4 per mip up to 1024); ``progress(done,
-    total)`` counts mips. See the module docstring for the lobes, sampling and seams.
+    ``samples`` per texel (default 16 at mip 0, 32 at mip 1, x3 per mip up to 1024);
+    ``progress(done, total)`` counts mips. See the module docstring for lobes and seams.
     """
     if model not in MODELS:
         raise ValueError(f"unknown specular model {model!r}: use one of {', '.join(MODELS)}")
@@ -242,7 +248,52 @@ def prefilter_specular(
         raise ValueError(f"need size >= 1 and mips >= 1, got size={size}, mips={mips}")
     if size & (size - 1):
         raise ValueError(f"specular size must be a power of two, got {size}")
-    base = env.to_cube(int(size)) if not (isinstance(env, CubeMap) and env.size == size) else env
+    with single_blas():
+        return _prefilter(env, size, mips, model, samples, progress)
+
+
+def _cube_dirs(size: int) -> NDArray[np.float64]:
+    """Unit texel-centre directions (6, size, size, 3), from the OpenGL table per face."""
+    c = (np.arange(size) + 0.5) / size * 2.0 - 1.0
+    tc, sc = np.meshgrid(c, c, indexing="ij")
+    inv = 1.0 / np.sqrt(1.0 + sc * sc + tc * tc)
+    out = np.empty((6, size, size, 3))
+    for f in range(6):
+        out[f, ..., CUBE_MAJOR_AXIS[f]] = CUBE_MAJOR_SIGN[f] * inv
+        out[f, ..., CUBE_SC[f, 0]] = CUBE_SC[f, 1] * sc * inv
+        out[f, ..., CUBE_TC[f, 0]] = CUBE_TC[f, 1] * tc * inv
+    return out
+
+
+def source_cube(env: EnvMap, size: int) -> CubeMap:
+    """The source resampled to the ``size``^2 cube that mip 0 holds and the filter reads.
+
+    A cube of that size is used as it is. A lat-long is first box-filtered 2 x 2 while its
+    texels are under half a cube texel wide (W > 8 size), then sampled bilinearly at the cube
+    texel centres (fast, and enough: the filter reads box-filtered mips of it). Other layouts
+    go through ``env.to_cube`` (envshade.envmap.convert).
+    """
+    if isinstance(env, CubeMap) and env.size == size:
+        return env
+    if isinstance(env, LatLongMap):
+        img = env.data
+        while img.shape[1] > 8 * size and img.shape[0] % 2 == 0 and img.shape[1] % 2 == 0:
+            h, w, c = img.shape
+            img = img.reshape(h // 2, 2, w // 2, 2, c).mean(axis=(1, 3))
+        d = _cube_dirs(size)
+        return CubeMap(sample_latlong(img, d.reshape(-1, 3)).reshape(6, size, size, -1))
+    return env.to_cube(size)
+
+
+def _prefilter(
+    env: EnvMap,
+    size: int,
+    mips: int,
+    model: str,
+    samples: int | None,
+    progress: Progress | None,
+) -> list[CubeMap]:
+    base = source_cube(env, int(size))
     chain = _Chain(base.data)
     omega_p = 4.0 * np.pi / (6.0 * size * size)
     out: list[CubeMap] = []
@@ -269,7 +320,7 @@ def _filter(
     count = samples if samples is not None else _default_samples(k)
     ldir, weight, pdf = _lobe_samples(model, k, mips, count)
     lod = 0.5 * np.log2(np.maximum(1.0 / (count * pdf * omega_p), 1e-30))
-    nrm = CubeMap(np.zeros((6, n, n, 1), np.float32)).directions().reshape(-1, 3)
+    nrm = _cube_dirs(n).reshape(-1, 3)
     t, b = _frame(nrm)
     t32, b32, n32 = t.astype(np.float32), b.astype(np.float32), nrm.astype(np.float32)
     acc = np.zeros((nrm.shape[0], chain.c))
@@ -321,6 +372,37 @@ def ggx_reference(env: EnvMap, direction: NDArray, roughness: float) -> NDArray[
     h /= np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-30)
     alpha = max(roughness * roughness, 1e-4)
     w = np.where(ndl > 0, _ggx_d(h @ n, alpha) * ndl * sa, 0.0)
+    return (w[:, None] * env.data.reshape(-1, env.channels)).sum(axis=0) / w.sum()
+
+
+def phong_exponent(k: int, mips: int) -> float:
+    """cmft's Phong exponent of mip k: 2^(10 g + 1), gloss g = 1 - k / (mips - 1)."""
+    gloss = 1.0 - k / (mips - 1) if mips > 1 else 1.0
+    return float(2.0 ** (10.0 * gloss + 1.0))
+
+
+def lobe_reference(
+    env: EnvMap, direction: NDArray, model: str, k: int, mips: int
+) -> NDArray[np.float64]:
+    """Brute-force value of mip k (of ``mips``) at one direction, over every texel: (C,).
+
+    ggx: weight D(h) (n.l)+ with roughness k / (mips - 1); phong: (r.l)+^e; blinn:
+    (n.h)^(4 e) (n.l)+, e = :func:`phong_exponent`; normalised by the summed weights.
+    """
+    if model == "ggx":
+        return ggx_reference(env, direction, k / (mips - 1) if mips > 1 else 0.0)
+    n = np.asarray(direction, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    d = env.directions().reshape(-1, 3)
+    sa = env.solid_angles().reshape(-1)
+    ndl = d @ n
+    e = phong_exponent(k, mips)
+    if model == "phong":
+        w = np.where(ndl > 0, np.maximum(ndl, 0.0) ** e * sa, 0.0)
+    else:
+        h = d + n
+        h /= np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-30)
+        w = np.where(ndl > 0, np.maximum(h @ n, 0.0) ** (4.0 * e) * ndl * sa, 0.0)
     return (w[:, None] * env.data.reshape(-1, env.channels)).sum(axis=0) / w.sum()
 
 

@@ -1,0 +1,49 @@
+"""``envshade tessellate``: NURBS surfaces (JSON or Rhino .3dm) to an OBJ/PLY triangle mesh."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..errors import EnvshadeError
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def tessellate(
+        src: Annotated[
+            Path, typer.Argument(help="Surfaces: envshade surface .json or Rhino .3dm.")
+        ],
+        out: Annotated[Path, typer.Option("-o", "--out", help="Output mesh (.obj or .ply).")],
+        tol: Annotated[
+            float | None,
+            typer.Option(help="Chordal tolerance in model units [default: 1e-3 x bbox diagonal]."),
+        ] = None,
+        max_angle: Annotated[
+            float | None,
+            typer.Option("--max-angle", help="Normal tolerance between neighbours, degrees."),
+        ] = None,
+    ) -> None:
+        """Tessellate surfaces adaptively to a chordal tolerance and write a triangle mesh."""
+        from ..io.meshes import write_mesh
+        from ..io.surface_files import tessellate_file
+
+        if out.suffix.lower() not in (".obj", ".ply"):
+            raise EnvshadeError(f"{out}: unsupported mesh format {out.suffix or '(none)'}; "
+                                "use .obj or .ply")  # fmt: skip
+        t0 = time.perf_counter()
+        res, t_eff, model = tessellate_file(src, tol, max_angle)
+        dt = time.perf_counter() - t0
+        write_mesh(out, res.mesh)
+        typer.echo(
+            f"wrote {out}: {res.mesh.n_vertices} vertices, {res.mesh.n_faces} triangles from "
+            f"{len(model.surfaces)} surfaces in {dt:.2f} s"
+        )
+        line = f"chordal error {res.chordal_error:.3g} (tol {t_eff:.3g})"
+        if max_angle is not None:
+            line += f", max normal angle {math.degrees(res.max_normal_angle):.3g} deg"
+        typer.echo(line)
