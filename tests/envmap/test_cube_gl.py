@@ -17,7 +17,8 @@ def _probe(cube: np.ndarray, dirs: np.ndarray, linear: bool) -> np.ndarray:
     h, w = dirs.shape[:2]
     n = cube.shape[1]
     prog = ctx.program(
-        vertex_shader=load_shader("cubeprobe.vert"), fragment_shader=load_shader("cubeprobe.frag")
+        vertex_shader=load_shader("cubeprobe.vert.glsl"),
+        fragment_shader=load_shader("cubeprobe.frag.glsl"),
     )
     tdirs = ctx.texture((w, h), 3, np.ascontiguousarray(dirs, "f4").tobytes(), dtype="f4")
     tdirs.filter = (moderngl.NEAREST, moderngl.NEAREST)
