@@ -20,6 +20,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,16 +33,9 @@ from envshade.render.gl import get_context
 
 CAMERA = orbit_camera(np.radians(25.0), np.radians(18.0), 8.0, target=(0.0, 1.45, 0.0))
 
-FLOOR_VERT = """#version 330 core
-uniform mat4 mvp; uniform vec3 eye;
-in vec3 p; in vec3 n; out vec3 vp; out vec3 vn;
-void main() { vp = p; vn = n; gl_Position = mvp * vec4(p, 1.0); }
-"""
-FLOOR_FRAG = """#version 330 core
-uniform samplerCube env; uniform vec3 eye;
-in vec3 vp; in vec3 vn; out vec4 c;
-void main() { c = vec4(texture(env, reflect(normalize(vp - eye), normalize(vn))).rgb, 1.0); }
-"""
+SHADERS = Path(__file__).with_name("shaders")
+FLOOR_VERT = (SHADERS / "floor.vert.glsl").read_text()
+FLOOR_FRAG = (SHADERS / "floor.frag.glsl").read_text()
 
 
 def race(contenders: dict[str, Any], frames: int) -> dict[str, float]:
