@@ -1,28 +1,77 @@
 """Environment-map conversion speed: envshade vs py360convert (with OpenCV) in one run.
 
 lat-long 2048x1024 -> cube 512 (bilinear; envshade with its anti-aliased, power-preserving
-resampler on) and cube 512 -> lat-long 2048x1024, on the same input. envshade is timed warm
-(its resampling matrix for the pair of shapes is cached after the first call, the way a tool
-converting many maps of one size runs) and cold (first call, building the matrix).
-py360convert caches its coordinate tables too (lru_cache), so its repeated calls are warm.
+resampler on) and cube 512 -> lat-long 2048x1024, on the same input.
+
+* first call: each conversion once in a fresh Python process (imports and reading the input
+  not counted), the way `envshade convert` runs; py360convert likewise (its coordinate tables
+  are lru-cached, so its first call builds them too).
+* warm: medians of 9 alternating calls in this process (py360convert's tables cached; envshade
+  caches nothing but small per-shape tables, so its warm calls redo the resampling work).
 
 Run: .venv/bin/python bench/envmaps.py   (prints a Markdown table for bench/README.md)
 """
 
 from __future__ import annotations
 
+import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from envshade.envmap import LatLongMap, convert, resample_matrix
-from envshade.io import read_image
-
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
+FIRST_RUNS = 3
+
+
+def source() -> np.ndarray:
+    from envshade.io import read_image
+
+    src = read_image(SHARED / "sunset.hdr")
+    # 2048 x 1024 input: the 1024 x 512 panorama upsampled (same content for both tools).
+    return np.repeat(np.repeat(src, 2, axis=0), 2, axis=1).astype(np.float32)
+
+
+def first_call(what: str, folder: str) -> float:
+    """One conversion in this (fresh) process; input arrays come from ``folder``."""
+    src = np.load(Path(folder) / "src.npy")
+    cube = np.load(Path(folder) / "cube.npy")
+    if what.startswith("peer"):
+        import cv2  # noqa: F401  (py360convert takes its OpenCV fast path when cv2 imports)
+        import py360convert
+
+        faces = [np.ascontiguousarray(f) for f in cube]
+        t0 = time.perf_counter()
+        if what == "peer-e2c":
+            py360convert.e2c(src, 512, mode="bilinear", cube_format="list")
+        else:
+            py360convert.c2e(faces, 1024, 2048, mode="bilinear", cube_format="list")
+        return time.perf_counter() - t0
+    from envshade.envmap import CubeMap, LatLongMap, convert
+
+    env = LatLongMap(src) if what == "e2c" else CubeMap(cube)
+    t0 = time.perf_counter()
+    convert(env, "cube", 512) if what == "e2c" else convert(env, "latlong", 1024)
+    return time.perf_counter() - t0
+
+
+def fresh(what: str, folder: str) -> float:
+    """Median first-call time over FIRST_RUNS fresh processes."""
+    times = []
+    for _ in range(FIRST_RUNS):
+        res = subprocess.run(
+            [sys.executable, __file__, "--first", what, folder],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        times.append(float(res.stdout.strip().splitlines()[-1]))
+    return statistics.median(times)
 
 
 def timeit_pair(
@@ -43,20 +92,19 @@ def timeit_pair(
 
 
 def main() -> int:
-    import cv2  # noqa: F401  (py360convert takes its OpenCV fast path when cv2 imports)
+    import cv2  # noqa: F401
     import py360convert
 
-    src = read_image(SHARED / "sunset.hdr")
-    # 2048 x 1024 input: the 1024 x 512 panorama upsampled (same content for both tools).
-    src = np.repeat(np.repeat(src, 2, axis=0), 2, axis=1).astype(np.float32)
-    env = LatLongMap(src)
+    from envshade.envmap import LatLongMap, convert
 
-    t0 = time.perf_counter()
+    src = source()
+    env = LatLongMap(src)
     cube = convert(env, "cube", 512)
-    cold_e2c = time.perf_counter() - t0
-    t0 = time.perf_counter()
     back = convert(cube, "latlong", 1024)
-    cold_c2e = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as folder:
+        np.save(Path(folder) / "src.npy", src)
+        np.save(Path(folder) / "cube.npy", np.asarray(cube.data))
+        first = {w: fresh(w, folder) for w in ("e2c", "peer-e2c", "c2e", "peer-c2e")}
 
     faces = [np.ascontiguousarray(f) for f in py360convert.e2c(src, 512, cube_format="list")]
     ours_e2c, peer_e2c = timeit_pair(
@@ -70,29 +118,40 @@ def main() -> int:
     p0 = env.power()
     perr_cube = np.abs(cube.power() / p0 - 1).max() * 100
     perr_back = np.abs(back.power() / p0 - 1).max() * 100
-    import os
-
-    m = resample_matrix.cache_info()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
         f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
-        f"load {load:.1f}, matrix cache {m.currsize}; medians of 9 alternating runs"
+        f"load {load:.1f}; first call: median of {FIRST_RUNS} fresh processes; "
+        "warm: medians of 9 alternating runs"
     )
     print()
-    print("| conversion | envshade warm (s) | envshade cold (s) | py360convert (s) | ratio |")
-    print("|---|---|---|---|---|")
     print(
-        f"| lat-long 2048x1024 -> cube 512 | {ours_e2c:.4f} | {cold_e2c:.2f} | {peer_e2c:.4f} "
-        f"| {peer_e2c / ours_e2c:.1f}x faster |"
+        "| conversion | envshade first call (s) | py360convert first call (s) | ratio "
+        "| envshade warm (s) | py360convert warm (s) | ratio |"
     )
-    print(
-        f"| cube 512 -> lat-long 2048x1024 | {ours_c2e:.4f} | {cold_c2e:.2f} | {peer_c2e:.4f} "
-        f"| {peer_c2e / ours_c2e:.1f}x faster |"
+    print("|---|---|---|---|---|---|---|")
+    rows = (
+        ("lat-long 2048x1024 -> cube 512", "e2c", ours_e2c, peer_e2c),
+        ("cube 512 -> lat-long 2048x1024", "c2e", ours_c2e, peer_c2e),
     )
+    for name, key, ours, peer in rows:
+        f_ours, f_peer = first[key], first[f"peer-{key}"]
+        print(
+            f"| {name} | {f_ours:.3f} | {f_peer:.3f} | {_ratio(f_peer, f_ours)} "
+            f"| {ours:.3f} | {peer:.3f} | {_ratio(peer, ours)} |"
+        )
     print()
-    print(f"envshade power error: cube {perr_cube:.3f} %, back to lat-long {perr_back:.3f} %")
+    print(f"envshade power error: cube {perr_cube:.4f} %, back to lat-long {perr_back:.4f} %")
     return 0
 
 
+def _ratio(peer: float, ours: float) -> str:
+    r = peer / ours
+    return f"{r:.2f}x faster" if r >= 1 else f"{1 / r:.2f}x slower"
+
+
 if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--first":
+        print(first_call(sys.argv[2], sys.argv[3]))
+        raise SystemExit(0)
     raise SystemExit(main())

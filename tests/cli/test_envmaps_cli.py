@@ -116,22 +116,12 @@ def test_fix_nonfinite_says_so(tmp_path: Path, capsys) -> None:
     ]
 
 
-def test_convert_keeps_big_matrices_on_disk(tmp_path: Path, capsys, monkeypatch) -> None:
-    import envshade.io.matrixcache as mc
-
-    monkeypatch.setenv("ENVSHADE_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(mc, "MIN_NNZ", 1000)
+def test_convert_writes_no_cache(tmp_path: Path, capsys, monkeypatch) -> None:
+    # Conversion builds nothing worth keeping: no files appear outside the output.
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     env = procedural.sky(np.radians(25), 3.0, height=48)
     (src,) = save_env(env, tmp_path / "in.exr")
-    a, b = tmp_path / "a.exr", tmp_path / "b.exr"
+    a = tmp_path / "a.exr"
     assert run(["convert", src, a, "--to", "octahedral", "--size", 40], capsys)[0] == 0
-    cached = list((tmp_path / "cache").glob("*.npz"))
-    assert len(cached) == 1
-    from envshade.envmap import resample_matrix
-
-    resample_matrix.cache_clear()  # the second run must come from the disk
-    assert run(["convert", src, b, "--to", "octahedral", "--size", 40], capsys)[0] == 0
-    assert resample_matrix.cache_info().currsize == 0
-    assert np.array_equal(read_image(a), read_image(b))
-    monkeypatch.setenv("ENVSHADE_CACHE", "0")
-    assert mc.cache_dir() is None
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.exr", "in.exr"]

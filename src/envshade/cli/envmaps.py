@@ -144,9 +144,8 @@ def _preview(env: Any, direction: list[float], path: Path) -> Path:
     from ..conventions import latlong_dir_to_uv
     from ..envmap import convert
     from ..io import write_image
-    from ..io.matrixcache import disk_cached_matrix
 
-    ll = convert(env, "latlong", 256, matrices=disk_cached_matrix())
+    ll = convert(env, "latlong", 256)
     img = ll.data[..., :3]
     lum = img @ np.array([0.2126, 0.7152, 0.0722], np.float32)
     med = float(np.median(lum[lum > 0])) if (lum > 0).any() else 1.0
@@ -190,7 +189,6 @@ def register(app: typer.Typer) -> None:
         """Convert an environment map between layouts (anti-aliased, power-preserving)."""
         from ..envmap import convert as convert_env
         from ..io import save_env
-        from ..io.matrixcache import disk_cached_matrix
 
         to = _check_layout(to, "--to")
         from_ = _check_layout(from_, "--from", allow_auto=True)
@@ -202,7 +200,7 @@ def register(app: typer.Typer) -> None:
             env, found = _load(src, from_, fix_nonfinite)
             step(f"resampling to {to}")
             target = "cube" if to in ("hcross", "vcross", "hstrip", "vstrip", "faces") else to
-            res = convert_env(env, target, size, rotation=rot, matrices=disk_cached_matrix())
+            res = convert_env(env, target, size, rotation=rot)
             step(f"writing {out.name}")
             paths = save_env(res, out, layout=to)
         for p in paths:

@@ -1,7 +1,7 @@
 """Environment maps: layouts, direction<->texel maps, solid angles, sampling, conversion."""
 
 from . import procedural
-from .convert import convert, default_size, resample_matrix, rotate, rotation_matrix
+from .convert import convert, default_size, rotate, rotation_matrix
 from .cube import cube_direction, cube_lookup, cube_solid_angles, cube_texel_directions
 from .cubelayouts import (
     CUBE_ARRANGEMENTS,
@@ -57,7 +57,6 @@ __all__ = [
     "make_env",
     "pack_cube",
     "procedural",
-    "resample_matrix",
     "rotate",
     "rotation_matrix",
     "sample_latlong",

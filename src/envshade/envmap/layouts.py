@@ -340,8 +340,15 @@ class CubeLayout(Layout):
         # stepping a hair across the edge (GL_TEXTURE_CUBE_MAP_SEAMLESS). Corners (where three
         # faces meet and no fourth texel exists) are -2: the sampler averages the other three.
         n = shape[1]
+        table = np.empty((6, n + 2, n + 2), np.int64)
+        table[:, 1:-1, 1:-1] = np.arange(6 * n * n, dtype=np.int64).reshape(6, n, n)
+        # Only the border ring needs the lookup.
         k = np.arange(-1, n + 1)
-        f, jj, ii = np.meshgrid(np.arange(6), k, k, indexing="ij")
+        ring_j = np.concatenate([np.full(n + 2, -1), np.full(n + 2, n), k[1:-1], k[1:-1]])
+        ring_i = np.concatenate([k, k, np.full(n, -1), np.full(n, n)])
+        f = np.repeat(np.arange(6), len(ring_j))
+        jj = np.tile(ring_j, 6)
+        ii = np.tile(ring_i, 6)
         eps = 1e-7
         s = np.where(ii < 0, -eps, np.where(ii >= n, 1 + eps, (ii + 0.5) / n))
         t = np.where(jj < 0, -eps, np.where(jj >= n, 1 + eps, (jj + 0.5) / n))
@@ -349,9 +356,9 @@ class CubeLayout(Layout):
         f2, s2, t2 = cube_lookup(d)
         i2 = np.clip((s2 * n).astype(np.int64), 0, n - 1)
         j2 = np.clip((t2 * n).astype(np.int64), 0, n - 1)
-        table = (f2 * n + j2) * n + i2
         corner = ((ii < 0) | (ii >= n)) & ((jj < 0) | (jj >= n))
-        return np.where(corner, CORNER, table).astype(np.int64)
+        table[f, jj + 1, ii + 1] = np.where(corner, CORNER, (f2 * n + j2) * n + i2)
+        return table
 
 
 @functools.cache

@@ -149,8 +149,8 @@ class EnvMap:
         """Resample to an OpenGL cube of ``size``^2 faces (anti-aliased, power-preserving).
 
         ``supersample`` is kept for compatibility; the resampler picks the sub-sample count
-        per texel from the ratio of solid angles (see :mod:`envshade.envmap.convert`).
-        ``antialias=False`` is plain bilinear (about 6x quicker to set up, no power balancing).
+        per texel from the ratio of texel sizes (see :mod:`envshade.envmap.convert`).
+        ``antialias=False`` is plain seamless bilinear (no mip-mapping, no power correction).
         """
         from .convert import convert
 
