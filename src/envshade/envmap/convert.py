@@ -334,25 +334,42 @@ def _match_power(out: F32, dg: Layout, dst_shape: Shape, env: EnvMap) -> None:
     mean_dst = _mean_radiance(dg, dst_shape, out)
     with np.errstate(divide="ignore", invalid="ignore"):
         scale = mean_src / mean_dst
-    ok = np.isfinite(scale) & (np.abs(scale - 1.0) < _MAX_POWER_SCALE) & (scale != 1.0)
+    ok = np.isfinite(scale) & (np.abs(scale - 1.0) < _MAX_POWER_SCALE)
     if ok.any():
-        out[:, ok] *= scale[ok].astype(np.float32)
+        out *= np.where(ok, scale, 1.0).astype(np.float32)
 
 
 def _mean_radiance(geo: Layout, shape: Shape, flat: F32) -> NDArray[np.float64]:
     """sum(omega L) / sum(omega) per channel, float64 (cube faces and lat-long rows share
     their solid angles, so those sum first)."""
     P, H, W = shape
-    w = geo.solid_angles(shape)
     C = flat.shape[-1]
+    w = _compact_weights(geo, shape)
     if geo.name == "latlong":
-        rows = flat.reshape(H, W, C).sum(axis=1).astype(np.float64)
-        return np.asarray(w[0, :, 0] @ rows / (w[0, :, 0].sum() * W))
+        row = w[0, :, 0].astype(np.float32)
+        cols = (row @ flat.reshape(H, W * C)).reshape(W, C).sum(axis=0, dtype=np.float64)
+        return np.asarray(cols / (float(w.sum()) * W))
     if geo.name == "cube":
-        faces = flat.reshape(6, H * W, C).sum(axis=0).astype(np.float64)
-        return np.asarray(w[0].reshape(-1) @ faces / (6.0 * w[0].sum()))
+        faces = flat.reshape(6, H * W * C).sum(axis=0)
+        face = w[0].reshape(-1).astype(np.float32) @ faces.reshape(H * W, C)
+        return np.asarray(face.astype(np.float64) / (6.0 * float(w.sum())))
     wf = w.reshape(-1)
     return np.asarray(wf @ flat.astype(np.float64) / wf.sum())
+
+
+def _compact_weights(geo: Layout, shape: Shape) -> NDArray[np.float64]:
+    """Texel solid angles in a broadcastable shape: (1, H, 1) for lat-long (rows share them),
+    (1, N, N) for the cube (faces share them), (P, H, W) for the rest."""
+    P, H, W = shape
+    if geo.name == "latlong":
+        ct = np.cos(np.pi * np.arange(H + 1) / H)
+        return ((2.0 * np.pi / W) * (ct[:-1] - ct[1:]))[None, :, None]
+    if geo.name == "cube":
+        # The closed form of cube_solid_angles, for one face.
+        e = np.linspace(-1.0, 1.0, H + 1)
+        area = np.arctan2(e[:, None] * e[None, :], np.sqrt(e[:, None] ** 2 + e[None, :] ** 2 + 1))
+        return (area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]).T[None]
+    return geo.solid_angles(shape)
 
 
 # -- geometry in float32 -------------------------------------------------------------------------
@@ -497,18 +514,31 @@ class _Levels:
         # (float32, float64 or complex128 view): much quicker than a row gather.
         self._stride = {1: 1, 2: 2, 3: 4, 4: 4}.get(self.width, self.width)
         P, H, W = self.shape0
-        data = env.data.reshape(self.shape0 + (self.channels,))
-        w = self.geo.solid_angles(self.shape0)
-        if self.masked:
-            data = np.where(self.geo.valid(self.shape0)[..., None], data, np.float32(0.0))
-        self._lv: dict[tuple[int, int], tuple[F32, NDArray[np.float64]]] = {
-            (0, 0): (np.asarray(data, np.float32), w)
-        }
+        C = self.channels
+        self._buf: dict[tuple[int, int], F32] = {}
+        self._lv: dict[tuple[int, int], tuple[F32, NDArray[np.float64]]] = {}
         self._pad: dict[tuple[int, int], tuple[F32, Shape]] = {}
+        w = _compact_weights(self.geo, self.shape0)
+        inner = self._new((0, 0), self.shape0, w)
+        data = env.data.reshape(self.shape0 + (C,))
+        if self.masked:
+            np.copyto(inner, data, where=self.geo.valid(self.shape0)[..., None])
+        else:
+            inner[...] = data
         self.max_v = _halvings(H) if self.latlong else min(_halvings(H), _halvings(W))
         self.max_u = _halvings(W) if self.latlong else self.max_v
 
+    def _new(self, key: tuple[int, int], shape: Shape, w: NDArray[np.float64]) -> F32:
+        # A zeroed padded buffer for a level; returns the view of its radiance interior.
+        P, H, W = shape
+        buf = np.zeros((P, H + 2, W + 2, self._stride), np.float32)
+        self._buf[key] = buf
+        inner = buf[:, 1:-1, 1:-1, : self.channels]
+        self._lv[key] = (inner, w)
+        return inner
+
     def level(self, a: int, b: int) -> tuple[F32, NDArray[np.float64]]:
+        """Level (a, b): its (P, H, W, C) radiance (a view) and broadcastable solid angles."""
         key = (a, b)
         if key in self._lv:
             return self._lv[key]
@@ -516,37 +546,40 @@ class _Levels:
             if a > 0:
                 data, w = self.level(a - 1, b)
                 P, H, W, C = data.shape
-                nxt = data[:, :, 0::2] + data[:, :, 1::2]
+                ws = 2.0 * w  # (1, H, 1): the rows' solid angles
+                nxt = self._new(key, (P, H, W // 2), ws)
+                np.add(data[:, :, 0::2], data[:, :, 1::2], out=nxt)
                 nxt *= np.float32(0.5)
-                ws = w[:, :, 0::2] + w[:, :, 1::2]
-            else:
-                data, w = self.level(0, b - 1)
-                nxt, ws = _weighted_halve(data, w, rows=True, cols=False)
+                return nxt, ws
+            data, w = self.level(0, b - 1)
+            rows, cols = True, False
         else:
             data, w = self.level(a - 1, b - 1)
-            nxt, ws = _weighted_halve(data, w, rows=True, cols=True)
-        self._lv[key] = (nxt, ws)
+            rows, cols = True, True
+        P, H, W, C = data.shape
+        shape = (P, H // 2 if rows else H, W // 2 if cols else W)
+        ws = _halve_weights(w, rows, cols)
+        nxt = self._new(key, shape, ws)
+        _weighted_halve(data, w, ws, rows, cols, nxt)
         return nxt, ws
 
     def padded(self, a: int, b: int) -> tuple[F32, Shape]:
+        """Level (a, b) with its seamless border, as (P * (H+2) * (W+2), C') and (P, H, W)."""
         key = (a, b)
         if key not in self._pad:
             data, w = self.level(a, b)
+            pad = self._buf[key]
             P, H, W, C = data.shape
             shape = (P, H, W)
             c2 = self._stride
-            pad = np.zeros((P, H + 2, W + 2, c2), np.float32)
-            pad[:, 1:-1, 1:-1, :C] = data
             if self.masked:
                 pad[:, 1:-1, 1:-1, C] = w > 0
-            flat = pad[:, 1:-1, 1:-1].reshape(-1, c2)
-            n = len(flat)
+            inner = pad[:, 1:-1, 1:-1]
             ext = np.zeros((3, c2), np.float32)  # "no data", north pole, south pole
             if self.latlong:
-                ext[1] = flat[:W].mean(axis=0)
-                ext[2] = flat[(H - 1) * W :].mean(axis=0)
-            if self.latlong:
                 # Wrap in u; beyond the first (last) row lies the pole (see LatLongLayout._pad).
+                ext[1] = inner[0, 0].mean(axis=0)
+                ext[2] = inner[0, -1].mean(axis=0)
                 pad[:, 0, :] = ext[1]
                 pad[:, -1, :] = ext[2]
                 pad[:, 1:-1, 0] = pad[:, 1:-1, W]
@@ -554,6 +587,8 @@ class _Levels:
             else:
                 # The interior of a pad table is the texel itself (or "no data", where the
                 # texels are zero already); only the border ring needs filling.
+                flat = inner.reshape(-1, c2)
+                n = len(flat)
                 table = self.geo.pad_table(shape)
                 for sl in (np.s_[:, 0], np.s_[:, -1], np.s_[:, 1:-1, 0], np.s_[:, 1:-1, -1]):
                     pad[sl] = _ext_take(flat, ext, n, table[sl])
@@ -647,23 +682,42 @@ def _halvings(n: int) -> int:
     return k
 
 
+def _halve_weights(w: NDArray[np.float64], rows: bool, cols: bool) -> NDArray[np.float64]:
+    """Summed solid angles of the pairs of rows and/or columns (broadcastable shapes kept)."""
+    if rows and w.shape[1] > 1:
+        w = w[:, 0::2] + w[:, 1::2]
+    if cols and w.shape[2] > 1:
+        w = w[:, :, 0::2] + w[:, :, 1::2]
+    return w
+
+
+def _pick(w: NDArray[np.float64], axis: int, k: int) -> NDArray[np.float64]:
+    # Every other row (axis 1) or column (axis 2) from k, unless broadcast along that axis.
+    if w.shape[axis] == 1:
+        return w
+    return w[:, k::2] if axis == 1 else w[:, :, k::2]
+
+
 def _weighted_halve(
-    data: F32, w: NDArray[np.float64], rows: bool, cols: bool
-) -> tuple[F32, NDArray[np.float64]]:
-    """Solid-angle-weighted mean over pairs of rows and/or columns; (data, summed weights)."""
+    data: F32, w: NDArray[np.float64], ws: NDArray[np.float64], rows: bool, cols: bool, out: F32
+) -> None:
+    """Solid-angle-weighted mean over pairs of rows and/or columns of data, into out."""
     parts = [(data, w)]
     if rows:
-        parts = [(d[:, k::2], ww[:, k::2]) for d, ww in parts for k in (0, 1)]
+        parts = [
+            (d[:, k::2], ww[:, k::2] if ww.shape[1] > 1 else ww) for d, ww in parts for k in (0, 1)
+        ]
     if cols:
-        parts = [(d[:, :, k::2], ww[:, :, k::2]) for d, ww in parts for k in (0, 1)]
-    num = np.zeros(parts[0][0].shape, np.float32)
-    ws = np.zeros(parts[0][1].shape, np.float64)
+        parts = [
+            (d[:, :, k::2], ww[:, :, k::2] if ww.shape[2] > 1 else ww)
+            for d, ww in parts
+            for k in (0, 1)
+        ]
+    out[...] = 0.0
     for d, ww in parts:
-        num += d * ww.astype(np.float32)[..., None]
-        ws += ww
+        out += d * ww.astype(np.float32)[..., None]
     ws32 = ws.astype(np.float32)
-    num /= np.where(ws32 > 0, ws32, np.float32(1.0))[..., None]
-    return num, ws
+    out /= np.where(ws32 > 0, ws32, np.float32(1.0))[..., None]
 
 
 def _ext_take(flat: F32, ext: F32, n: int, table: NDArray[np.int64]) -> F32:
