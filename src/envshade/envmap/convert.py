@@ -548,8 +548,10 @@ class _Levels:
                 P, H, W, C = data.shape
                 ws = 2.0 * w  # (1, H, 1): the rows' solid angles
                 nxt = self._new(key, (P, H, W // 2), ws)
-                np.add(data[:, :, 0::2], data[:, :, 1::2], out=nxt)
-                nxt *= np.float32(0.5)
+                aspect = self.shape0[2] / (2.0 * self.shape0[1])
+                for rs in _polar_bands(H, a - b, aspect):
+                    np.add(data[:, rs, 0::2], data[:, rs, 1::2], out=nxt[:, rs])
+                    nxt[:, rs] *= np.float32(0.5)
                 return nxt, ws
             data, w = self.level(0, b - 1)
             rows, cols = True, False
@@ -672,6 +674,20 @@ class _Levels:
         near = self.geo.nearest_valid(self.shape0)[p, j + 1, i + 1]
         data = self._lv[(0, 0)][0].reshape(-1, self.channels)
         return np.asarray(data[near], np.float32)
+
+
+def _polar_bands(H: int, k: int, aspect: float) -> tuple[slice, ...]:
+    """Rows of a lat-long level whose u-level can exceed its v-level by k (the rest is never
+    read, so it is not computed): the anisotropy step round(lambda_u - max(lambda, 0)) is at
+    most round(log2(aspect / sin(theta))), aspect = W / 2H of level 0, so k needs
+    sin(theta) <= aspect 2^(0.5 - k); two rows spare."""
+    if k <= 0:
+        return (slice(0, H),)
+    theta = math.asin(min(1.0, aspect * 2.0 ** (0.6 - k)))
+    j = min(H, int(math.ceil(theta / math.pi * H)) + 2)
+    if 2 * j >= H:
+        return (slice(0, H),)
+    return (slice(0, j), slice(H - j, H))
 
 
 def _halvings(n: int) -> int:
