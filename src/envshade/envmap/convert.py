@@ -14,18 +14,28 @@ Method (mip-mapped trilinear gather, no matrix)
     Upsampling (lambda <= 0) is plain bilinear. Probes: texels outside the disc are zero and
     carry zero weight (normalised convolution), so the surround is never blended in.
 
+Sub-samples
+    Small outputs (under _SAMPLE_BUDGET = 2^19 samples in all) that downsample average ss x ss
+    sub-samples per texel (ss = max(4, ceil(1.5 sqrt(texel ratio))), 16 for the disc layouts,
+    whose rim texels are stretched without bound), each read trilinearly at its own footprint
+    (the longer edge of its sub-texel on the sphere) and weighted by the layout's solid angle
+    per texel area; big outputs read one trilinear sample per texel.
+
 Power
     With ``antialias`` each channel is finally scaled so that the output's solid-angle-weighted
-    mean radiance equals the source's (the total power sum(omega L) then matches to the
-    difference of the two layouts' solid-angle sums, under 1e-4). Constant maps stay exact (the
-    white furnace), since every output texel is a convex combination of source texels. The
-    correction is small: before it, the measured power error of the gather alone was at most
-    0.25 % on the real HDR panoramas (studio, peak 3500; sunset) for every layout pair in the
-    tests; the scale is skipped when it would exceed 5 % (signed or near-zero data).
+    mean radiance equals the source's (total power sum(omega L) then matches to the difference
+    of the two layouts' solid-angle sums, under 1e-4); constant maps stay exact (the white
+    furnace), as every output texel is a convex combination of source texels. Measured error
+    of the gather alone, before this scale: at most 0.15 % for the six shared panoramas through
+    lat-long 1024 x 512 <-> cube 296, 2048 x 1024 <-> cube 512 and -> cube 256 (0.0006 % in
+    the bench); for tiny maps of a sun or a studio light it is larger (downsampling to 16-48
+    texel maps up to 1.6 %; bilinear upsampling of a 16-texel cube face holding a light 5.2 %,
+    since a point-sampled tent does not integrate a single bright texel exactly). The scale
+    is skipped when it would exceed 10 % (signed or near-zero data).
 
-Cost: a few vectorised float32 passes over the output (directions, one or two bilinear
-gathers) plus the source's mip chain; nothing is cached between calls except the small
-per-shape tables (solid angles, pad tables) of :mod:`envshade.envmap.layouts`.
+Cost: a few vectorised float32 passes over the output (directions, one or two bilinear gathers
+of one 16-byte word per tap) plus the source's mip chain, in chunks of _CHUNK texels; nothing is
+cached between calls except the small per-shape tables of :mod:`envshade.envmap.layouts`.
 """
 
 from __future__ import annotations
