@@ -529,7 +529,7 @@ class _Levels:
         self._lv: dict[tuple[int, int], tuple[F32, NDArray[np.float64]]] = {}
         self._pad: dict[tuple[int, int], tuple[F32, Shape]] = {}
         w = _compact_weights(self.geo, self.shape0)
-        inner = self._new((0, 0), self.shape0, w)
+        inner = self._new((0, 0), self.shape0, w)[..., :C]
         data = env.data.reshape(self.shape0 + (C,))
         if self.masked:
             np.copyto(inner, data, where=self.geo.valid(self.shape0)[..., None])
@@ -539,16 +539,18 @@ class _Levels:
         self.max_u = _halvings(W) if self.latlong else self.max_v
 
     def _new(self, key: tuple[int, int], shape: Shape, w: NDArray[np.float64]) -> F32:
-        # A zeroed padded buffer for a level; returns the view of its radiance interior.
+        # A zeroed padded buffer for a level; returns the view of its interior, all of the
+        # stored channels (the spare ones hold zeros, or the validity of masked layouts, and
+        # ride along: whole rows of a level are then contiguous, so numpy's loops are long).
         P, H, W = shape
         buf = np.zeros((P, H + 2, W + 2, self._stride), np.float32)
         self._buf[key] = buf
-        inner = buf[:, 1:-1, 1:-1, : self.channels]
+        inner = buf[:, 1:-1, 1:-1]
         self._lv[key] = (inner, w)
         return inner
 
     def level(self, a: int, b: int) -> tuple[F32, NDArray[np.float64]]:
-        """Level (a, b): its (P, H, W, C) radiance (a view) and broadcastable solid angles."""
+        """Level (a, b): its (P, H, W, C') texels (a view) and broadcastable solid angles."""
         key = (a, b)
         if key in self._lv:
             return self._lv[key]
@@ -581,11 +583,11 @@ class _Levels:
         if key not in self._pad:
             data, w = self.level(a, b)
             pad = self._buf[key]
-            P, H, W, C = data.shape
+            P, H, W, _ = data.shape
             shape = (P, H, W)
             c2 = self._stride
             if self.masked:
-                pad[:, 1:-1, 1:-1, C] = w > 0
+                pad[:, 1:-1, 1:-1, self.channels] = w > 0
             inner = pad[:, 1:-1, 1:-1]
             ext = np.zeros((3, c2), np.float32)  # "no data", north pole, south pole
             if self.latlong:
@@ -682,7 +684,7 @@ class _Levels:
         i = np.clip(np.floor(x).astype(np.intp), 0, W - 1)
         j = np.clip(np.floor(y).astype(np.intp), 0, H - 1)
         near = self.geo.nearest_valid(self.shape0)[p, j + 1, i + 1]
-        data = self._lv[(0, 0)][0].reshape(-1, self.channels)
+        data = self._lv[(0, 0)][0][..., : self.channels].reshape(-1, self.channels)
         return np.asarray(data[near], np.float32)
 
 
