@@ -495,7 +495,7 @@ def _dst_size(geo: Layout, shape: Shape, rows: NDArray[np.intp] | None) -> F32:
         side = np.maximum(np.pi / H, (2.0 * np.pi / W) * np.sin(th)).astype(np.float32)
         s = np.repeat(side, W)
     elif geo.name == "cube":
-        s = np.tile(np.sqrt(geo.solid_angles(shape)[0]).astype(np.float32).reshape(-1), 6)
+        s = np.tile(np.sqrt(_compact_weights(geo, shape)[0]).astype(np.float32).reshape(-1), 6)
     else:
         s = np.sqrt(geo.solid_angles(shape)).astype(np.float32).reshape(-1)
     return s if rows is None else s[rows]
