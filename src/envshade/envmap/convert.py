@@ -275,7 +275,8 @@ def _read(
         if filter == "nearest":
             out[c0 : c0 + _CHUNK] = src.nearest(p, x, y)
         elif s_full is None or sig_v is None:
-            out[c0 : c0 + _CHUNK] = src.finish(src.sample(0, 0, p, x, y), p, x, y)
+            plain = src.sample(0, 0, p, x, y)[:, : src.width]
+            out[c0 : c0 + _CHUNK] = src.finish(plain, p, x, y)
         else:
             s_t = s_full[c0 : c0 + _CHUNK]
             out[c0 : c0 + _CHUNK] = _trilinear(src, p, x, y, s_t, sig_v, sig_u)
@@ -308,18 +309,32 @@ def _trilinear(
         lam_u = np.log2(np.maximum(s_t / np.maximum(sig_u, 1e-30), 1e-30))
         delta = np.maximum(np.rint(lam_u - lam0), 0).astype(np.int32)
         a_lo = np.minimum(lo_i + delta, src.max_u)
-    acc = np.zeros((len(x), src.width), np.float32)
-    w_lo = 1.0 - t
+    acc = np.zeros((len(x), src.stride), np.float32)
+    w_lo = np.float32(1.0) - t
     for (a, b), idx in _groups(a_lo, lo_i):
-        acc[idx] = src.sample(a, b, p[idx], x[idx], y[idx]) * w_lo[idx, None]
-    hi = np.flatnonzero(t > 0)
-    if len(hi):
-        b_hi = lo_i[hi] + 1
-        a_hi = b_hi if delta is None else np.minimum(b_hi + delta[hi], src.max_u)
+        if isinstance(idx, slice):
+            src.sample(a, b, p, x, y, w_lo, acc)
+        else:
+            acc[idx] = src.sample(a, b, p[idx], x[idx], y[idx], w_lo[idx])
+    hi = t > 0
+    n_hi = int(np.count_nonzero(hi))
+    if n_hi > len(t) // 2:
+        # Most texels blend in the next level: read it for all (weight 0 where t = 0).
+        b_hi = np.minimum(lo_i + 1, top)
+        a_hi = b_hi if delta is None else np.minimum(b_hi + delta, src.max_u)
+        for (a, b), idx in _groups(a_hi, b_hi):
+            if isinstance(idx, slice):
+                src.sample(a, b, p, x, y, t, acc)
+            else:
+                acc[idx] += src.sample(a, b, p[idx], x[idx], y[idx], t[idx])
+    elif n_hi:
+        hi_i = np.flatnonzero(hi)
+        b_hi = lo_i[hi_i] + 1
+        a_hi = b_hi if delta is None else np.minimum(b_hi + delta[hi_i], src.max_u)
         for (a, b), sub in _groups(a_hi, b_hi):
-            idx = hi[sub]
-            acc[idx] += src.sample(a, b, p[idx], x[idx], y[idx]) * t[idx, None]
-    return src.finish(acc, p, x, y)
+            idx = hi_i[sub]
+            acc[idx] += src.sample(a, b, p[idx], x[idx], y[idx], t[idx])
+    return src.finish(acc[:, : src.width], p, x, y)
 
 
 def _groups(a: NDArray[np.int32], b: NDArray[np.int32]):  # type: ignore[no-untyped-def]
@@ -523,6 +538,7 @@ class _Levels:
         # Texels are stored 1, 2 or 4 floats wide so that one gather moves one machine word
         # (float32, float64 or complex128 view): much quicker than a row gather.
         self._stride = {1: 1, 2: 2, 3: 4, 4: 4}.get(self.width, self.width)
+        self.stride = self._stride
         P, H, W = self.shape0
         C = self.channels
         self._buf: dict[tuple[int, int], F32] = {}
@@ -616,8 +632,18 @@ class _Levels:
             self._pad[key] = (pad.reshape(-1, c2), shape)
         return self._pad[key]
 
-    def sample(self, a: int, b: int, p: NDArray[np.intp], x: F32, y: F32) -> F32:
-        """Seamless bilinear samples of level (a, b) at level-0 coordinates, (n, C')."""
+    def sample(
+        self,
+        a: int,
+        b: int,
+        p: NDArray[np.intp],
+        x: F32,
+        y: F32,
+        scale: F32 | None = None,
+        out: F32 | None = None,
+    ) -> F32:
+        """Seamless bilinear samples of level (a, b) at level-0 coordinates, (n, stride),
+        times ``scale`` (n,) if given; added into ``out`` if given (and returned)."""
         pad, (P, H, W) = self.padded(a, b)
         xs = x * np.float32(1.0 / (1 << a)) - np.float32(0.5)
         ys = y * np.float32(1.0 / (1 << b)) - np.float32(0.5)
@@ -632,8 +658,11 @@ class _Levels:
         if self.latlong:
             # Between the first row's centres and the pole (half a texel) interpolate towards
             # the pole value; likewise at the bottom.
-            fy = np.where(y0 < 0, 2.0 * fy - 1.0, np.where(y0 >= H - 1, 2.0 * fy, fy))
-            fy = np.clip(fy, 0.0, 1.0)
+            top, bot = y0 < 0, y0 >= H - 1
+            if top.any():
+                fy[top] = np.clip(2.0 * fy[top] - 1.0, 0.0, 1.0)
+            if bot.any():
+                fy[bot] = np.clip(2.0 * fy[bot], 0.0, 1.0)
         row = W + 2
         base = y0.astype(np.intp)
         base *= row
@@ -643,26 +672,28 @@ class _Levels:
             base += p * ((H + 2) * row)
         gx = np.float32(1.0) - fx
         gy = np.float32(1.0) - fy
+        if scale is not None:
+            gy *= scale
+            fy *= scale
         k = self._stride
-        w00 = gx * gy
-        taps = ((1, fx * gy), (row - 1, gx * fy), (1, fx * fy))  # base increments, weights
+        weights = (gx * gy, fx * gy, gx * fy, fx * fy)
+        incs = (0, 1, row - 1, 1)  # base increments to the four taps
+        if out is None:
+            out = np.zeros((len(base), k), np.float32)
         if k not in _WORD:
-            rows_out: F32 = np.take(pad, base, axis=0) * w00[:, None]
-            for inc, wk in taps:
+            for inc, wk in zip(incs, weights, strict=True):
                 base += inc
-                rows_out += np.take(pad, base, axis=0) * wk[:, None]
-            return rows_out[:, : self.width]
+                out += np.take(pad, base, axis=0) * wk[:, None]
+            return out
         view = pad.view(_WORD[k]).reshape(-1)
-        out = np.empty((len(base), k), np.float32)
         tap = np.empty((len(base), k), np.float32)
-        np.take(view, base, out=out.view(_WORD[k]).reshape(-1), mode="clip")
-        out *= w00[:, None]
-        for inc, wk in taps:
+        tv = tap.view(_WORD[k]).reshape(-1)
+        for inc, wk in zip(incs, weights, strict=True):
             base += inc
-            np.take(view, base, out=tap.view(_WORD[k]).reshape(-1), mode="clip")
+            np.take(view, base, out=tv, mode="clip")
             tap *= wk[:, None]
             out += tap
-        return out[:, : self.width]
+        return out
 
     def finish(self, acc: F32, p: NDArray[np.intp], x: F32, y: F32) -> F32:
         """Divide out the validity channel of a masked source (normalised convolution)."""
