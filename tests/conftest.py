@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared"
+# ../shared beside the checkout (CI lays a copy there); ENVSHADE_SHARED points elsewhere.
+SHARED = Path(os.environ.get("ENVSHADE_SHARED", Path(__file__).resolve().parents[2] / "shared"))
 HDRI = SHARED / "data" / "hdri"
 
 requires_gl = pytest.mark.skipif(
