@@ -1,6 +1,6 @@
-"""Conversion between any two layouts, and rotation: direct, gather-based, anti-aliased resampling.
+"""Conversion between any two layouts, and rotation: mip-mapped, anti-aliased resampling.
 
-Method (mip-mapped trilinear gather, no matrix)
+Method (mip-mapped trilinear taps)
     Every output texel t is read at its centre direction d_t (turned by R^T when rotating)
     from the source's mip chain (2 x 2 solid-angle-weighted boxes, power-exact for lat-long
     and cube maps) by seamless bilinear filtering (:mod:`envshade.envmap.sampling`), blended
@@ -33,16 +33,32 @@ Power
     since a point-sampled tent does not integrate a single bright texel exactly). The scale
     is skipped when it would exceed 10 % (signed or near-zero data).
 
-Cost: a few vectorised float32 passes over the output (directions, one or two bilinear gathers
-of one 16-byte word per tap) plus the source's mip chain, in chunks of _CHUNK texels; nothing is
-cached between calls except the small per-shape tables of :mod:`envshade.envmap.layouts`.
+Plans (cost)
+    The taps and weights depend only on the geometry: (source layout and plane shape, target
+    layout and shape, rotation, filter, antialias). The first conversion of a kind computes
+    them chunk by chunk (_CHUNK output texels: directions, footprints, four bilinear taps in
+    each of two levels), applies each chunk as a small sparse product with the source's
+    levels (all built into one zeroed float32 array) and keeps nothing. The second
+    conversion of the same kind builds the whole plan: one scipy CSR matrix, a row per output
+    texel, at most 8 stored taps a row (two levels x four; zero weights dropped), 8 ss^2 for
+    sub-sampled outputs, over the concatenated padded levels. It is kept in an in-memory LRU
+    cache (at most _PLAN_CACHE_SIZE = 8 plans and _PLAN_CACHE_BYTES = 1 GiB in all; nothing
+    on disk; :func:`clear_plan_cache` empties it); later conversions only build the levels
+    and do one CSR product. Memory per plan: 8 bytes (int32 column, float32 weight) per
+    stored tap, so up to 64 bytes per output texel: about 72 MB for a cube 512 (1.57 M texels,
+    8.2 M taps), 106 MB for a 2048 x 1024 lat-long from a cube 512 (134 MB at most);
+    sub-sampled (small) outputs at most 2^19 samples x 8 taps, 32 MB. Results match the
+    first call's to float32 rounding (the same taps, summed in another order).
 """
 
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from .cubelayouts import CUBE_ARRANGEMENTS
@@ -54,6 +70,7 @@ __all__ = [
     "rotate",
     "rotation_matrix",
     "default_size",
+    "clear_plan_cache",
 ]
 
 F32 = NDArray[np.float32]
@@ -152,8 +169,7 @@ def convert(
     rot = _check_rotation(rotation)
     if name == env.layout and dst_shape == env.plane_shape and rot is None:
         return env
-    r = None if rot is None else np.asarray(rot, dtype=np.float64).reshape(3, 3)
-    out = _resample(env, geo, dst_shape, r, filter, bool(antialias) and filter == "bilinear")
+    out = _resample(env, geo, dst_shape, rot, filter, bool(antialias) and filter == "bilinear")
     data = out.reshape(geo.array_shape(dst_shape) + (env.channels,))
     return MAP_TYPES[name](data)
 
@@ -164,25 +180,180 @@ def rotate(env: EnvMap, rotation: ArrayLike) -> EnvMap:
 
 
 # -- the resampler ---------------------------------------------------------------------------
+# -- plans: the resampling as a sparse matrix, cached --------------------------------------------
+class _Plan:
+    """Every output texel as a weighted sum of texels of the source's padded levels.
+
+    ``matrix`` (n_rows, n_src) float32 CSR: row r is output texel ``rows[r]`` (all texels when
+    ``rows`` is None); its columns index the concatenation of the padded levels ``keys`` (each
+    (P * (H+2) * (W+2)) rows of :meth:`_Levels.padded`, in that order). At most 8 stored
+    entries per row (two levels x four bilinear taps), 8 ss^2 for sub-sampled outputs.
+    """
+
+    __slots__ = ("keys", "matrix", "rows", "n_dst", "nbytes")
+
+    def __init__(
+        self,
+        keys: tuple[tuple[int, int], ...],
+        matrix: sp.csr_matrix,
+        rows: NDArray[np.intp] | None,
+        n_dst: int,
+    ) -> None:
+        self.keys = keys
+        self.matrix = matrix
+        self.rows = rows
+        self.n_dst = n_dst
+        self.nbytes = int(
+            matrix.data.nbytes
+            + matrix.indices.nbytes
+            + matrix.indptr.nbytes
+            + (0 if rows is None else rows.nbytes)
+        )
+
+    def apply(self, env: EnvMap) -> F32:
+        """(n_dst, C) float32: the source's levels through the matrix (zeros outside ``rows``)."""
+        src, flat = _level_store(env)
+        for a, b in self.keys:
+            src.padded(a, b)
+        vals = self.matrix @ flat
+        return _finish_rows(vals, env.channels, self.rows, self.n_dst)
+
+
+def _level_store(env: EnvMap) -> tuple[_Levels, F32]:
+    """The source's levels, built on demand into one zeroed (rows, width) float32 array (the
+    plan's columns): untouched levels and rows cost no memory (lazily zeroed pages)."""
+    geo = env.geometry
+    latlong = geo.name == "latlong"
+    P, H, W = env.plane_shape
+    max_v = _halvings(H) if latlong else min(_halvings(H), _halvings(W))
+    max_u = _halvings(W) if latlong else max_v
+    offsets = _level_offsets(latlong, env.plane_shape, max_u, max_v)
+    width = env.channels + (1 if geo.masked else 0)
+    flat = np.zeros((_level_rows(env.plane_shape, offsets), width), np.float32)
+    return _Levels(env, flat, offsets), flat
+
+
+def _finish_rows(vals: F32, C: int, rows: NDArray[np.intp] | None, n_dst: int) -> F32:
+    vals = np.asarray(vals, np.float32)
+    if vals.shape[1] != C:
+        vals = np.ascontiguousarray(vals[:, :C])
+    if rows is None:
+        return vals
+    out = np.zeros((n_dst, C), np.float32)
+    out[rows] = vals
+    return out
+
+
+#: Plans kept in memory (least recently used dropped first), at most this many and bytes.
+_PLAN_CACHE_SIZE = 8
+_PLAN_CACHE_BYTES = 1 << 30
+_PlanKey = tuple[str, Shape, str, Shape, tuple[float, ...] | None, str, bool]
+_plans: OrderedDict[_PlanKey, _Plan] = OrderedDict()
+#: Conversions done once (without a plan): the next one of each builds and keeps its plan.
+_seen: OrderedDict[_PlanKey, None] = OrderedDict()
+_plans_lock = threading.Lock()
+
+
+def _get_plan(key: _PlanKey) -> _Plan:
+    """The plan for ``key`` from the LRU cache, built (and cached) on a miss."""
+    with _plans_lock:
+        plan = _plans.get(key)
+        if plan is not None:
+            _plans.move_to_end(key)
+            return plan
+    built = _build_plan(*key)
+    assert isinstance(built, _Plan)
+    plan = built
+    with _plans_lock:
+        _plans[key] = plan
+        _plans.move_to_end(key)
+        total = sum(p.nbytes for p in _plans.values())
+        while len(_plans) > 1 and (len(_plans) > _PLAN_CACHE_SIZE or total > _PLAN_CACHE_BYTES):
+            _, old = _plans.popitem(last=False)
+            total -= old.nbytes
+    return plan
+
+
+def clear_plan_cache() -> None:
+    """Forget every cached resampling plan (see :func:`convert`)."""
+    with _plans_lock:
+        _plans.clear()
+        _seen.clear()
+
+
 def _resample(
     env: EnvMap,
     dg: Layout,
     dst_shape: Shape,
-    rot: NDArray[np.float64] | None,
+    rot: tuple[float, ...] | None,
     filter: str,
     antialias: bool,
 ) -> F32:
-    C = env.channels
+    key: _PlanKey = (env.layout, env.plane_shape, dg.name, dst_shape, rot, filter, antialias)
+    with _plans_lock:
+        plan = _plans.get(key)
+        if plan is not None:
+            _plans.move_to_end(key)
+        first = plan is None and key not in _seen
+        if first:
+            _seen[key] = None
+            while len(_seen) > 4 * _PLAN_CACHE_SIZE:
+                _seen.popitem(last=False)
+    if first:
+        # The first conversion of its kind applies its taps chunk by chunk and keeps nothing
+        # (storing the plan costs more than the conversion); the second one builds the plan.
+        res = _build_plan(*key, env=env)
+        assert not isinstance(res, _Plan)
+        out = res
+    else:
+        out = (plan or _get_plan(key)).apply(env)
+    if antialias:
+        _match_power(out, dg, dst_shape, env)
+    return out
+
+
+def _build_plan(
+    src_layout: str,
+    src_shape: Shape,
+    dst_name: str,
+    dst_shape: Shape,
+    rot_t: tuple[float, ...] | None,
+    filter: str,
+    antialias: bool,
+    env: EnvMap | None = None,
+) -> _Plan | F32:
+    """Taps and weights of every output texel (the method in the module docstring), as a
+    plan; given ``env``, that map resampled instead (one-texel-per-sample outputs are then
+    resampled chunk by chunk, each chunk's taps applied and dropped)."""
+    dg = get_layout(dst_name)
+    pl = _Taps(get_layout(src_layout), src_shape)
+    rot = None if rot_t is None else np.asarray(rot_t, dtype=np.float64).reshape(3, 3)
     n_dst = int(np.prod(dst_shape))
     rows: NDArray[np.intp] | None = None
     if dg.masked:
         rows = np.flatnonzero(dg.valid(dst_shape))
-    src = _Levels(env)
-    ss = _supersample(env, dg, dst_shape, rows) if antialias else 1
+    ss = _supersample(pl.geo, src_shape, dg, dst_shape, rows) if antialias else 1
     if ss == 1:
         dirs = _dst_dirs(dg, dst_shape, rows)
         s_t = _dst_size(dg, dst_shape, rows) if antialias else None
-        vals = _read(src, dg, dst_shape, rows, dirs, rot, filter, antialias, s_t)
+        if env is not None:
+            src, flat = _level_store(env)
+            vals = np.empty((len(dirs), env.channels), np.float32)
+            for c0 in range(0, len(dirs), _CHUNK):
+                sl = slice(c0, c0 + _CHUNK)
+                i_c, w_c = _read(
+                    pl, dirs[sl], rot, filter, antialias, None if s_t is None else s_t[sl]
+                )
+                for key in pl.used:
+                    src.padded(*key)
+                n_c, k = i_c.shape
+                m = sp.csr_matrix(
+                    (w_c.reshape(-1), i_c.reshape(-1), np.arange(n_c + 1, dtype=np.int32) * k),
+                    shape=(n_c, pl.total),
+                )
+                vals[sl] = (m @ flat)[:, : env.channels]
+            return _finish_rows(vals, env.channels, rows, n_dst)
+        idx, w = _read(pl, dirs, rot, filter, antialias, s_t)
     else:
         # Small outputs, and layouts whose texels can be far from square on the sphere (the rim
         # of a probe, the folds of the octahedron), average ss x ss sub-samples over each
@@ -191,7 +362,7 @@ def _resample(
         pc, xc, yc = pc3.reshape(-1), xc3.reshape(-1), yc3.reshape(-1)
         if rows is not None:
             pc, xc, yc = pc[rows], xc[rows], yc[rows]
-        acc = np.zeros((len(xc), C), np.float64)
+        idx_parts, w_parts = [], []
         wsum = np.zeros(len(xc), np.float64)
         off = (np.arange(ss) + 0.5) / ss - 0.5
         for oy in off:
@@ -205,27 +376,40 @@ def _resample(
                 ex = np.linalg.norm(dg.texel_to_dir(pc, xq + h, yq, dst_shape)[0] - d, axis=-1)
                 ey = np.linalg.norm(dg.texel_to_dir(pc, xq, yq + h, dst_shape)[0] - d, axis=-1)
                 s_q = np.maximum(ex, ey).astype(np.float32)
-                v = _read(src, dg, dst_shape, rows, d.astype(np.float32), rot, filter, True, s_q)
-                acc += v * jac[:, None]
+                i_q, w_q = _read(pl, d.astype(np.float32), rot, filter, True, s_q)
+                idx_parts.append(i_q)
+                w_parts.append(w_q.astype(np.float64) * jac[:, None])
                 wsum += jac
+        idx = np.concatenate(idx_parts, axis=1)
+        w64 = np.concatenate(w_parts, axis=1)
         centre = wsum <= 0
-        vals = (acc / np.where(centre, 1.0, wsum)[:, None]).astype(np.float32)
+        w64 /= np.where(centre, 1.0, wsum)[:, None]
+        w = w64.astype(np.float32)
         if centre.any():
             dc = _dst_dirs(dg, dst_shape, rows)[centre]
             sub = np.flatnonzero(centre) if rows is None else rows[centre]
             s_c = _dst_size(dg, dst_shape, sub)
-            vals[centre] = _read(src, dg, dst_shape, sub, dc, rot, filter, True, s_c)
-    if rows is None:
-        out = vals
-    else:
-        out = np.zeros((n_dst, C), np.float32)
-        out[rows] = vals
-    if antialias:
-        _match_power(out, dg, dst_shape, env)
-    return out
+            i_c, w_c = _read(pl, dc, rot, filter, True, s_c)
+            k = i_c.shape[1]
+            ci = np.flatnonzero(centre)
+            idx[ci, :k] = i_c
+            w[ci] = 0.0
+            w[ci, :k] = w_c
+    n_rows, k = idx.shape
+    if max(pl.total, n_rows * k) >= 2**31:
+        raise ValueError("conversion too large for one resampling plan (2^31 taps)")
+    matrix = sp.csr_matrix(
+        (w.reshape(-1), idx.reshape(-1), np.arange(n_rows + 1, dtype=np.int32) * k),
+        shape=(n_rows, pl.total),
+    )
+    matrix.eliminate_zeros()
+    plan = _Plan(tuple(pl.used), matrix, rows, n_dst)
+    return plan if env is None else plan.apply(env)
 
 
-def _supersample(env: EnvMap, dg: Layout, dst_shape: Shape, rows: NDArray[np.intp] | None) -> int:
+def _supersample(
+    sg: Layout, src_shape: Shape, dg: Layout, dst_shape: Shape, rows: NDArray[np.intp] | None
+) -> int:
     """Sub-samples per output texel edge, within a budget of _SAMPLE_BUDGET samples in all
     (so big outputs, where one trilinear read per texel is accurate, read 1).
 
@@ -235,9 +419,9 @@ def _supersample(env: EnvMap, dg: Layout, dst_shape: Shape, rows: NDArray[np.int
     Upsampling and equal sizes read 1 (plain bilinear at the texel centres).
     """
     n_dst = float(np.prod(dst_shape) if rows is None else len(rows))
-    n_src = float(np.prod(env.plane_shape))
-    if env.geometry.masked:
-        n_src = float(np.count_nonzero(env.valid()))
+    n_src = float(np.prod(src_shape))
+    if sg.masked:
+        n_src = float(np.count_nonzero(sg.valid(src_shape)))
     want = 1
     if n_src > n_dst:
         want = max(4, math.ceil(1.5 * math.sqrt(n_src / max(n_dst, 1.0))))
@@ -247,58 +431,64 @@ def _supersample(env: EnvMap, dg: Layout, dst_shape: Shape, rows: NDArray[np.int
     return max(1, min(want, cap, _MAX_SUPERSAMPLE))
 
 
+_Tapped = tuple[NDArray[np.int32], F32]
+
+
 def _read(
-    src: _Levels,
-    dg: Layout,
-    dst_shape: Shape,
-    rows: NDArray[np.intp] | None,
+    pl: _Taps,
     dirs: F32,
     rot: NDArray[np.float64] | None,
     filter: str,
     antialias: bool,
     s_full: F32 | None,
-) -> F32:
-    """The source at output directions ``dirs``, (n, C); ``s_full`` (n,) the footprint edge
-    (radians) of each, None for plain bilinear.
+) -> _Tapped:
+    """Taps (n, k) (columns of the plan's matrix) and weights (n, k) float32 of the source at
+    output directions ``dirs`` (n, 3); k = 1 (nearest), 4 (bilinear) or 8 (trilinear).
+    ``s_full`` (n,) the footprint edge (radians) of each, None for plain bilinear.
 
-    Works in chunks of _CHUNK texels, so that the temporaries stay in the CPU caches (and
-    the allocator reuses them instead of faulting in fresh pages for every array).
+    Works in chunks of _CHUNK texels, so that the temporaries stay in the CPU caches.
     """
     n = len(dirs)
-    out = np.empty((n, src.channels), np.float32)
+    k = 1 if filter == "nearest" else (4 if s_full is None else 8)
+    idx = np.empty((n, k), np.int32)
+    w = np.empty((n, k), np.float32)
     r32 = None if rot is None else rot.astype(np.float32)
     for c0 in range(0, n, _CHUNK):
-        d = dirs[c0 : c0 + _CHUNK]
+        sl = slice(c0, c0 + _CHUNK)
+        d = dirs[sl]
         if r32 is not None:
             d = d @ r32  # row vectors: (R^T d)^T = d^T R
-        p, x, y, sig_v, sig_u = _src_coords(src.geo, src.shape0, d, need_size=antialias)
+        p, x, y, sig_v, sig_u = _src_coords(pl.geo, pl.shape0, d, need_size=antialias)
         if filter == "nearest":
-            out[c0 : c0 + _CHUNK] = src.nearest(p, x, y)
+            idx[sl, 0] = pl.nearest(p, x, y)
+            w[sl] = 1.0
         elif s_full is None or sig_v is None:
-            plain = src.sample(0, 0, p, x, y)[:, : src.width]
-            out[c0 : c0 + _CHUNK] = src.finish(plain, p, x, y)
+            idx[sl], w[sl] = pl.bilinear(0, 0, p, x, y)
+            pl.finish(idx[sl], w[sl], p, x, y)
         else:
-            s_t = s_full[c0 : c0 + _CHUNK]
-            out[c0 : c0 + _CHUNK] = _trilinear(src, p, x, y, s_t, sig_v, sig_u)
-    return out
+            _trilinear(pl, p, x, y, s_full[sl], sig_v, sig_u, idx[sl], w[sl])
+    return idx, w
 
 
 def _trilinear(
-    src: _Levels,
+    pl: _Taps,
     p: NDArray[np.intp],
     x: F32,
     y: F32,
     s_t: F32,
     sig_v: F32,
     sig_u: F32 | None,
-) -> F32:
-    """Blend of two mip (rip) levels per output texel, lambda = log2(footprint / texel)."""
+    idx: NDArray[np.int32],
+    w: F32,
+) -> None:
+    """Blend of two mip (rip) levels per output texel, lambda = log2(footprint / texel):
+    taps and weights into ``idx`` and ``w`` (n, 8), the lower level's in the first four."""
     lam = np.log2(np.maximum(s_t / np.maximum(sig_v, 1e-30), 1e-30))
     lam0 = np.maximum(lam, 0.0)
     lo = np.floor(lam0)
     t = (lam0 - lo).astype(np.float32)
     lo_i = lo.astype(np.int32)
-    top = src.max_v
+    top = pl.max_v
     capped = lo_i >= top
     lo_i = np.minimum(lo_i, top)
     t[capped] = 0.0
@@ -308,33 +498,21 @@ def _trilinear(
     else:
         lam_u = np.log2(np.maximum(s_t / np.maximum(sig_u, 1e-30), 1e-30))
         delta = np.maximum(np.rint(lam_u - lam0), 0).astype(np.int32)
-        a_lo = np.minimum(lo_i + delta, src.max_u)
-    acc = np.zeros((len(x), src.stride), np.float32)
+        a_lo = np.minimum(lo_i + delta, pl.max_u)
     w_lo = np.float32(1.0) - t
-    for (a, b), idx in _groups(a_lo, lo_i):
-        if isinstance(idx, slice):
-            src.sample(a, b, p, x, y, w_lo, acc)
-        else:
-            acc[idx] = src.sample(a, b, p[idx], x[idx], y[idx], w_lo[idx])
-    hi = t > 0
-    n_hi = int(np.count_nonzero(hi))
-    if n_hi > len(t) // 2:
-        # Most texels blend in the next level: read it for all (weight 0 where t = 0).
-        b_hi = np.minimum(lo_i + 1, top)
-        a_hi = b_hi if delta is None else np.minimum(b_hi + delta, src.max_u)
-        for (a, b), idx in _groups(a_hi, b_hi):
-            if isinstance(idx, slice):
-                src.sample(a, b, p, x, y, t, acc)
+    # The next level for all texels (weight 0 where t = 0; those taps are dropped later).
+    b_hi = np.minimum(lo_i + 1, top)
+    a_hi = b_hi if delta is None else np.minimum(b_hi + delta, pl.max_u)
+    for (aa, bb), cols, scale in (
+        ((a_lo, lo_i), slice(0, 4), w_lo),
+        ((a_hi, b_hi), slice(4, 8), t),
+    ):
+        for (a, b), sel in _groups(aa, bb):
+            if isinstance(sel, slice):
+                idx[:, cols], w[:, cols] = pl.bilinear(a, b, p, x, y, scale)
             else:
-                acc[idx] += src.sample(a, b, p[idx], x[idx], y[idx], t[idx])
-    elif n_hi:
-        hi_i = np.flatnonzero(hi)
-        b_hi = lo_i[hi_i] + 1
-        a_hi = b_hi if delta is None else np.minimum(b_hi + delta[hi_i], src.max_u)
-        for (a, b), sub in _groups(a_hi, b_hi):
-            idx = hi_i[sub]
-            acc[idx] += src.sample(a, b, p[idx], x[idx], y[idx], t[idx])
-    return src.finish(acc[:, : src.width], p, x, y)
+                idx[sel, cols], w[sel, cols] = pl.bilinear(a, b, p[sel], x[sel], y[sel], scale[sel])
+    pl.finish(idx, w, p, x, y)
 
 
 def _groups(a: NDArray[np.int32], b: NDArray[np.int32]):  # type: ignore[no-untyped-def]
@@ -516,6 +694,30 @@ def _dst_size(geo: Layout, shape: Shape, rows: NDArray[np.intp] | None) -> F32:
     return s if rows is None else s[rows]
 
 
+def _level_offsets(
+    latlong: bool, shape: Shape, max_u: int, max_v: int
+) -> dict[tuple[int, int], int]:
+    """First row of every possible level (a, b) of a source of ``shape`` in the concatenation
+    of its padded levels (lat-long: the whole rip-map; otherwise the mip chain)."""
+    P, H, W = shape
+    keys = (
+        [(a, b) for b in range(max_v + 1) for a in range(max_u + 1)]
+        if latlong
+        else [(a, a) for a in range(max_v + 1)]
+    )
+    offsets, row = {}, 0
+    for a, b in keys:
+        offsets[(a, b)] = row
+        row += P * ((H >> b) + 2) * ((W >> a) + 2)
+    return offsets
+
+
+def _level_rows(shape: Shape, offsets: dict[tuple[int, int], int]) -> int:
+    P, H, W = shape
+    a, b = next(reversed(offsets))
+    return offsets[(a, b)] + P * ((H >> b) + 2) * ((W >> a) + 2)
+
+
 # -- the source's levels -------------------------------------------------------------------------
 class _Levels:
     """The source's mip (lat-long: rip) levels, padded for seamless bilinear filtering.
@@ -527,18 +729,24 @@ class _Levels:
     masked layouts carry an extra channel, the validity, and zero radiance where invalid.
     """
 
-    def __init__(self, env: EnvMap) -> None:
+    def __init__(
+        self,
+        env: EnvMap,
+        store: F32 | None = None,
+        offsets: dict[tuple[int, int], int] | None = None,
+    ) -> None:
         self.geo = env.geometry
         self.shape0 = env.plane_shape
         self.channels = env.channels
         self.masked = self.geo.masked
         self.latlong = self.geo.name == "latlong"
-        #: Channels of a sample: the radiance, and the validity for masked layouts.
+        #: Channels stored per texel: the radiance, and the validity for masked layouts.
         self.width = self.channels + (1 if self.masked else 0)
-        # Texels are stored 1, 2 or 4 floats wide so that one gather moves one machine word
-        # (float32, float64 or complex128 view): much quicker than a row gather.
-        self._stride = {1: 1, 2: 2, 3: 4, 4: 4}.get(self.width, self.width)
-        self.stride = self._stride
+        self._stride = self.width
+        #: Levels named in ``offsets`` live in ``store`` (zeros, (rows, width)) from row
+        #: offsets[key] on; the rest (and all when no store is given) apart.
+        self._store = store
+        self._offsets = offsets or {}
         P, H, W = self.shape0
         C = self.channels
         self._buf: dict[tuple[int, int], F32] = {}
@@ -559,7 +767,12 @@ class _Levels:
         # stored channels (the spare ones hold zeros, or the validity of masked layouts, and
         # ride along: whole rows of a level are then contiguous, so numpy's loops are long).
         P, H, W = shape
-        buf = np.zeros((P, H + 2, W + 2, self._stride), np.float32)
+        off = self._offsets.get(key)
+        if off is None or self._store is None:
+            buf = np.zeros((P, H + 2, W + 2, self._stride), np.float32)
+        else:
+            n = P * (H + 2) * (W + 2)
+            buf = self._store[off : off + n].reshape(P, H + 2, W + 2, self._stride)
         self._buf[key] = buf
         inner = buf[:, 1:-1, 1:-1]
         self._lv[key] = (inner, w)
@@ -632,19 +845,46 @@ class _Levels:
             self._pad[key] = (pad.reshape(-1, c2), shape)
         return self._pad[key]
 
-    def sample(
-        self,
-        a: int,
-        b: int,
-        p: NDArray[np.intp],
-        x: F32,
-        y: F32,
-        scale: F32 | None = None,
-        out: F32 | None = None,
-    ) -> F32:
-        """Seamless bilinear samples of level (a, b) at level-0 coordinates, (n, stride),
-        times ``scale`` (n,) if given; added into ``out`` if given (and returned)."""
-        pad, (P, H, W) = self.padded(a, b)
+
+class _Taps:
+    """Bilinear taps into the source's padded levels (shapes only; see :class:`_Levels`).
+
+    Level (a, b) is (P, H >> b, W >> a) (a == b except for lat-long), stored padded as
+    P * (H'+2) * (W'+2) rows. Every level the source can have gets a fixed first row
+    (``offsets``) in one concatenated array of ``total`` rows; ``used`` lists those tapped
+    so far (in order of first use). Masked layouts also need the validity of each padded
+    texel (from a zero source's levels) for normalised convolution.
+    """
+
+    def __init__(self, geo: Layout, shape: Shape) -> None:
+        self.geo = geo
+        self.shape0 = shape
+        self.latlong = geo.name == "latlong"
+        P, H, W = shape
+        self.max_v = _halvings(H) if self.latlong else min(_halvings(H), _halvings(W))
+        self.max_u = _halvings(W) if self.latlong else self.max_v
+        self.offsets = _level_offsets(self.latlong, shape, self.max_u, self.max_v)
+        self.total = _level_rows(shape, self.offsets)
+        self.used: dict[tuple[int, int], None] = {}
+        self._valid: _Levels | None = None
+        self._valid_flat: F32 | None = None
+        self._valid_done: set[tuple[int, int]] = set()
+
+    def level_shape(self, a: int, b: int) -> Shape:
+        P, H, W = self.shape0
+        return (P, H >> b, W >> a)
+
+    def offset(self, a: int, b: int) -> int:
+        key = (a, b)
+        self.used[key] = None
+        return self.offsets[key]
+
+    def bilinear(
+        self, a: int, b: int, p: NDArray[np.intp], x: F32, y: F32, scale: F32 | None = None
+    ) -> _Tapped:
+        """Seamless bilinear taps of level (a, b) at level-0 coordinates, (n, 4) each, the
+        weights times ``scale`` (n,) if given."""
+        P, H, W = self.level_shape(a, b)
         xs = x * np.float32(1.0 / (1 << a)) - np.float32(0.5)
         ys = y * np.float32(1.0 / (1 << b)) - np.float32(0.5)
         x0 = np.floor(xs)
@@ -664,10 +904,10 @@ class _Levels:
             if bot.any():
                 fy[bot] = np.clip(2.0 * fy[bot], 0.0, 1.0)
         row = W + 2
-        base = y0.astype(np.intp)
+        base = y0.astype(np.int32)
         base *= row
-        base += x0.astype(np.intp)
-        base += row + 1
+        base += x0.astype(np.int32)
+        base += row + 1 + self.offset(a, b)
         if P > 1:
             base += p * ((H + 2) * row)
         gx = np.float32(1.0) - fx
@@ -675,48 +915,53 @@ class _Levels:
         if scale is not None:
             gy *= scale
             fy *= scale
-        k = self._stride
-        weights = (gx * gy, fx * gy, gx * fy, fx * fy)
-        incs = (0, 1, row - 1, 1)  # base increments to the four taps
-        if out is None:
-            out = np.zeros((len(base), k), np.float32)
-        if k not in _WORD:
-            for inc, wk in zip(incs, weights, strict=True):
-                base += inc
-                out += np.take(pad, base, axis=0) * wk[:, None]
-            return out
-        view = pad.view(_WORD[k]).reshape(-1)
-        tap = np.empty((len(base), k), np.float32)
-        tv = tap.view(_WORD[k]).reshape(-1)
-        for inc, wk in zip(incs, weights, strict=True):
-            base += inc
-            np.take(view, base, out=tv, mode="clip")
-            tap *= wk[:, None]
-            out += tap
-        return out
+        idx = np.empty((len(base), 4), np.int32)
+        w = np.empty((len(base), 4), np.float32)
+        for k, (inc, wk) in enumerate(
+            zip((0, 1, row, row + 1), (gx * gy, fx * gy, gx * fy, fx * fy), strict=True)
+        ):
+            np.add(base, inc, out=idx[:, k])
+            w[:, k] = wk
+        return idx, w
 
-    def finish(self, acc: F32, p: NDArray[np.intp], x: F32, y: F32) -> F32:
-        """Divide out the validity channel of a masked source (normalised convolution)."""
-        if not self.masked:
-            return acc
-        C = self.channels
-        wsum = acc[:, C]
+    def validity(self, idx: NDArray[np.int32]) -> F32:
+        """1 where a tap holds data, 0 where not (masked layouts)."""
+        if self._valid is None or self._valid_flat is None:
+            zero = np.zeros(self.geo.array_shape(self.shape0) + (1,), np.float32)
+            self._valid = _Levels(MAP_TYPES[self.geo.name](zero))
+            self._valid_flat = np.zeros(self.total, np.float32)
+        for key in self.used:
+            if key not in self._valid_done:
+                pad, _ = self._valid.padded(*key)
+                off = self.offsets[key]
+                self._valid_flat[off : off + len(pad)] = pad[:, 1]
+                self._valid_done.add(key)
+        return self._valid_flat[idx]
+
+    def finish(self, idx: NDArray[np.int32], w: F32, p: NDArray[np.intp], x: F32, y: F32) -> None:
+        """Normalised convolution for a masked source (weights over the taps holding data
+        sum to 1; where none does, the nearest texel with data), in place."""
+        if not self.geo.masked:
+            return
+        w *= self.validity(idx)
+        wsum = w.sum(axis=1)
         good = wsum > 1e-6
-        den = np.where(good, wsum, np.float32(1.0))[:, None]
-        out = (acc[:, :C] / den).astype(np.float32, copy=False)
+        w /= np.where(good, wsum, np.float32(1.0))[:, None]
         if not good.all():
             bad = np.flatnonzero(~good)
-            out[bad] = self.nearest(p[bad], x[bad], y[bad])
-        return out
+            w[bad] = 0.0
+            w[bad, 0] = 1.0
+            idx[bad, 0] = self.nearest(p[bad], x[bad], y[bad])
 
-    def nearest(self, p: NDArray[np.intp], x: F32, y: F32) -> F32:
-        """The level-0 texel holding each point (the nearest one with data if masked)."""
+    def nearest(self, p: NDArray[np.intp], x: F32, y: F32) -> NDArray[np.int32]:
+        """Tap of the level-0 texel holding each point (the nearest one with data if masked)."""
         P, H, W = self.shape0
         i = np.clip(np.floor(x).astype(np.intp), 0, W - 1)
         j = np.clip(np.floor(y).astype(np.intp), 0, H - 1)
         near = self.geo.nearest_valid(self.shape0)[p, j + 1, i + 1]
-        data = self._lv[(0, 0)][0][..., : self.channels].reshape(-1, self.channels)
-        return np.asarray(data[near], np.float32)
+        pp, rem = np.divmod(near, H * W)
+        jj, ii = np.divmod(rem, W)
+        return self.offset(0, 0) + pp * ((H + 2) * (W + 2)) + (jj + 1) * (W + 2) + ii + 1
 
 
 def _polar_bands(H: int, k: int, aspect: float) -> tuple[slice, ...]:
