@@ -53,6 +53,7 @@ Plans (cost)
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections import OrderedDict
@@ -347,6 +348,13 @@ def _build_plan(
                 for key in pl.used:
                     src.padded(*key)
                 n_c, k = i_c.shape
+                if k == 8 and not w_c[:, 4:].any():
+                    # No texel of the chunk blends in a second level (upsampling).
+                    k, i_c, w_c = (
+                        4,
+                        np.ascontiguousarray(i_c[:, :4]),
+                        np.ascontiguousarray(w_c[:, :4]),
+                    )
                 m = sp.csr_matrix(
                     (w_c.reshape(-1), i_c.reshape(-1), np.arange(n_c + 1, dtype=np.int32) * k),
                     shape=(n_c, pl.total),
@@ -463,7 +471,7 @@ def _read(
             idx[sl, 0] = pl.nearest(p, x, y)
             w[sl] = 1.0
         elif s_full is None or sig_v is None:
-            idx[sl], w[sl] = pl.bilinear(0, 0, p, x, y)
+            pl.bilinear(0, 0, p, x, y, None, (idx[sl], w[sl]))
             pl.finish(idx[sl], w[sl], p, x, y)
         else:
             _trilinear(pl, p, x, y, s_full[sl], sig_v, sig_u, idx[sl], w[sl])
@@ -500,16 +508,22 @@ def _trilinear(
         delta = np.maximum(np.rint(lam_u - lam0), 0).astype(np.int32)
         a_lo = np.minimum(lo_i + delta, pl.max_u)
     w_lo = np.float32(1.0) - t
-    # The next level for all texels (weight 0 where t = 0; those taps are dropped later).
+    # The next level for all texels (weight 0 where t = 0; those taps are dropped later);
+    # none where no texel of the chunk blends (upsampling).
     b_hi = np.minimum(lo_i + 1, top)
     a_hi = b_hi if delta is None else np.minimum(b_hi + delta, pl.max_u)
+    blend = bool(t.any())
     for (aa, bb), cols, scale in (
         ((a_lo, lo_i), slice(0, 4), w_lo),
         ((a_hi, b_hi), slice(4, 8), t),
     ):
+        if cols.start == 4 and not blend:
+            idx[:, 4:] = idx[:, :4]
+            w[:, 4:] = 0.0
+            continue
         for (a, b), sel in _groups(aa, bb):
             if isinstance(sel, slice):
-                idx[:, cols], w[:, cols] = pl.bilinear(a, b, p, x, y, scale)
+                pl.bilinear(a, b, p, x, y, scale, (idx[:, cols], w[:, cols]))
             else:
                 idx[sel, cols], w[sel, cols] = pl.bilinear(a, b, p[sel], x[sel], y[sel], scale[sel])
     pl.finish(idx, w, p, x, y)
@@ -562,7 +576,18 @@ def _mean_radiance(geo: Layout, shape: Shape, flat: F32) -> NDArray[np.float64]:
 
 def _compact_weights(geo: Layout, shape: Shape) -> NDArray[np.float64]:
     """Texel solid angles in a broadcastable shape: (1, H, 1) for lat-long (rows share them),
-    (1, N, N) for the cube (faces share them), (P, H, W) for the rest."""
+    (1, N, N) for the cube (faces share them), (P, H, W) for the rest; read-only, cached."""
+    return _compact_weights_of(geo.name, tuple(shape))
+
+
+@functools.lru_cache(maxsize=16)
+def _compact_weights_of(name: str, shape: Shape) -> NDArray[np.float64]:
+    w = _compact_weights_new(get_layout(name), shape)
+    w.setflags(write=False)
+    return w
+
+
+def _compact_weights_new(geo: Layout, shape: Shape) -> NDArray[np.float64]:
     P, H, W = shape
     if geo.name == "latlong":
         ct = np.cos(np.pi * np.arange(H + 1) / H)
@@ -572,7 +597,7 @@ def _compact_weights(geo: Layout, shape: Shape) -> NDArray[np.float64]:
         e = np.linspace(-1.0, 1.0, H + 1)
         area = np.arctan2(e[:, None] * e[None, :], np.sqrt(e[:, None] ** 2 + e[None, :] ** 2 + 1))
         return (area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]).T[None]
-    return geo.solid_angles(shape)
+    return np.array(geo.solid_angles(shape))
 
 
 # -- geometry in float32 -------------------------------------------------------------------------
@@ -880,10 +905,17 @@ class _Taps:
         return self.offsets[key]
 
     def bilinear(
-        self, a: int, b: int, p: NDArray[np.intp], x: F32, y: F32, scale: F32 | None = None
+        self,
+        a: int,
+        b: int,
+        p: NDArray[np.intp],
+        x: F32,
+        y: F32,
+        scale: F32 | None = None,
+        out: _Tapped | None = None,
     ) -> _Tapped:
         """Seamless bilinear taps of level (a, b) at level-0 coordinates, (n, 4) each, the
-        weights times ``scale`` (n,) if given."""
+        weights times ``scale`` (n,) if given; written into ``out`` if given."""
         P, H, W = self.level_shape(a, b)
         xs = x * np.float32(1.0 / (1 << a)) - np.float32(0.5)
         ys = y * np.float32(1.0 / (1 << b)) - np.float32(0.5)
@@ -915,13 +947,15 @@ class _Taps:
         if scale is not None:
             gy *= scale
             fy *= scale
-        idx = np.empty((len(base), 4), np.int32)
-        w = np.empty((len(base), 4), np.float32)
-        for k, (inc, wk) in enumerate(
-            zip((0, 1, row, row + 1), (gx * gy, fx * gy, gx * fy, fx * fy), strict=True)
-        ):
+        if out is None:
+            out = (np.empty((len(base), 4), np.int32), np.empty((len(base), 4), np.float32))
+        idx, w = out
+        for k, inc in enumerate((0, 1, row, row + 1)):
             np.add(base, inc, out=idx[:, k])
-            w[:, k] = wk
+        np.multiply(gx, gy, out=w[:, 0])
+        np.multiply(fx, gy, out=w[:, 1])
+        np.multiply(gx, fy, out=w[:, 2])
+        np.multiply(fx, fy, out=w[:, 3])
         return idx, w
 
     def validity(self, idx: NDArray[np.int32]) -> F32:
