@@ -6,8 +6,10 @@ resampler on) and cube 512 -> lat-long 2048x1024, on the same input.
 * first call: each conversion once in a fresh Python process (imports and reading the input
   not counted), the way `envshade convert` runs; py360convert likewise (its coordinate tables
   are lru-cached, so its first call builds them too).
-* warm: medians of 9 alternating calls in this process (py360convert's tables cached; envshade
-  caches nothing but small per-shape tables, so its warm calls redo the resampling work).
+* second call (envshade only): the same conversion again in that fresh process; it builds
+  the resampling plan (a CSR matrix) and keeps it in envshade's in-memory LRU cache.
+* warm: medians of 9 alternating calls in this process (py360convert's tables cached; envshade's
+  plan cached: its warm calls build the source's mip levels and do one sparse product).
 
 Run: .venv/bin/python bench/envmaps.py   (prints a Markdown table for bench/README.md)
 """
@@ -37,8 +39,9 @@ def source() -> np.ndarray:
     return np.repeat(np.repeat(src, 2, axis=0), 2, axis=1).astype(np.float32)
 
 
-def first_call(what: str, folder: str) -> float:
-    """One conversion in this (fresh) process; input arrays come from ``folder``."""
+def first_call(what: str, folder: str) -> tuple[float, float]:
+    """One conversion in this (fresh) process, and the second (envshade; 0 for the peer);
+    input arrays come from ``folder``."""
     src = np.load(Path(folder) / "src.npy")
     cube = np.load(Path(folder) / "cube.npy")
     if what.startswith("peer"):
@@ -51,18 +54,21 @@ def first_call(what: str, folder: str) -> float:
             py360convert.e2c(src, 512, mode="bilinear", cube_format="list")
         else:
             py360convert.c2e(faces, 1024, 2048, mode="bilinear", cube_format="list")
-        return time.perf_counter() - t0
+        return time.perf_counter() - t0, 0.0
     from envshade.envmap import CubeMap, LatLongMap, convert
 
     env = LatLongMap(src) if what == "e2c" else CubeMap(cube)
-    t0 = time.perf_counter()
-    convert(env, "cube", 512) if what == "e2c" else convert(env, "latlong", 1024)
-    return time.perf_counter() - t0
-
-
-def fresh(what: str, folder: str) -> float:
-    """Median first-call time over FIRST_RUNS fresh processes."""
     times = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        convert(env, "cube", 512) if what == "e2c" else convert(env, "latlong", 1024)
+        times.append(time.perf_counter() - t0)
+    return times[0], times[1]
+
+
+def fresh(what: str, folder: str) -> tuple[float, float]:
+    """Median first- and second-call times over FIRST_RUNS fresh processes."""
+    times, seconds = [], []
     for _ in range(FIRST_RUNS):
         res = subprocess.run(
             [sys.executable, __file__, "--first", what, folder],
@@ -70,8 +76,10 @@ def fresh(what: str, folder: str) -> float:
             capture_output=True,
             text=True,
         )
-        times.append(float(res.stdout.strip().splitlines()[-1]))
-    return statistics.median(times)
+        first, second = res.stdout.strip().splitlines()[-1].split()
+        times.append(float(first))
+        seconds.append(float(second))
+    return statistics.median(times), statistics.median(seconds)
 
 
 def timeit_pair(
@@ -135,12 +143,16 @@ def main() -> int:
         ("cube 512 -> lat-long 2048x1024", "c2e", ours_c2e, peer_c2e),
     )
     for name, key, ours, peer in rows:
-        f_ours, f_peer = first[key], first[f"peer-{key}"]
+        f_ours, f_peer = first[key][0], first[f"peer-{key}"][0]
         print(
             f"| {name} | {f_ours:.3f} | {f_peer:.3f} | {_ratio(f_peer, f_ours)} "
             f"| {ours:.3f} | {peer:.3f} | {_ratio(peer, ours)} |"
         )
     print()
+    print(
+        f"envshade second call (builds and caches the plan): e2c {first['e2c'][1]:.3f} s, "
+        f"c2e {first['c2e'][1]:.3f} s"
+    )
     print(f"envshade power error: cube {perr_cube:.4f} %, back to lat-long {perr_back:.4f} %")
     return 0
 
@@ -152,6 +164,6 @@ def _ratio(peer: float, ours: float) -> str:
 
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "--first":
-        print(first_call(sys.argv[2], sys.argv[3]))
+        print(*first_call(sys.argv[2], sys.argv[3]))
         raise SystemExit(0)
     raise SystemExit(main())

@@ -508,24 +508,32 @@ def _trilinear(
         delta = np.maximum(np.rint(lam_u - lam0), 0).astype(np.int32)
         a_lo = np.minimum(lo_i + delta, pl.max_u)
     w_lo = np.float32(1.0) - t
-    # The next level for all texels (weight 0 where t = 0; those taps are dropped later);
-    # none where no texel of the chunk blends (upsampling).
+    # The next level up (zero weights are dropped from plans).
     b_hi = np.minimum(lo_i + 1, top)
     a_hi = b_hi if delta is None else np.minimum(b_hi + delta, pl.max_u)
-    blend = bool(t.any())
-    for (aa, bb), cols, scale in (
-        ((a_lo, lo_i), slice(0, 4), w_lo),
-        ((a_hi, b_hi), slice(4, 8), t),
-    ):
-        if cols.start == 4 and not blend:
-            idx[:, 4:] = idx[:, :4]
-            w[:, 4:] = 0.0
-            continue
-        for (a, b), sel in _groups(aa, bb):
+    for (a, b), sel in _groups(a_lo, lo_i):
+        if isinstance(sel, slice):
+            pl.bilinear(a, b, p, x, y, w_lo, (idx[:, :4], w[:, :4]))
+        else:
+            idx[sel, :4], w[sel, :4] = pl.bilinear(a, b, p[sel], x[sel], y[sel], w_lo[sel])
+    hi = t > 0
+    n_hi = int(np.count_nonzero(hi))
+    if n_hi > len(t) // 2:
+        # Most texels blend in the next level: taps for all (weight 0 where t = 0).
+        for (a, b), sel in _groups(a_hi, b_hi):
             if isinstance(sel, slice):
-                pl.bilinear(a, b, p, x, y, scale, (idx[:, cols], w[:, cols]))
+                pl.bilinear(a, b, p, x, y, t, (idx[:, 4:], w[:, 4:]))
             else:
-                idx[sel, cols], w[sel, cols] = pl.bilinear(a, b, p[sel], x[sel], y[sel], scale[sel])
+                idx[sel, 4:], w[sel, 4:] = pl.bilinear(a, b, p[sel], x[sel], y[sel], t[sel])
+    else:
+        # Few (or none) do: the others repeat their first taps with weight 0.
+        idx[:, 4:] = idx[:, :4]
+        w[:, 4:] = 0.0
+        if n_hi:
+            hi_i = np.flatnonzero(hi)
+            for (a, b), sub in _groups(a_hi[hi_i], b_hi[hi_i]):
+                sel = hi_i[sub]
+                idx[sel, 4:], w[sel, 4:] = pl.bilinear(a, b, p[sel], x[sel], y[sel], t[sel])
     pl.finish(idx, w, p, x, y)
 
 
