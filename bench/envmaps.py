@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
-FIRST_RUNS = 3
+FIRST_RUNS = 5
 
 
 def source() -> np.ndarray:
