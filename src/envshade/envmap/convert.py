@@ -158,6 +158,9 @@ def convert(
     filter : ``bilinear`` (anti-aliased, power-preserving trilinear mip-mapping when
         ``antialias``; plain seamless bilinear otherwise) or ``nearest``.
     Returns a new map; converting to the same layout and size with no rotation returns ``env``.
+    From the second conversion of the same kind (source layout and shape, target, rotation,
+    filter, antialias) on, a cached resampling plan is reused (see the module docstring and
+    :func:`clear_plan_cache`).
     """
     name = _target(layout)
     if filter not in ("bilinear", "nearest"):
