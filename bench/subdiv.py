@@ -13,22 +13,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from envshade.geom import Mesh
+from envshade.geom import Mesh, shapes
 from envshade.subdiv import build_stencils, subdivide
 
 
 def torus(nu: int = 32, nv: int = 32, big: float = 1.0, small: float = 0.35) -> Mesh:
-    u = 2 * np.pi * np.arange(nu) / nu
-    v = 2 * np.pi * np.arange(nv) / nv
-    uu, vv = np.meshgrid(u, v, indexing="ij")
-    ring = big + small * np.cos(vv)
-    pts = np.stack([ring * np.cos(uu), small * np.sin(vv), -ring * np.sin(uu)], -1)
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
-    a = i * nv + j
-    b = ((i + 1) % nu) * nv + j
-    c = ((i + 1) % nu) * nv + (j + 1) % nv
-    d = i * nv + (j + 1) % nv
-    return Mesh(pts.reshape(-1, 3), np.stack([a, b, c, d], -1).reshape(-1, 4))
+    """The benchmark's quad torus (envshade.geom.torus without normals)."""
+    m = shapes.torus(big, small, nu, nv)
+    return Mesh(m.vertices, m.faces)
 
 
 def best(fn: Callable[[], object], repeat: int = 5) -> float:

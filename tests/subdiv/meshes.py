@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envshade.geom import Mesh
+from envshade.geom import Mesh, shapes
 
 CUBE_FACES = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
 
@@ -27,18 +27,9 @@ def grid(nx: int, ny: int, seed: int = 0, amplitude: float = 0.5) -> Mesh:
 
 
 def torus(nu: int = 8, nv: int = 6, big: float = 1.0, small: float = 0.35) -> Mesh:
-    """A quad torus around +Y, vertex index i*nv + j (i around the axis)."""
-    u = 2 * np.pi * np.arange(nu) / nu
-    v = 2 * np.pi * np.arange(nv) / nv
-    uu, vv = np.meshgrid(u, v, indexing="ij")
-    ring = big + small * np.cos(vv)
-    pts = np.stack([ring * np.cos(uu), small * np.sin(vv), -ring * np.sin(uu)], -1)
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
-    a = i * nv + j
-    b = ((i + 1) % nu) * nv + j
-    c = ((i + 1) % nu) * nv + (j + 1) % nv
-    d = i * nv + (j + 1) % nv
-    return Mesh(pts.reshape(-1, 3), np.stack([a, b, c, d], -1).reshape(-1, 4))
+    """A quad torus around +Y, vertex index i*nv + j (i around the axis), no normals."""
+    m = shapes.torus(big, small, nu, nv)
+    return Mesh(m.vertices, m.faces)
 
 
 def pentagon_pyramid() -> Mesh:

@@ -5,7 +5,7 @@ from .bezier import bernstein_matrix, bezier_curve, bezier_patch_grid, bezier_pa
 from .mesh import Mesh, face_normals, triangulate_faces, vertex_normals, weld
 from .nurbs import NurbsCurve, NurbsSurface
 from .patches import orient_patches_outward, patch_grid_normals, tessellate_patches
-from .shapes import uv_sphere
+from .shapes import torus, uv_sphere
 from .teapot import TEAPOT_GROUPS, teapot, teapot_patches
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "patch_grid_normals",
     "teapot",
     "teapot_report",
+    "torus",
     "teapot_patches",
     "tessellate_patches",
     "triangulate_faces",

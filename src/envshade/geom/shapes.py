@@ -6,7 +6,7 @@ import numpy as np
 
 from .mesh import Mesh
 
-__all__ = ["uv_sphere"]
+__all__ = ["uv_sphere", "torus"]
 
 
 def uv_sphere(radius: float = 1.0, n_lat: int = 64, n_lon: int = 128) -> Mesh:
@@ -36,3 +36,24 @@ def uv_sphere(radius: float = 1.0, n_lat: int = 64, n_lon: int = 128) -> Mesh:
     )
     tris = np.concatenate([top, quads, bottom])
     return Mesh(radius * dirs, tris, normals=dirs, uvs=uvs)
+
+
+def torus(major: float = 1.0, minor: float = 0.35, n_major: int = 96, n_minor: int = 48) -> Mesh:
+    """Quad torus around the Y axis with radii ``major`` and ``minor``; exact unit normals.
+
+    Returns a Mesh of n_major x n_minor vertices (vertex i * n_minor + j: i around the Y axis
+    from +Z toward +X, j around the tube) and as many CCW quads, normals pointing outward.
+    """
+    u = 2.0 * np.pi * np.arange(n_major) / n_major
+    v = 2.0 * np.pi * np.arange(n_minor) / n_minor
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    nrm = np.stack([np.cos(vv) * np.sin(uu), np.sin(vv), np.cos(vv) * np.cos(uu)], -1)
+    ring = np.stack([np.sin(uu), np.zeros_like(uu), np.cos(uu)], -1)
+    pos = major * ring + minor * nrm
+    idx = np.arange(n_major * n_minor).reshape(n_major, n_minor)
+    a = idx
+    b = np.roll(idx, -1, axis=0)
+    c = np.roll(np.roll(idx, -1, axis=0), -1, axis=1)
+    d = np.roll(idx, -1, axis=1)
+    quads = np.stack([a, b, c, d], -1).reshape(-1, 4)
+    return Mesh(pos.reshape(-1, 3), quads, normals=nrm.reshape(-1, 3))

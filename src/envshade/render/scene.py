@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..envmap import EnvMap
 from ..errors import EnvshadeError
-from ..geom import Mesh, teapot, uv_sphere
+from ..geom import Mesh, teapot, torus, uv_sphere
 from .camera import Camera, orbit_camera
 from .params import SHADERS, resolve_params
 
@@ -140,23 +140,6 @@ class Scene:
         obj = SceneObject(mesh, mat, t, name)
         self.objects.append(obj)
         return obj
-
-
-def torus(major: float = 1.0, minor: float = 0.35, n_major: int = 96, n_minor: int = 48) -> Mesh:
-    """Torus around the Y axis with radii ``major`` and ``minor``; exact unit normals."""
-    u = 2.0 * np.pi * np.arange(n_major) / n_major
-    v = 2.0 * np.pi * np.arange(n_minor) / n_minor
-    uu, vv = np.meshgrid(u, v, indexing="ij")
-    nrm = np.stack([np.cos(vv) * np.sin(uu), np.sin(vv), np.cos(vv) * np.cos(uu)], -1)
-    ring = np.stack([np.sin(uu), np.zeros_like(uu), np.cos(uu)], -1)
-    pos = major * ring + minor * nrm
-    idx = np.arange(n_major * n_minor).reshape(n_major, n_minor)
-    a = idx
-    b = np.roll(idx, -1, axis=0)
-    c = np.roll(np.roll(idx, -1, axis=0), -1, axis=1)
-    d = np.roll(idx, -1, axis=1)
-    quads = np.stack([a, b, c, d], -1).reshape(-1, 4)
-    return Mesh(pos.reshape(-1, 3), quads, normals=nrm.reshape(-1, 3))
 
 
 @functools.lru_cache(maxsize=8)
