@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC, cube_face_direction
+from ..conventions import CUBE_SC, CUBE_TC, cube_face_direction
 
 __all__ = ["cube_lookup", "cube_direction", "cube_texel_directions", "cube_solid_angles"]
 
@@ -64,8 +64,3 @@ def cube_solid_angles(n: int) -> NDArray[np.float64]:
     area = np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))
     w = area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
     return np.broadcast_to(w.T, (6, n, n)).copy()
-
-
-# Keep the tables importable from here for code that works on faces directly.
-FACE_MAJOR_AXIS = CUBE_MAJOR_AXIS
-FACE_MAJOR_SIGN = CUBE_MAJOR_SIGN

@@ -2,7 +2,7 @@
 
 from .analysis import MeshReport, analyze, teapot_report
 from .bezier import bernstein_matrix, bezier_curve, bezier_patch_grid, bezier_patch_points
-from .mesh import Mesh, face_normals, triangulate_faces, vertex_normals, weld
+from .mesh import Mesh, face_normals, triangulate_faces, vertex_normals
 from .nurbs import NurbsCurve, NurbsSurface
 from .patches import orient_patches_outward, patch_grid_normals, tessellate_patches
 from .shapes import torus, uv_sphere
@@ -30,5 +30,4 @@ __all__ = [
     "triangulate_faces",
     "uv_sphere",
     "vertex_normals",
-    "weld",
 ]

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import EnvshadeError
 
-__all__ = ["Mesh", "triangulate_faces", "face_normals", "vertex_normals", "weld"]
+__all__ = ["Mesh", "triangulate_faces", "face_normals", "vertex_normals"]
 
 FaceInput = ArrayLike | Sequence[Sequence[int]]
 
@@ -238,18 +238,6 @@ def vertex_normals(
     for c in range(3):  # three corners, vectorized over triangles
         np.add.at(acc, triangles[:, c], fn * ang[:, c, None])
     return _normalize(acc)
-
-
-def weld(
-    vertices: NDArray[np.float64], tol: float = 1e-9
-) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Merge positions closer than ``tol`` (grid-snapped). Returns (unique (u, 3), inverse (n,))."""
-    key = np.round(np.asarray(vertices) / tol).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    order = np.argsort(first)  # keep first-seen order
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return np.asarray(vertices)[first[order]], rank[inverse.reshape(-1)]
 
 
 def _normalize(v: NDArray[np.float64]) -> NDArray[np.float64]:
