@@ -6,8 +6,10 @@ resampler on) and cube 512 -> lat-long 2048x1024, on the same input.
 * first call: each conversion once in a fresh Python process (imports and reading the input
   not counted), the way `envshade convert` runs; py360convert likewise (its coordinate tables
   are lru-cached, so its first call builds them too).
-* second call (envshade only): the same conversion again in that fresh process; it builds
-  the resampling plan (a CSR matrix) and keeps it in envshade's in-memory LRU cache.
+* second call (envshade only): the same conversion again in that fresh process. These two
+  conversions use symmetric plans (envshade.envmap._symmetry): the first call builds the
+  plan and keeps it in envshade's in-memory LRU cache, the second reuses it and the
+  plan's scratch arrays.
 * warm: medians of 9 alternating calls in this process (py360convert's tables cached; envshade's
   plan cached: its warm calls build the source's mip levels and do one sparse product).
 
@@ -150,7 +152,7 @@ def main() -> int:
         )
     print()
     print(
-        f"envshade second call (builds and caches the plan): e2c {first['e2c'][1]:.3f} s, "
+        f"envshade second call (reuses the cached plan): e2c {first['e2c'][1]:.3f} s, "
         f"c2e {first['c2e'][1]:.3f} s"
     )
     print(f"envshade power error: cube {perr_cube:.4f} %, back to lat-long {perr_back:.4f} %")

@@ -33,6 +33,21 @@ Power
     since a point-sampled tent does not integrate a single bright texel exactly). The scale
     is skipped when it would exceed 10 % (signed or near-zero data).
 
+Symmetric plans (lat-long <-> cube, the common case)
+    Without rotation, a conversion between lat-long (width a multiple of 4) and cube maps
+    that reads one trilinear sample per output texel commutes with the 8 symmetries of both
+    layouts (quarter turns about +Y, the mirror y -> -y). :mod:`._symmetry` then computes the
+    taps of an eighth of the output only, and applies them to the source's 8 images at once
+    (one CSR product with 8 C columns). Results equal the general resampler's to float32
+    rounding, except (a) a lat-long source's u-levels stop where the level's width is still a
+    multiple of 4 (W / 4 texels for 2048 columns), so the few output texels nearest the poles
+    (the centres of the +-Y faces) average over a quarter of the circle of longitudes instead
+    of all of it (measured: 8 texels of a 256 x 256 x 6 cube differ, by up to 7.5 %), and (b)
+    ties of nearest filtering may pick the other texel. Such a plan is built and cached by the
+    first conversion (about an eighth of a full plan: 9 MB for 2048 x 1024 -> cube 512), and
+    keeps scratch arrays between calls (S, the source's levels) so that repeated calls do
+    not pay for fresh memory.
+
 Plans (cost)
     The taps and weights depend only on the geometry: (source layout and plane shape, target
     layout and shape, rotation, filter, antialias). The first conversion of a kind computes
@@ -62,6 +77,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from . import _symmetry
 from .cubelayouts import CUBE_ARRANGEMENTS
 from .layouts import ALL_LAYOUTS, POLE_N, POLE_S, Layout, Shape, get_layout
 from .maps import MAP_TYPES, EnvMap
@@ -223,9 +239,16 @@ class _Plan:
         return _finish_rows(vals, env.channels, self.rows, self.n_dst)
 
 
-def _level_store(env: EnvMap) -> tuple[_Levels, F32]:
+def _level_store(
+    env: EnvMap,
+    rows: dict[tuple[int, int], NDArray[np.bool_]] | None = None,
+    buffers: dict[str, np.ndarray] | None = None,
+) -> tuple[_Levels, F32]:
     """The source's levels, built on demand into one zeroed (rows, width) float32 array (the
-    plan's columns): untouched levels and rows cost no memory (lazily zeroed pages)."""
+    plan's columns): untouched levels and rows cost no memory (lazily zeroed pages).
+    ``rows``: for a lat-long source, the rows of each level that are read (see :class:`_Levels`).
+    ``buffers``: keep the array there and reuse it (symmetric plans, which read only the
+    rows and levels they build, so that leftovers of an earlier call are never read)."""
     geo = env.geometry
     latlong = geo.name == "latlong"
     P, H, W = env.plane_shape
@@ -233,8 +256,13 @@ def _level_store(env: EnvMap) -> tuple[_Levels, F32]:
     max_u = _halvings(W) if latlong else max_v
     offsets = _level_offsets(latlong, env.plane_shape, max_u, max_v)
     width = env.channels + (1 if geo.masked else 0)
-    flat = np.zeros((_level_rows(env.plane_shape, offsets), width), np.float32)
-    return _Levels(env, flat, offsets), flat
+    shape = (_level_rows(env.plane_shape, offsets), width)
+    flat = None if buffers is None else buffers.get("levels")
+    if flat is None or flat.shape != shape:
+        flat = np.zeros(shape, np.float32)
+        if buffers is not None:
+            buffers["levels"] = flat
+    return _Levels(env, flat, offsets, rows, copy0=buffers is None), flat
 
 
 def _finish_rows(vals: F32, C: int, rows: NDArray[np.intp] | None, n_dst: int) -> F32:
@@ -252,22 +280,25 @@ def _finish_rows(vals: F32, C: int, rows: NDArray[np.intp] | None, n_dst: int) -
 _PLAN_CACHE_SIZE = 8
 _PLAN_CACHE_BYTES = 1 << 30
 _PlanKey = tuple[str, Shape, str, Shape, tuple[float, ...] | None, str, bool]
-_plans: OrderedDict[_PlanKey, _Plan] = OrderedDict()
+_plans: OrderedDict[_PlanKey, _Plan | _symmetry.SymPlan] = OrderedDict()
 #: Conversions done once (without a plan): the next one of each builds and keeps its plan.
 _seen: OrderedDict[_PlanKey, None] = OrderedDict()
 _plans_lock = threading.Lock()
 
 
-def _get_plan(key: _PlanKey) -> _Plan:
+def _get_plan(key: _PlanKey, symmetric: bool = False) -> _Plan | _symmetry.SymPlan:
     """The plan for ``key`` from the LRU cache, built (and cached) on a miss."""
     with _plans_lock:
         plan = _plans.get(key)
         if plan is not None:
             _plans.move_to_end(key)
             return plan
-    built = _build_plan(*key)
-    assert isinstance(built, _Plan)
-    plan = built
+    if symmetric:
+        plan = _build_symmetric_plan(*key)
+    else:
+        built = _build_plan(*key)
+        assert isinstance(built, _Plan)
+        plan = built
     with _plans_lock:
         _plans[key] = plan
         _plans.move_to_end(key)
@@ -294,6 +325,10 @@ def _resample(
     antialias: bool,
 ) -> F32:
     key: _PlanKey = (env.layout, env.plane_shape, dg.name, dst_shape, rot, filter, antialias)
+    if _symmetric(env.geometry, env.plane_shape, dg, dst_shape, rot, antialias):
+        sym = _get_plan(key, symmetric=True)
+        assert isinstance(sym, _symmetry.SymPlan)
+        return _apply_symmetric(sym, env, antialias)
     with _plans_lock:
         plan = _plans.get(key)
         if plan is not None:
@@ -310,10 +345,69 @@ def _resample(
         assert not isinstance(res, _Plan)
         out = res
     else:
-        out = (plan or _get_plan(key)).apply(env)
+        got = plan or _get_plan(key)
+        assert isinstance(got, _Plan)
+        out = got.apply(env)
     if antialias:
         _match_power(out, dg, dst_shape, env)
     return out
+
+
+def _symmetric(
+    sg: Layout, src_shape: Shape, dg: Layout, dst_shape: Shape, rot: object, antialias: bool
+) -> bool:
+    """Whether the conversion can use a symmetric plan (:mod:`._symmetry`): lat-long and cube
+    maps (lat-long widths a multiple of 4), no rotation, one sample per output texel."""
+    if rot is not None:
+        return False
+    if not (_symmetry.supported(sg, src_shape) and _symmetry.supported(dg, dst_shape)):
+        return False
+    return not antialias or _supersample(sg, src_shape, dg, dst_shape, None) == 1
+
+
+def _build_symmetric_plan(
+    src_layout: str,
+    src_shape: Shape,
+    dst_name: str,
+    dst_shape: Shape,
+    rot_t: tuple[float, ...] | None,
+    filter: str,
+    antialias: bool,
+) -> _symmetry.SymPlan:
+    """The taps of the representative output texels (see :mod:`._symmetry`), as a plan.
+
+    A lat-long source's u-levels stop where the level's width is still a multiple of 4 (so
+    that a quarter turn is a shift of its columns): texels within a few source texels of the
+    poles of the output are then averaged over at least a quarter of the circle, not all of it.
+    """
+    assert rot_t is None
+    sg, dg = get_layout(src_layout), get_layout(dst_name)
+    pl = _Taps(sg, src_shape)
+    if pl.latlong:
+        pl.max_u = min(pl.max_u, _halvings(src_shape[2]) - 2)
+    bl = _symmetry.blocks(dg, dst_shape)
+    rows = _symmetry.block_rows(dst_shape, bl)
+    dirs = _dst_dirs(dg, dst_shape, rows)
+    s_t = _dst_size(dg, dst_shape, rows) if antialias else None
+    idx, w = _read(pl, dirs, None, filter, antialias, s_t)
+    shapes = {key: pl.level_shape(*key) for key in pl.used}
+    omega = _compact_weights(dg, dst_shape)
+    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, pl.offsets, idx, w, bl, omega)
+
+
+def _apply_symmetric(plan: _symmetry.SymPlan, env: EnvMap, antialias: bool) -> F32:
+    """Resample ``env`` through a symmetric plan (and match its power, with ``antialias``)."""
+    with plan.borrow() as buffers:
+        src, _ = _level_store(env, plan.level_rows, buffers)
+        levels = {}
+        for key in plan.keys:
+            if key in plan.bare:
+                levels[key] = (src.level(*key)[0], False)
+                continue
+            pad, (P, H, W) = src.padded(*key)
+            levels[key] = (pad.reshape(P, H + 2, W + 2, -1), True)
+        mean = _mean_radiance(env.geometry, env.plane_shape, env.flat()) if antialias else None
+        return plan.apply(levels, env.channels, mean, _MAX_POWER_SCALE, buffers)
 
 
 def _build_plan(
@@ -621,10 +715,12 @@ def _dst_dirs(geo: Layout, shape: Shape, rows: NDArray[np.intp] | None) -> F32:
         tc = c[:, None]
         inv = 1.0 / np.sqrt(1.0 + sc * sc + tc * tc)
         a, b = sc * inv, tc * inv
-        d = np.empty((6, H, H, 3), np.float32)
+        # Only the faces that hold a row asked for.
+        faces = range(6) if rows is None else np.unique(rows // (H * H)).tolist()
+        d = np.zeros((6, H, H, 3), np.float32)
         # Faces +X, -X, +Y, -Y, +Z, -Z: (sc, tc) -> direction, the OpenGL table inverted.
-        for f, (ex, ey, ez) in enumerate(_CUBE_FACE_EXPR):
-            for k, e in enumerate((ex, ey, ez)):
+        for f in faces:
+            for k, e in enumerate(_CUBE_FACE_EXPR[f]):
                 d[f, :, :, k] = _face_term(e, a, b, inv)
         out = d.reshape(-1, 3)
     elif geo.name == "latlong":
@@ -770,6 +866,8 @@ class _Levels:
         env: EnvMap,
         store: F32 | None = None,
         offsets: dict[tuple[int, int], int] | None = None,
+        rows: dict[tuple[int, int], NDArray[np.bool_]] | None = None,
+        copy0: bool = True,
     ) -> None:
         self.geo = env.geometry
         self.shape0 = env.plane_shape
@@ -788,15 +886,23 @@ class _Levels:
         self._buf: dict[tuple[int, int], F32] = {}
         self._lv: dict[tuple[int, int], tuple[F32, NDArray[np.float64]]] = {}
         self._pad: dict[tuple[int, int], tuple[F32, Shape]] = {}
+        #: Lat-long only: the rows of each level to compute (the others stay zero), with
+        #: the rows their children are made from; None: all.
+        self._rows = None if rows is None or not self.latlong else _parent_rows(rows)
         w = _compact_weights(self.geo, self.shape0)
-        inner = self._new((0, 0), self.shape0, w)[..., :C]
         data = env.data.reshape(self.shape0 + (C,))
+        self.max_v = _halvings(H) if self.latlong else min(_halvings(H), _halvings(W))
+        self.max_u = _halvings(W) if self.latlong else self.max_v
+        if not copy0 and not self.masked:
+            # Level 0 is the map itself; it is copied (padded) only if :meth:`padded` asks.
+            self._lv[(0, 0)] = (np.asarray(data, np.float32), w)
+            return
+        inner = self._new((0, 0), self.shape0, w)[..., :C]
         if self.masked:
             np.copyto(inner, data, where=self.geo.valid(self.shape0)[..., None])
         else:
-            inner[...] = data
-        self.max_v = _halvings(H) if self.latlong else min(_halvings(H), _halvings(W))
-        self.max_u = _halvings(W) if self.latlong else self.max_v
+            for rs in self._runs((0, 0), H):
+                inner[:, rs] = data[:, rs]
 
     def _new(self, key: tuple[int, int], shape: Shape, w: NDArray[np.float64]) -> F32:
         # A zeroed padded buffer for a level; returns the view of its interior, all of the
@@ -826,11 +932,23 @@ class _Levels:
                 ws = 2.0 * w  # (1, H, 1): the rows' solid angles
                 nxt = self._new(key, (P, H, W // 2), ws)
                 aspect = self.shape0[2] / (2.0 * self.shape0[1])
-                for rs in _polar_bands(H, a - b, aspect):
-                    np.add(data[:, rs, 0::2], data[:, rs, 1::2], out=nxt[:, rs])
-                    nxt[:, rs] *= np.float32(0.5)
+                runs = _polar_bands(H, a - b, aspect) if self._rows is None else self._runs(key, H)
+                pair = _pair_mean(C)
+                for rs in runs:
+                    # Texel pairs as rows of 2 C floats times a (2 C, C) matrix: one long
+                    # loop per row instead of numpy's C-float inner loops.
+                    x = data[:, rs].reshape(P, -1, W // 2, 2 * C)
+                    np.matmul(x, pair, out=nxt[:, rs])
                 return nxt, ws
             data, w = self.level(0, b - 1)
+            if self._rows is not None:
+                P, H, W, C = data.shape
+                ws = _halve_weights(w, True, False)
+                nxt = self._new(key, (P, H // 2, W), ws)
+                for rs in self._runs(key, H // 2):
+                    r2 = slice(2 * rs.start, 2 * rs.stop)
+                    _weighted_halve(data[:, r2], w[:, r2], ws[:, rs], True, False, nxt[:, rs])
+                return nxt, ws
             rows, cols = True, False
         else:
             data, w = self.level(a - 1, b - 1)
@@ -842,11 +960,23 @@ class _Levels:
         _weighted_halve(data, w, ws, rows, cols, nxt)
         return nxt, ws
 
+    def _runs(self, key: tuple[int, int], h: int) -> list[slice]:
+        """The runs of rows of level ``key`` (``h`` rows) to compute."""
+        if self._rows is None:
+            return [slice(0, h)]
+        need = self._rows.get(key)
+        if need is None:
+            return []
+        edge = np.flatnonzero(np.diff(np.concatenate([[False], need, [False]]).astype(np.int8)))
+        return [slice(int(i), int(j)) for i, j in zip(edge[0::2], edge[1::2], strict=True)]
+
     def padded(self, a: int, b: int) -> tuple[F32, Shape]:
         """Level (a, b) with its seamless border, as (P * (H+2) * (W+2), C') and (P, H, W)."""
         key = (a, b)
         if key not in self._pad:
             data, w = self.level(a, b)
+            if key not in self._buf:  # level 0, not copied yet
+                self._new(key, self.shape0, w)[...] = data
             pad = self._buf[key]
             P, H, W, _ = data.shape
             shape = (P, H, W)
@@ -866,11 +996,12 @@ class _Levels:
             else:
                 # The interior of a pad table is the texel itself (or "no data", where the
                 # texels are zero already); only the border ring needs filling.
-                flat = inner.reshape(-1, c2)
-                n = len(flat)
-                table = self.geo.pad_table(shape)
+                # (Read from the padded buffer itself: the interior view is not contiguous.)
+                whole = pad.reshape(-1, c2)
+                n = len(whole)
+                table = _padded_table(self.geo.name, shape)
                 for sl in (np.s_[:, 0], np.s_[:, -1], np.s_[:, 1:-1, 0], np.s_[:, 1:-1, -1]):
-                    pad[sl] = _ext_take(flat, ext, n, table[sl])
+                    pad[sl] = _ext_take(whole, ext, n, table[sl])
             if self.geo.name == "cube":
                 # GL_TEXTURE_CUBE_MAP_SEAMLESS: the missing corner is the mean of the other 3.
                 for j, dj in ((0, 1), (H + 1, -1)):
@@ -1009,6 +1140,44 @@ class _Taps:
         return self.offset(0, 0) + pp * ((H + 2) * (W + 2)) + (jj + 1) * (W + 2) + ii + 1
 
 
+@functools.lru_cache(maxsize=8)
+def _pair_sum(c: int) -> F32:
+    """(2c, c): the sum of two texels of c channels each, side by side in a row."""
+    m = 2.0 * _pair_mean(c)
+    m.setflags(write=False)
+    return m
+
+
+@functools.lru_cache(maxsize=8)
+def _pair_mean(c: int) -> F32:
+    """(2c, c): the mean of two texels of c channels each, side by side in a row."""
+    m = np.zeros((2 * c, c), np.float32)
+    m[np.arange(c), np.arange(c)] = 0.5
+    m[c + np.arange(c), np.arange(c)] = 0.5
+    m.setflags(write=False)
+    return m
+
+
+def _parent_rows(
+    rows: dict[tuple[int, int], NDArray[np.bool_]],
+) -> dict[tuple[int, int], NDArray[np.bool_]]:
+    """Lat-long rip-map: the rows ``rows`` asks of each level (a, b), plus the rows of its
+    ancestors they are made from ((a - 1, b): the same rows; (0, b - 1): twice as many)."""
+    need = {k: v.copy() for k, v in rows.items()}
+    a_max = max(a for a, _ in need)
+    b_max = max(b for _, b in need)
+    # Children before parents: (a, b) comes from (a - 1, b), and (0, b) from (0, b - 1).
+    for b in range(b_max, -1, -1):
+        for a in range(a_max, -1, -1):
+            mask = need.get((a, b))
+            if mask is None or (a, b) == (0, 0):
+                continue
+            parent, pm = ((a - 1, b), mask) if a > 0 else ((0, b - 1), np.repeat(mask, 2))
+            cur = need.get(parent)
+            need[parent] = pm.copy() if cur is None else cur | pm
+    return need
+
+
 def _polar_bands(H: int, k: int, aspect: float) -> tuple[slice, ...]:
     """Rows of a lat-long level whose u-level can exceed its v-level by k (the rest is never
     read, so it is not computed): the anisotropy step round(lambda_u - max(lambda, 0)) is at
@@ -1040,33 +1209,47 @@ def _halve_weights(w: NDArray[np.float64], rows: bool, cols: bool) -> NDArray[np
     return w
 
 
-def _pick(w: NDArray[np.float64], axis: int, k: int) -> NDArray[np.float64]:
-    # Every other row (axis 1) or column (axis 2) from k, unless broadcast along that axis.
-    if w.shape[axis] == 1:
-        return w
-    return w[:, k::2] if axis == 1 else w[:, :, k::2]
-
-
 def _weighted_halve(
     data: F32, w: NDArray[np.float64], ws: NDArray[np.float64], rows: bool, cols: bool, out: F32
 ) -> None:
-    """Solid-angle-weighted mean over pairs of rows and/or columns of data, into out."""
-    parts = [(data, w)]
-    if rows:
-        parts = [
-            (d[:, k::2], ww[:, k::2] if ww.shape[1] > 1 else ww) for d, ww in parts for k in (0, 1)
-        ]
+    """Solid-angle-weighted mean over pairs of rows and/or columns of data, into out.
+
+    As sum(a d) with a = w / (the pair's or block's summed w) per texel: one product over
+    whole rows, a sum of row pairs, and texel pairs summed by a (2C, C) matrix product (so
+    that no numpy loop runs over single texels of C floats).
+    """
+    P, H, W, C = data.shape
+    big = ws
+    if rows and big.shape[1] > 1:
+        big = np.repeat(big, 2, axis=1)
+    if cols and big.shape[2] > 1:
+        big = np.repeat(big, 2, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(big > 0, w / np.where(big > 0, big, 1.0), 0.0).astype(np.float32)
+    if a.shape[2] > 1:
+        # Per texel: spell the factor out over the channels, so the product runs over rows.
+        a = np.repeat(a[..., None], C, axis=-1)
+    else:
+        a = a[..., None]
+    dw = data * a
+    r = np.add(dw[:, 0::2], dw[:, 1::2]) if rows else dw
     if cols:
-        parts = [
-            (d[:, :, k::2], ww[:, :, k::2] if ww.shape[2] > 1 else ww)
-            for d, ww in parts
-            for k in (0, 1)
-        ]
-    out[...] = 0.0
-    for d, ww in parts:
-        out += d * ww.astype(np.float32)[..., None]
-    ws32 = ws.astype(np.float32)
-    out /= np.where(ws32 > 0, ws32, np.float32(1.0))[..., None]
+        np.matmul(r.reshape(P, r.shape[1], W // 2, 2 * C), _pair_sum(C), out=out)
+    else:
+        out[...] = r
+
+
+@functools.lru_cache(maxsize=16)
+def _padded_table(name: str, shape: Shape) -> NDArray[np.int64]:
+    """The layout's pad table with texel indices turned into indices of the padded array
+    (P * (H+2) * (W+2) rows); the negative codes kept."""
+    P, H, W = shape
+    t = get_layout(name).pad_table(shape)
+    p, rem = np.divmod(np.maximum(t, 0), H * W)
+    j, i = np.divmod(rem, W)
+    out = np.where(t >= 0, (p * (H + 2) + j + 1) * (W + 2) + i + 1, t)
+    out.setflags(write=False)
+    return out
 
 
 def _ext_take(flat: F32, ext: F32, n: int, table: NDArray[np.int64]) -> F32:
