@@ -41,7 +41,7 @@ try:  # y += A x for a CSR matrix A into a given y (scipy's kernel behind A @ x)
 except ImportError:  # pragma: no cover - scipy moved it
     _csr_matvecs = None
 
-from .layouts import Layout, Shape
+from .layouts import Layout, Shape, get_layout
 
 F32 = NDArray[np.float32]
 
@@ -85,7 +85,7 @@ def latlong_action(k: int, f: int) -> tuple[bool, int]:
     """(flip, q): texel (j, i) of a lat-long (H, W), W % 4 == 0, goes to
     (H - 1 - j if flip else j, (i + q W / 4) mod W)."""
     shape = (1, 4, 8)
-    _, jj, ii, _, j2, i2 = _texel_map(_layout("latlong"), shape, group_matrix(k, f))
+    _, jj, ii, _, j2, i2 = _texel_map(get_layout("latlong"), shape, group_matrix(k, f))
     flip = bool(j2[0] != jj[0])
     q = int(((i2 - ii) % 8)[0]) // 2
     assert np.array_equal(j2, 3 - jj if flip else jj)
@@ -102,7 +102,7 @@ FaceMap = tuple[int, bool, bool, bool]  # (face', swap, flip_j, flip_i)
 def cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
     """For each face p of a cube: where g = M^f R^k takes its texels, as a FaceMap."""
     n = 4
-    pp, jj, ii, p2, j2, i2 = _texel_map(_layout("cube"), (6, n, n), group_matrix(k, f))
+    pp, jj, ii, p2, j2, i2 = _texel_map(get_layout("cube"), (6, n, n), group_matrix(k, f))
     maps = []
     for p in range(6):
         sel = pp == p
@@ -145,12 +145,6 @@ def _buffer(buffers: dict[str, np.ndarray], name: str, shape: tuple[int, ...]) -
 def _plane_rows(shape: Shape) -> int:
     P, H, W = shape
     return P * (H + 2) * (W + 2)
-
-
-def _layout(name: str) -> Layout:
-    from .layouts import get_layout
-
-    return get_layout(name)
 
 
 def face_view(a: np.ndarray, m: FaceMap) -> np.ndarray:

@@ -243,12 +243,14 @@ def _level_store(
     env: EnvMap,
     rows: dict[tuple[int, int], NDArray[np.bool_]] | None = None,
     buffers: dict[str, np.ndarray] | None = None,
+    copy0: bool = True,
 ) -> tuple[_Levels, F32]:
     """The source's levels, built on demand into one zeroed (rows, width) float32 array (the
     plan's columns): untouched levels and rows cost no memory (lazily zeroed pages).
     ``rows``: for a lat-long source, the rows of each level that are read (see :class:`_Levels`).
     ``buffers``: keep the array there and reuse it (symmetric plans, which read only the
-    rows and levels they build, so that leftovers of an earlier call are never read)."""
+    rows and levels they build, so that leftovers of an earlier call are never read).
+    ``copy0``: False leaves level 0 as the map itself until :meth:`_Levels.padded` needs it."""
     geo = env.geometry
     latlong = geo.name == "latlong"
     P, H, W = env.plane_shape
@@ -262,7 +264,7 @@ def _level_store(
         flat = np.zeros(shape, np.float32)
         if buffers is not None:
             buffers["levels"] = flat
-    return _Levels(env, flat, offsets, rows, copy0=buffers is None), flat
+    return _Levels(env, flat, offsets, rows, copy0), flat
 
 
 def _finish_rows(vals: F32, C: int, rows: NDArray[np.intp] | None, n_dst: int) -> F32:
@@ -398,7 +400,7 @@ def _build_symmetric_plan(
 def _apply_symmetric(plan: _symmetry.SymPlan, env: EnvMap, antialias: bool) -> F32:
     """Resample ``env`` through a symmetric plan (and match its power, with ``antialias``)."""
     with plan.borrow() as buffers:
-        src, _ = _level_store(env, plan.level_rows, buffers)
+        src, _ = _level_store(env, plan.level_rows, buffers, copy0=False)
         levels = {}
         for key in plan.keys:
             if key in plan.bare:
@@ -901,8 +903,7 @@ class _Levels:
         if self.masked:
             np.copyto(inner, data, where=self.geo.valid(self.shape0)[..., None])
         else:
-            for rs in self._runs((0, 0), H):
-                inner[:, rs] = data[:, rs]
+            inner[...] = data
 
     def _new(self, key: tuple[int, int], shape: Shape, w: NDArray[np.float64]) -> F32:
         # A zeroed padded buffer for a level; returns the view of its interior, all of the
@@ -941,23 +942,19 @@ class _Levels:
                     np.matmul(x, pair, out=nxt[:, rs])
                 return nxt, ws
             data, w = self.level(0, b - 1)
-            if self._rows is not None:
-                P, H, W, C = data.shape
-                ws = _halve_weights(w, True, False)
-                nxt = self._new(key, (P, H // 2, W), ws)
-                for rs in self._runs(key, H // 2):
-                    r2 = slice(2 * rs.start, 2 * rs.stop)
-                    _weighted_halve(data[:, r2], w[:, r2], ws[:, rs], True, False, nxt[:, rs])
-                return nxt, ws
-            rows, cols = True, False
+            cols = False
         else:
             data, w = self.level(a - 1, b - 1)
-            rows, cols = True, True
+            cols = True
         P, H, W, C = data.shape
-        shape = (P, H // 2 if rows else H, W // 2 if cols else W)
-        ws = _halve_weights(w, rows, cols)
+        shape = (P, H // 2, W // 2 if cols else W)
+        ws = _halve_weights(w, True, cols)
         nxt = self._new(key, shape, ws)
-        _weighted_halve(data, w, ws, rows, cols, nxt)
+        # Each run of rows to compute from the twice as many rows it is made of (all rows,
+        # unless the levels of a lat-long source are restricted).
+        for rs in self._runs(key, shape[1]):
+            r2 = slice(2 * rs.start, 2 * rs.stop)
+            _weighted_halve(data[:, r2], w[:, r2], ws[:, rs], True, cols, nxt[:, rs])
         return nxt, ws
 
     def _runs(self, key: tuple[int, int], h: int) -> list[slice]:
