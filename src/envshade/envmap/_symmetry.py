@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import itertools
 import threading
 from collections.abc import Iterator
 from typing import Any
@@ -41,6 +40,7 @@ try:  # y += A x for a CSR matrix A into a given y (scipy's kernel behind A @ x)
 except ImportError:  # pragma: no cover - scipy moved it
     _csr_matvecs = None
 
+from . import _parallel
 from .layouts import Layout, Shape, get_layout
 
 F32 = NDArray[np.float32]
@@ -103,35 +103,122 @@ def cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
     """For each face p of a cube: where g = M^f R^k takes its texels, as a FaceMap."""
     n = 4
     pp, jj, ii, p2, j2, i2 = _texel_map(get_layout("cube"), (6, n, n), group_matrix(k, f))
+    shape = (6, n, n)
+    pp, jj, ii = pp.reshape(shape), jj.reshape(shape), ii.reshape(shape)
+    p2, j2, i2 = p2.reshape(shape), j2.reshape(shape), i2.reshape(shape)
     maps = []
     for p in range(6):
-        sel = pp == p
-        faces = np.unique(p2[sel])
-        assert len(faces) == 1
-        for swap, fj, fi in itertools.product((False, True), repeat=3):
-            a, b = (ii[sel], jj[sel]) if swap else (jj[sel], ii[sel])
-            a = n - 1 - a if fj else a
-            b = n - 1 - b if fi else b
-            if np.array_equal(a, j2[sel]) and np.array_equal(b, i2[sel]):
-                maps.append((int(faces[0]), swap, fj, fi))
-                break
-        else:  # pragma: no cover - the cube's faces are squares
-            raise AssertionError("no symmetry of the square matches")
+        # Texel (0, 0) goes to a corner, which gives the flips; stepping along i moves j'
+        # when the symmetry swaps the axes. Then check the whole face.
+        swap = bool(j2[p, 0, 1] != j2[p, 0, 0])
+        fj, fi = bool(j2[p, 0, 0] == n - 1), bool(i2[p, 0, 0] == n - 1)
+        a, b = (ii[p], jj[p]) if swap else (jj[p], ii[p])
+        a = n - 1 - a if fj else a
+        b = n - 1 - b if fi else b
+        face = int(p2[p, 0, 0])
+        if not ((p2[p] == face).all() and np.array_equal(a, j2[p]) and np.array_equal(b, i2[p])):
+            raise AssertionError("no symmetry of the square matches")  # pragma: no cover
+        maps.append((face, swap, fj, fi))
     return tuple(maps)
 
 
-def _dot64(w: F32, x: F32) -> NDArray[np.float64]:
-    """w (n,) . x (n, C) with float64 sums over blocks of float32 products."""
-    n, c = x.shape
-    k = 1 << 14
-    m = n // k
-    total = np.zeros(c, np.float64)
-    if m:
-        head = np.matmul(w[: m * k].reshape(m, 1, k), x[: m * k].reshape(m, k, c))
-        total += head.sum(axis=(0, 1), dtype=np.float64)
-    if m * k < n:
-        total += (w[m * k :] @ x[m * k :]).astype(np.float64)
-    return np.asarray(total)
+class _LevelGeometry:
+    """Where a tap lies: its level, face, row and column (padded), from its flat index into
+    the concatenated padded levels and its level id (a position in ``keys``)."""
+
+    def __init__(
+        self,
+        keys: list[tuple[int, int]],
+        offsets: dict[tuple[int, int], int],
+        shapes: dict[tuple[int, int], Shape],
+    ) -> None:
+        self.planes = max(shapes[k][0] for k in keys)
+        self.n = len(keys) * self.planes  # box ids: level id * planes + face
+        self.off = np.array([offsets[k] for k in keys], np.int64)
+        self.row = np.array([shapes[k][2] + 2 for k in keys], np.float64)
+        self.plane = np.array([(shapes[k][1] + 2) * (shapes[k][2] + 2) for k in keys], np.float64)
+
+    def place(
+        self, taps: NDArray[np.int32], lev: NDArray[np.int16]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """Box id, row and column of each tap (n,) of the levels ``lev`` (n,)."""
+        # (Divisions in float64, exact for these integers (< 2^31) and much faster than
+        # integer ones by per-element divisors.)
+        rel = (taps - np.take(self.off, lev)).astype(np.float64)
+        plane = np.take(self.plane, lev)
+        p = np.floor(rel / plane)
+        rem = rel - p * plane
+        row = np.take(self.row, lev)
+        r = np.floor(rem / row)
+        c = rem - r * row
+        g = lev.astype(np.int64) * self.planes + p.astype(np.int64)
+        return g, r.astype(np.int64), c.astype(np.int64)
+
+    def bounds(
+        self, taps: NDArray[np.int32], w: F32, lev: NDArray[np.int16]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Per box id, the least and the greatest (row, column) that the taps (n, k) with
+        nonzero weights w (n, k) read, (n_boxes, 2) each (-1 where none). Bilinear taps come
+        in quads t, t + 1, t + R, t + R + 1 (R the padded row): the first one and a step
+        down and right bound the quad."""
+        lo = np.full((self.n, 2), np.iinfo(np.int64).max, np.int64)
+        hi = np.full((self.n, 2), -1, np.int64)
+        k = taps.shape[1]
+        step = 1 if k % 4 == 0 else 0
+        nonzero = np.ascontiguousarray(w != 0)
+        if step:
+            nonzero = nonzero.view(np.uint32)  # (n, k / 4): a quad's four flags at once
+        for j in range(lev.shape[1]):
+            used = nonzero[:, j] != 0
+            tap = 4 * j if step else j
+            g, r, c = self.place(taps[:, tap].compress(used), lev[:, j].compress(used))
+            np.minimum.at(lo[:, 0], g, r)
+            np.minimum.at(lo[:, 1], g, c)
+            np.maximum.at(hi[:, 0], g, r + step)
+            np.maximum.at(hi[:, 1], g, c + step)
+        return lo, hi
+
+    def columns(
+        self,
+        taps: NDArray[np.int32],
+        lev: NDArray[np.int16],
+        first: NDArray[np.int64],
+        lo: NDArray[np.int64],
+        hi: NDArray[np.int64],
+    ) -> None:
+        """Replace the taps (n, k) by their columns: ``first`` (the box's first column) +
+        its place in the box (row-major); the four of a quad are c, c + 1, c + b, c + b + 1
+        (b the box's width)."""
+        width = hi[:, 1] - lo[:, 1] + 1
+        quads = taps.shape[1] % 4 == 0
+        for c0 in range(0, len(taps), 1 << 15):
+            part = taps[c0 : c0 + (1 << 15)]
+            lv = lev[c0 : c0 + (1 << 15)]
+            for j in range(lv.shape[1]):
+                q = 4 * j if quads else j
+                g, r, c = self.place(part[:, q], lv[:, j])
+                bw = np.take(width, g)
+                col = np.take(first, g) + (r - np.take(lo[:, 0], g)) * bw + c - np.take(lo[:, 1], g)
+                part[:, q] = col
+                if quads:
+                    part[:, q + 1] = col + 1
+                    part[:, q + 2] = col + bw
+                    part[:, q + 3] = col + bw + 1
+
+
+def _omega_blocks(omega: NDArray[np.float64], shape: Shape, bl: tuple[Block, ...]) -> F32:
+    """Solid angle of the texels of the blocks (in :func:`block_rows` order) over the sum of
+    all, float32; ``omega`` broadcastable to ``shape`` ((1, H, 1) lat-long, (1, N, N) cube)."""
+    P, H, W = shape
+    om = np.asarray(omega)
+    total = float(om.sum()) * (P * H * W / om.size)
+    parts = []
+    for p, j0, j1, i0, i1 in bl:
+        part = om[p if om.shape[0] > 1 else 0]
+        part = part[j0:j1] if part.shape[0] > 1 else part
+        part = part[:, i0:i1] if part.shape[1] > 1 else part
+        parts.append(np.broadcast_to(part, (j1 - j0, i1 - i0)).reshape(-1))
+    return (np.concatenate(parts) / total).astype(np.float32)
 
 
 def _buffer(buffers: dict[str, np.ndarray], name: str, shape: tuple[int, ...]) -> F32:
@@ -203,6 +290,7 @@ class SymPlan:
         offsets: dict[tuple[int, int], int],
         idx: NDArray[np.int32],
         w: F32,
+        lev: NDArray[np.int16],
         out_blocks: tuple[Block, ...],
         omega: NDArray[np.float64],
     ) -> None:
@@ -211,41 +299,41 @@ class SymPlan:
         self.dst_shape = dst_shape
         self.out_blocks = out_blocks
         n_f = len(idx)
-        keep = w != 0
-        keys = [k for k in level_shapes if k in offsets]
-        total_src = max(offsets[k] + _plane_rows(level_shapes[k]) for k in keys)
+        keys = list(offsets)  # level ids of ``lev``: positions in ``offsets``
+        geom = _LevelGeometry(keys, offsets, level_shapes)
         sizes = [(j1 - j0) * (i1 - i0) for _, j0, j1, i0, i1 in out_blocks]
-        col = np.zeros(idx.shape, np.int32)
         boxes = []
         total = 0
         row = 0
+        nt = _parallel.threads()
         for size in sizes:
-            t = idx[row : row + size]
-            # Which source texels the block's (nonzero) taps read: their bounding box on every
-            # level and face; then each tap's column of the matrix, through a look-up table.
-            mark = np.zeros(total_src, bool)
-            mark[t[keep[row : row + size]]] = True
-            lut = np.empty(total_src, np.int32)  # read only inside the boxes (below)
-            for key in keys:
-                P, H, W = level_shapes[key]
-                off = offsets[key]
-                hit = mark[off : off + _plane_rows(level_shapes[key])].reshape(P, H + 2, W + 2)
-                rows_hit = np.asarray(hit.any(axis=2))
-                cols_hit = np.asarray(hit.any(axis=1))
-                for p in np.flatnonzero(rows_hit.any(axis=1)):
-                    rr, cc = np.flatnonzero(rows_hit[p]), np.flatnonzero(cols_hit[p])
-                    r0, r1, c0, c1 = int(rr[0]), int(rr[-1]) + 1, int(cc[0]), int(cc[-1]) + 1
-                    boxes.append((key, int(p), r0, r1, c0, c1, total))
-                    n = (r1 - r0) * (c1 - c0)
-                    lut_p = lut[off : off + _plane_rows(level_shapes[key])].reshape(P, H + 2, W + 2)
-                    lut_p[p, r0:r1, c0:c1] = np.arange(total, total + n, dtype=np.int32).reshape(
-                        r1 - r0, c1 - c0
-                    )
-                    total += n
-            np.take(lut, t, out=col[row : row + size])
+            t, wt, lv = idx[row : row + size], w[row : row + size], lev[row : row + size]
+            parts = _parallel.split(size, nt)
+            # The bounding box, on every level and face, of the texels that the block's taps
+            # with nonzero weights read (per part, then merged) ...
+            bounds = _parallel.run(
+                [functools.partial(geom.bounds, t[sl], wt[sl], lv[sl]) for sl in parts]
+            )
+            lo = np.minimum.reduce([b_[0] for b_ in bounds])
+            hi = np.maximum.reduce([b_[1] for b_ in bounds])
+            first = np.zeros(len(lo), np.int64)
+            has = hi[:, 0] >= 0
+            lo[~has], hi[~has] = 0, 0  # no box (only zero-weight taps): any small numbers
+            for g in np.flatnonzero(has).tolist():
+                r0, c0, r1, c1 = int(lo[g, 0]), int(lo[g, 1]), int(hi[g, 0]) + 1, int(hi[g, 1]) + 1
+                key, p = keys[g // geom.planes], g % geom.planes
+                boxes.append((key, p, r0, r1, c0, c1, total))
+                first[g] = total
+                total += (r1 - r0) * (c1 - c0)
+            # ... and each tap's column of the matrix: the box's first column plus the tap's
+            # place in the box, row-major (written over the taps).
+            _parallel.run(
+                [functools.partial(geom.columns, t[sl], lv[sl], first, lo, hi) for sl in parts]
+            )
             row += size
-        # Zero-weight taps may lie outside every box: any valid column will do for them.
-        np.clip(col, 0, max(total - 1, 0), out=col)
+        # ``idx`` holds the columns now. Zero-weight taps may lie outside every box: any valid
+        # column will do for them.
+        col = np.clip(idx, 0, max(total - 1, 0), out=idx)
         self.boxes = tuple(boxes)
         self.n_u = total
         self.level_shapes = {k: level_shapes[k] for k in {b[0] for b in boxes}}
@@ -267,8 +355,7 @@ class SymPlan:
         # over the total: the output's mean radiance is then cover . R, without the output.
         # Solid angles are invariant under G, so texel g t has t's; only odd sizes (whose
         # middle rows or columns two blocks' images share) need the winners sorted out.
-        om = np.broadcast_to(omega, dst_shape)
-        om_t = om.reshape(-1)[block_rows(dst_shape, out_blocks)] / om.sum()
+        om_t = _omega_blocks(omega, dst_shape, out_blocks)
         cover = np.repeat(om_t[:, None], len(GROUP), axis=1)
         if dst_shape[1] % 2:
             ids = np.arange(n_f * len(GROUP), dtype=np.int64).reshape(n_f, len(GROUP))
@@ -277,23 +364,18 @@ class SymPlan:
             win_f = np.empty((n_f, len(GROUP)), np.int64)
             self._spread(win_f, winner, collect=True)
             cover[win_f != ids] = 0.0
-        self.cover = cover.astype(np.float32).reshape(-1)
-        # mean radiance of the output = cover . (M S) = (M^T cover) . S
-        pull = self.matrix.T @ cover.astype(np.float32)  # (n_U, 8)
-        self.pullback = np.ascontiguousarray(pull, np.float32).reshape(-1)
+        self.cover = cover
+        #: Whether the images of F's texels are all distinct (even sizes; odd ones share their
+        #: middle rows or columns, which must then be written in order).
+        self.disjoint = dst_shape[1] % 2 == 0
         m = self.matrix
-        self.nbytes = int(
-            m.data.nbytes
-            + m.indices.nbytes
-            + m.indptr.nbytes
-            + self.cover.nbytes
-            + self.pullback.nbytes
-        )
+        self.nbytes = int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes + self.cover.nbytes)
         # Scratch arrays kept between calls (fresh big arrays cost their page faults, a
         # large part of a conversion): S and R (4 channels at most), and the source's levels.
         self._lock = threading.Lock()
         self._buffers: dict[str, np.ndarray] = {}
-        self.nbytes += self.n_u * len(GROUP) * 16 + 24 * total_src
+        total_src = max(offsets[k] + _plane_rows(level_shapes[k]) for k in keys)
+        self.nbytes += self.n_u * len(GROUP) * 16 + 16 * total_src
         #: Rows (unpadded) of each source level that the boxes and their images read
         #: (a pole pad row needs the level's first or last row, whose mean it is).
         self.level_rows: dict[tuple[int, int], NDArray[np.bool_]] | None = None
@@ -333,6 +415,20 @@ class SymPlan:
     def keys(self) -> tuple[tuple[int, int], ...]:
         return tuple(self.level_shapes)
 
+    def _chunks(self, width: int) -> list[tuple[Block, int, int, int]]:
+        """F's rows a chunk at a time for the CSR product and spreading: (block, j0, j1, first
+        row of F), R's chunk (8 ``width`` floats per row) within _CHUNK_BYTES."""
+        chunks = []
+        row = 0
+        for blk in self.out_blocks:
+            _, b0, b1, i0, i1 = blk
+            step = max(1, _CHUNK_BYTES // ((i1 - i0) * len(GROUP) * 4 * width))
+            for j0 in range(b0, b1, step):
+                j1 = min(j0 + step, b1)
+                chunks.append((blk, j0, j1, row))
+                row += (j1 - j0) * (i1 - i0)
+        return chunks
+
     def apply(
         self,
         levels: dict[tuple[int, int], tuple[np.ndarray, bool]],
@@ -345,88 +441,140 @@ class SymPlan:
         (True) or, for lat-long boxes clear of the pole rows, (P, H, W, C') as it is (False);
         returns the output (n_dst, channels) float32. Given the source's mean radiance
         ``mean_src`` (C,), each channel is scaled so that the output's matches it (unless
-        that is a change of ``max_scale`` or more, or not finite)."""
+        that is a change of ``max_scale`` or more, or not finite).
+
+        The copies into S, the CSR product and the spreading run in parts on
+        :func:`._parallel.threads` threads (each part its own rows of S and of the output;
+        for odd output sizes, whose blocks' images share texels, the product runs in order).
+        """
         width = next(iter(levels.values()))[0].shape[-1]
-        texel = np.dtype((np.void, 4 * width))  # copy whole texels, not single floats
         ng = len(GROUP)
+        nt = _parallel.threads()
         buffers = {} if buffers is None else buffers
         s = _buffer(buffers, "s", (self.n_u, ng, width))
+        # 1. S: every box's 8 images, a few rows at a time (S's rows stay in the cache).
+        units = []
+        for box in self.boxes:
+            b0, b1, c0, c1 = box[2:6]
+            step = max(1, _CHUNK_BYTES // ((c1 - c0) * ng * 4 * width))
+            units += [(box, r0, min(r0 + step, b1)) for r0 in range(b0, b1, step)]
+        # (Parts take every nt-th piece: pieces of one box cost alike, boxes do not.)
+        _parallel.run([functools.partial(self._fill_s, levels, s, units[k::nt]) for k in range(nt)])
+        # 2. R = M S and 3. its 8 column groups to the images of F, chunk by chunk.
+        P, H, W = self.dst_shape
+        out = np.empty((P, H, W, channels), np.float32)
+        chunks = self._chunks(width)
+        parts = nt if self.disjoint else 1
+        sums = _parallel.run(
+            [
+                functools.partial(
+                    self._product, s, out, chunks[k::parts], buffers, f"r{k}", mean_src is not None
+                )
+                for k in range(parts)
+            ]
+        )
+        flat = out.reshape(-1, channels)
+        if mean_src is None:
+            return flat
+        mean_dst = np.sum(sums, axis=0)[:channels]  # in the parts' order
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.asarray(mean_src, np.float64) / mean_dst
+        ok = np.isfinite(scale) & (np.abs(scale - 1.0) < max_scale)
+        if ok.any():
+            # Whole output rows times the scale tiled along them (long numpy loops).
+            rows = out.reshape(P * H, W * channels)
+            tile = np.tile(np.where(ok, scale, 1.0).astype(np.float32), W)
+            _parallel.run(
+                [
+                    functools.partial(np.multiply, rows[sl], tile, out=rows[sl])
+                    for sl in _parallel.split(P * H, nt)
+                ]
+            )
+        return flat
+
+    def _fill_s(
+        self,
+        levels: dict[tuple[int, int], tuple[np.ndarray, bool]],
+        s: F32,
+        units: list[tuple[Any, int, int]],
+    ) -> None:
+        """Rows r0..r1-1 of each (box, r0, r1) of ``units``: the 8 images into S."""
+        ng, width = s.shape[1:]
+        texel = np.dtype((np.void, 4 * width))  # copy whole texels, not single floats
         sv = s.view(texel)[..., 0]
-        for key, face, b0, b1, c0, c1, first in self.boxes:
+        for (key, face, b0, _, c0, c1, first), r0, r1 in units:
             arr, padded = levels[key]
             a = arr.view(texel)[..., 0]
             pad = 1 if padded else 0
             bw = c1 - c0
-            # A few rows at a time, all 8 images: S's rows stay in the cache meanwhile.
-            step = max(1, _CHUNK_BYTES // (bw * ng * 4 * width))
-            for r0 in range(b0, b1, step):
-                r1 = min(r0 + step, b1)
-                n = (r1 - r0) * bw
-                at = first + (r0 - b0) * bw
-                for gi, act in enumerate(self.src_action):
-                    dst = sv[at : at + n, gi].reshape(r1 - r0, bw)
-                    if self.src_cube:
-                        np.copyto(dst, face_view(a, act[face])[r0:r1, c0:c1])
-                        continue
-                    flip, q = act
-                    wa = a.shape[2] - 2 * pad
-                    plane = (a[0, ::-1] if flip else a[0])[r0 + pad - 1 : r1 + pad - 1]
-                    # Padded column c is texel (c - 1) mod wa, turned by q quarters: at
-                    # most two runs of interior columns.
-                    lo = (c0 - 1 + q * (wa // 4)) % wa
-                    n1 = min(bw, wa - lo)
-                    np.copyto(dst[:, :n1], plane[:, pad + lo : pad + lo + n1])
-                    if n1 < bw:
-                        np.copyto(dst[:, n1:], plane[:, pad : pad + bw - n1])
+            n = (r1 - r0) * bw
+            at = first + (r0 - b0) * bw
+            for gi, act in enumerate(self.src_action):
+                dst = sv[at : at + n, gi].reshape(r1 - r0, bw)
+                if self.src_cube:
+                    np.copyto(dst, face_view(a, act[face])[r0:r1, c0:c1])
+                    continue
+                flip, q = act
+                wa = a.shape[2] - 2 * pad
+                plane = (a[0, ::-1] if flip else a[0])[r0 + pad - 1 : r1 + pad - 1]
+                # Padded column c is texel (c - 1) mod wa, turned by q quarters: at
+                # most two runs of interior columns.
+                lo = (c0 - 1 + q * (wa // 4)) % wa
+                n1 = min(bw, wa - lo)
+                np.copyto(dst[:, :n1], plane[:, pad + lo : pad + lo + n1])
+                if n1 < bw:
+                    np.copyto(dst[:, n1:], plane[:, pad : pad + bw - n1])
+
+    def _product(
+        self,
+        s: F32,
+        out: F32,
+        chunks: list[tuple[Block, int, int, int]],
+        buffers: dict[str, np.ndarray],
+        name: str,
+        mean: bool,
+    ) -> NDArray[np.float64]:
+        """R = M S for ``chunks`` of F's rows, spread to ``out`` (P, H, W, C); returns their
+        part of the output's mean radiance (cover . R), (C',) float64 (zeros unless ``mean``)."""
+        ng, width = s.shape[1:]
+        channels = out.shape[-1]
+        W = self.dst_shape[2]
         s2 = s.reshape(self.n_u, ng * width)
-        tile = None
-        if mean_src is not None:
-            # The output's mean from S: the cover weights pulled back through the matrix.
-            mean_dst = _dot64(self.pullback, s.reshape(-1, width))[:channels]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                scale = np.asarray(mean_src, np.float64) / mean_dst
-            ok = np.isfinite(scale) & (np.abs(scale - 1.0) < max_scale)
-            if ok.any():
-                full = np.ones(width)
-                full[:channels] = np.where(ok, scale, 1.0)
-                tile = np.tile(full.astype(np.float32), ng)
-        P, H, W = self.dst_shape
-        out = np.empty((P, H, W, channels), np.float32)
         ov = out.view(np.dtype((np.void, 4 * channels)))[..., 0]
         m = self.matrix
-        row = 0
-        # Block rows of F a chunk at a time: R for them (in the cache), then to the output.
-        for face, b0, b1, i0, i1 in self.out_blocks:
-            bw = i1 - i0
-            step = max(1, _CHUNK_BYTES // (bw * ng * 4 * width))
-            for j0 in range(b0, b1, step):
-                j1 = min(j0 + step, b1)
-                n = (j1 - j0) * bw
-                res = _buffer(buffers, f"r{n}", (n, ng * width))
-                lo, hi = int(m.indptr[row]), int(m.indptr[row + n])
-                if _csr_matvecs is not None:
-                    res.fill(0.0)
-                    _csr_matvecs(
-                        n,
-                        self.n_u,
-                        ng * width,
-                        m.indptr[row : row + n + 1] - np.int32(lo),
-                        m.indices[lo:hi],
-                        m.data[lo:hi],
-                        s2.ravel(),
-                        res.ravel(),
-                    )
-                else:  # pragma: no cover
-                    res[...] = m[row : row + n] @ s2
-                row += n
-                if tile is not None:
-                    res *= tile
-                vals = res.reshape(n, ng, width)
-                if width != channels:
-                    vals = np.ascontiguousarray(vals[..., :channels])
-                vv = vals.view(np.dtype((np.void, 4 * channels))).reshape(n, ng)
-                self._spread_rows(vv, ov, face, j0, j1, i0, i1, W, False)
-        return out.reshape(-1, channels)
+        total = np.zeros(width, np.float64)
+        for (face, _, _, i0, i1), j0, j1, row in chunks:
+            n = (j1 - j0) * (i1 - i0)
+            res = _buffer(buffers, f"{name}:{n}", (n, ng * width))
+            lo, hi = int(m.indptr[row]), int(m.indptr[row + n])
+            if _csr_matvecs is not None:
+                res.fill(0.0)
+                _csr_matvecs(
+                    n,
+                    self.n_u,
+                    ng * width,
+                    m.indptr[row : row + n + 1] - np.int32(lo),
+                    m.indices[lo:hi],
+                    m.data[lo:hi],
+                    s2.ravel(),
+                    res.ravel(),
+                )
+            else:  # pragma: no cover
+                res[...] = m[row : row + n] @ s2
+            if mean:
+                # cover . R (einsum, not BLAS: see _mean_radiance in convert.py)
+                cov = self.cover[row : row + n]
+                if self.disjoint:  # every image of t has t's weight
+                    part = np.einsum("n,nk->k", cov[:, 0], res).reshape(ng, width).sum(axis=0)
+                else:
+                    part = np.einsum("ng,ngc->c", cov, res.reshape(n, ng, width))
+                total += part
+            vals = res.reshape(n, ng, width)
+            if width != channels:
+                vals = np.ascontiguousarray(vals[..., :channels])
+            vv = vals.view(np.dtype((np.void, 4 * channels))).reshape(n, ng)
+            self._spread_rows(vv, ov, face, j0, j1, i0, i1, W, False)
+        return total
 
     def _spread(self, vals: np.ndarray, out: np.ndarray, collect: bool = False) -> None:
         """Write ``vals`` (n_F, 8) (any item type) to the images of F in ``out`` (P, H, W);

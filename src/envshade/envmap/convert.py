@@ -72,12 +72,13 @@ import functools
 import math
 import threading
 from collections import OrderedDict
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from . import _symmetry
+from . import _parallel, _symmetry
 from .cubelayouts import CUBE_ARRANGEMENTS
 from .layouts import ALL_LAYOUTS, POLE_N, POLE_S, Layout, Shape, get_layout
 from .maps import MAP_TYPES, EnvMap
@@ -389,12 +390,23 @@ def _build_symmetric_plan(
         pl.max_u = min(pl.max_u, _halvings(src_shape[2]) - 2)
     bl = _symmetry.blocks(dg, dst_shape)
     rows = _symmetry.block_rows(dst_shape, bl)
-    dirs = _dst_dirs(dg, dst_shape, rows)
-    s_t = _dst_size(dg, dst_shape, rows) if antialias else None
-    idx, w = _read(pl, dirs, None, filter, antialias, s_t)
-    shapes = {key: pl.level_shape(*key) for key in pl.used}
-    omega = _compact_weights(dg, dst_shape)
-    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, pl.offsets, idx, w, bl, omega)
+    omega = _compact_weights(dg, dst_shape)  # (cached: before the threads that read it)
+    k = _tap_count(filter, antialias)
+    idx = np.empty((len(rows), k), np.int32)
+    w = np.empty((len(rows), k), np.float32)
+    lev = np.empty((len(rows), max(k // 4, 1)), np.int16)
+
+    def taps(sl: slice) -> None:
+        # Directions, footprints and taps of a part of F (each part in its own thread).
+        r = rows[sl]
+        s_t = _dst_size(dg, dst_shape, r) if antialias else None
+        d = _dst_dirs(dg, dst_shape, r)
+        _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), lev[sl])
+
+    parts = _parallel.split(len(rows), _parallel.threads())
+    _parallel.run([functools.partial(taps, sl) for sl in parts])
+    shapes = {key: pl.level_shape(*key) for key in pl.offsets}
+    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, pl.offsets, idx, w, lev, bl, omega)
 
 
 def _apply_symmetric(plan: _symmetry.SymPlan, env: EnvMap, antialias: bool) -> F32:
@@ -548,17 +560,22 @@ def _read(
     filter: str,
     antialias: bool,
     s_full: F32 | None,
+    out: _Tapped | None = None,
+    lev: NDArray[np.int16] | None = None,
 ) -> _Tapped:
     """Taps (n, k) (columns of the plan's matrix) and weights (n, k) float32 of the source at
     output directions ``dirs`` (n, 3); k = 1 (nearest), 4 (bilinear) or 8 (trilinear).
-    ``s_full`` (n,) the footprint edge (radians) of each, None for plain bilinear.
+    ``s_full`` (n,) the footprint edge (radians) of each, None for plain bilinear. Written
+    into ``out`` if given; ``lev`` (n, max(k // 4, 1)), if given, gets the level of each
+    group of four taps (its index in ``pl.offsets``).
 
     Works in chunks of _CHUNK texels, so that the temporaries stay in the CPU caches.
     """
     n = len(dirs)
-    k = 1 if filter == "nearest" else (4 if s_full is None else 8)
-    idx = np.empty((n, k), np.int32)
-    w = np.empty((n, k), np.float32)
+    k = _tap_count(filter, s_full is not None)
+    if out is None:
+        out = (np.empty((n, k), np.int32), np.empty((n, k), np.float32))
+    idx, w = out
     r32 = None if rot is None else rot.astype(np.float32)
     for c0 in range(0, n, _CHUNK):
         sl = slice(c0, c0 + _CHUNK)
@@ -573,8 +590,27 @@ def _read(
             pl.bilinear(0, 0, p, x, y, None, (idx[sl], w[sl]))
             pl.finish(idx[sl], w[sl], p, x, y)
         else:
-            _trilinear(pl, p, x, y, s_full[sl], sig_v, sig_u, idx[sl], w[sl])
+            _trilinear(
+                pl,
+                p,
+                x,
+                y,
+                s_full[sl],
+                sig_v,
+                sig_u,
+                idx[sl],
+                w[sl],
+                None if lev is None else lev[sl],
+            )
+            continue
+        if lev is not None:
+            lev[sl] = pl.key_id[(0, 0)]
     return idx, w
+
+
+def _tap_count(filter: str, antialias: bool) -> int:
+    """Taps per output sample: 1 (nearest), 4 (bilinear) or 8 (trilinear)."""
+    return 1 if filter == "nearest" else (8 if antialias else 4)
 
 
 def _trilinear(
@@ -587,9 +623,13 @@ def _trilinear(
     sig_u: F32 | None,
     idx: NDArray[np.int32],
     w: F32,
+    lev: NDArray[np.int16] | None = None,
 ) -> None:
     """Blend of two mip (rip) levels per output texel, lambda = log2(footprint / texel):
-    taps and weights into ``idx`` and ``w`` (n, 8), the lower level's in the first four."""
+    taps and weights into ``idx`` and ``w`` (n, 8), the lower level's in the first four
+    (their levels into ``lev`` (n, 2) if given)."""
+    if lev is None:
+        lev = np.empty((len(idx), 2), np.int16)
     lam = np.log2(np.maximum(s_t / np.maximum(sig_v, 1e-30), 1e-30))
     lam0 = np.maximum(lam, 0.0)
     lo = np.floor(lam0)
@@ -611,6 +651,7 @@ def _trilinear(
     b_hi = np.minimum(lo_i + 1, top)
     a_hi = b_hi if delta is None else np.minimum(b_hi + delta, pl.max_u)
     for (a, b), sel in _groups(a_lo, lo_i):
+        lev[sel, 0] = pl.key_id[(a, b)]
         if isinstance(sel, slice):
             pl.bilinear(a, b, p, x, y, w_lo, (idx[:, :4], w[:, :4]))
         else:
@@ -620,6 +661,7 @@ def _trilinear(
     if n_hi > len(t) // 2:
         # Most texels blend in the next level: taps for all (weight 0 where t = 0).
         for (a, b), sel in _groups(a_hi, b_hi):
+            lev[sel, 1] = pl.key_id[(a, b)]
             if isinstance(sel, slice):
                 pl.bilinear(a, b, p, x, y, t, (idx[:, 4:], w[:, 4:]))
             else:
@@ -628,10 +670,12 @@ def _trilinear(
         # Few (or none) do: the others repeat their first taps with weight 0.
         idx[:, 4:] = idx[:, :4]
         w[:, 4:] = 0.0
+        lev[:, 1] = lev[:, 0]
         if n_hi:
             hi_i = np.flatnonzero(hi)
             for (a, b), sub in _groups(a_hi[hi_i], b_hi[hi_i]):
                 sel = hi_i[sub]
+                lev[sel, 1] = pl.key_id[(a, b)]
                 idx[sel, 4:], w[sel, 4:] = pl.bilinear(a, b, p[sel], x[sel], y[sel], t[sel])
     pl.finish(idx, w, p, x, y)
 
@@ -671,11 +715,14 @@ def _mean_radiance(geo: Layout, shape: Shape, flat: F32) -> NDArray[np.float64]:
     w = _compact_weights(geo, shape)
     if geo.name == "latlong":
         row = w[0, :, 0].astype(np.float32)
-        cols = (row @ flat.reshape(H, W * C)).reshape(W, C).sum(axis=0, dtype=np.float64)
+        # (einsum, not BLAS: a multithreaded BLAS call leaves its threads spinning on the
+        # cores for a while after it returns, which stalls the resampler's own threads.)
+        cols = np.einsum("h,hk->k", row, flat.reshape(H, W * C))
+        cols = cols.reshape(W, C).sum(axis=0, dtype=np.float64)
         return np.asarray(cols / (float(w.sum()) * W))
     if geo.name == "cube":
         faces = flat.reshape(6, H * W * C).sum(axis=0)
-        face = w[0].reshape(-1).astype(np.float32) @ faces.reshape(H * W, C)
+        face = np.einsum("n,nc->c", w[0].reshape(-1).astype(np.float32), faces.reshape(H * W, C))
         return np.asarray(face.astype(np.float64) / (6.0 * float(w.sum())))
     wf = w.reshape(-1)
     return np.asarray(wf @ flat.astype(np.float64) / wf.sum())
@@ -711,6 +758,8 @@ def _compact_weights_new(geo: Layout, shape: Shape) -> NDArray[np.float64]:
 def _dst_dirs(geo: Layout, shape: Shape, rows: NDArray[np.intp] | None) -> F32:
     """Unit directions of the output texel centres, (n, 3) float32 (only ``rows`` if given)."""
     P, H, W = shape
+    if rows is not None and geo.name in ("cube", "latlong"):
+        return _dst_dirs_at(geo, shape, rows)
     if geo.name == "cube":
         c = (np.arange(H, dtype=np.float32) + 0.5) * np.float32(2.0 / H) - 1.0
         sc = c[None, :]
@@ -738,6 +787,37 @@ def _dst_dirs(geo: Layout, shape: Shape, rows: NDArray[np.intp] | None) -> F32:
     else:
         out = np.asarray(geo.texel_directions(shape).reshape(-1, 3), np.float32)
     return out if rows is None else out[rows]
+
+
+def _dst_dirs_at(geo: Layout, shape: Shape, rows: NDArray[np.intp]) -> F32:
+    """:func:`_dst_dirs` of cube and lat-long maps at the texels ``rows`` (n,) only, by the
+    same float32 operations (so the same values)."""
+    P, H, W = shape
+    out = np.empty((len(rows), 3), np.float32)
+    if geo.name == "cube":
+        c = (np.arange(H, dtype=np.float32) + 0.5) * np.float32(2.0 / H) - 1.0
+        face, rem = np.divmod(rows, H * H)
+        j, i = np.divmod(rem, H)
+        sc, tc = c[i], c[j]
+        inv = 1.0 / np.sqrt(1.0 + sc * sc + tc * tc)
+        a, b = sc * inv, tc * inv
+        # Runs of rows on one face (slices, not fancy indexing: blocks are row-major).
+        cut = np.flatnonzero(face[1:] != face[:-1]) + 1
+        for r0, r1 in zip(np.r_[0, cut].tolist(), np.r_[cut, len(face)].tolist(), strict=True):
+            sl = slice(r0, r1)
+            for k, e in enumerate(_CUBE_FACE_EXPR[int(face[r0])]):
+                out[sl, k] = _face_term(e, a[sl], b[sl], inv[sl])
+        return out
+    phi = (np.arange(W, dtype=np.float64) + 0.5) * (2.0 * np.pi / W)
+    th = (np.arange(H, dtype=np.float64) + 0.5) * (np.pi / H)
+    st, ct = np.sin(th).astype(np.float32), np.cos(th).astype(np.float32)
+    sp, cp = np.sin(phi).astype(np.float32), np.cos(phi).astype(np.float32)
+    j, i = np.divmod(rows, W)
+    s_j = st[j]
+    out[:, 0] = -sp[i] * s_j
+    out[:, 1] = ct[j]
+    out[:, 2] = cp[i] * s_j
+    return out
 
 
 # For each face, each direction component as (term, sign): term 0 = sc, 1 = tc, 2 = 1.
@@ -820,9 +900,14 @@ def _dst_size(geo: Layout, shape: Shape, rows: NDArray[np.intp] | None) -> F32:
     if geo.name == "latlong":
         th = (np.arange(H) + 0.5) * (np.pi / H)
         side = np.maximum(np.pi / H, (2.0 * np.pi / W) * np.sin(th)).astype(np.float32)
+        if rows is not None:
+            return side[rows // W]
         s = np.repeat(side, W)
     elif geo.name == "cube":
-        s = np.tile(np.sqrt(_compact_weights(geo, shape)[0]).astype(np.float32).reshape(-1), 6)
+        face = np.sqrt(_compact_weights(geo, shape)[0]).astype(np.float32).reshape(-1)
+        if rows is not None:
+            return face[rows % (H * W)]
+        s = np.tile(face, 6)
     else:
         s = np.sqrt(geo.solid_angles(shape)).astype(np.float32).reshape(-1)
     return s if rows is None else s[rows]
@@ -935,11 +1020,15 @@ class _Levels:
                 aspect = self.shape0[2] / (2.0 * self.shape0[1])
                 runs = _polar_bands(H, a - b, aspect) if self._rows is None else self._runs(key, H)
                 pair = _pair_mean(C)
-                for rs in runs:
-                    # Texel pairs as rows of 2 C floats times a (2 C, C) matrix: one long
-                    # loop per row instead of numpy's C-float inner loops.
-                    x = data[:, rs].reshape(P, -1, W // 2, 2 * C)
-                    np.matmul(x, pair, out=nxt[:, rs])
+
+                def u_halve(part: list[slice]) -> None:
+                    for rs in part:
+                        # Texel pairs as rows of 2 C floats times a (2 C, C) matrix: one long
+                        # loop per row instead of numpy's C-float inner loops.
+                        x = data[:, rs].reshape(P, -1, W // 2, 2 * C)
+                        np.matmul(x, pair, out=nxt[:, rs])
+
+                _in_parts(u_halve, runs, P * W * C)
                 return nxt, ws
             data, w = self.level(0, b - 1)
             cols = False
@@ -950,11 +1039,15 @@ class _Levels:
         shape = (P, H // 2, W // 2 if cols else W)
         ws = _halve_weights(w, True, cols)
         nxt = self._new(key, shape, ws)
+
         # Each run of rows to compute from the twice as many rows it is made of (all rows,
         # unless the levels of a lat-long source are restricted).
-        for rs in self._runs(key, shape[1]):
-            r2 = slice(2 * rs.start, 2 * rs.stop)
-            _weighted_halve(data[:, r2], w[:, r2], ws[:, rs], True, cols, nxt[:, rs])
+        def halve(part: list[slice]) -> None:
+            for rs in part:
+                r2 = slice(2 * rs.start, 2 * rs.stop)
+                _weighted_halve(data[:, r2], w[:, r2], ws[:, rs], True, cols, nxt[:, rs])
+
+        _in_parts(halve, self._runs(key, shape[1]), 2 * P * W * C)
         return nxt, ws
 
     def _runs(self, key: tuple[int, int], h: int) -> list[slice]:
@@ -973,7 +1066,13 @@ class _Levels:
         if key not in self._pad:
             data, w = self.level(a, b)
             if key not in self._buf:  # level 0, not copied yet
-                self._new(key, self.shape0, w)[...] = data
+                inner = self._new(key, self.shape0, w)
+
+                def copy(part: list[slice]) -> None:
+                    for rs in part:
+                        inner[:, rs] = data[:, rs]
+
+                _in_parts(copy, [slice(0, data.shape[1])], data.shape[0] * data.shape[2])
             pad = self._buf[key]
             P, H, W, _ = data.shape
             shape = (P, H, W)
@@ -996,9 +1095,9 @@ class _Levels:
                 # (Read from the padded buffer itself: the interior view is not contiguous.)
                 whole = pad.reshape(-1, c2)
                 n = len(whole)
-                table = _padded_table(self.geo.name, shape)
-                for sl in (np.s_[:, 0], np.s_[:, -1], np.s_[:, 1:-1, 0], np.s_[:, 1:-1, -1]):
-                    pad[sl] = _ext_take(whole, ext, n, table[sl])
+                ring = _padded_ring(self.geo.name, shape)
+                for sl, table in zip(_RING, ring, strict=True):
+                    pad[sl] = _ext_take(whole, ext, n, table)
             if self.geo.name == "cube":
                 # GL_TEXTURE_CUBE_MAP_SEAMLESS: the missing corner is the mean of the other 3.
                 for j, dj in ((0, 1), (H + 1, -1)):
@@ -1028,6 +1127,8 @@ class _Taps:
         self.max_v = _halvings(H) if self.latlong else min(_halvings(H), _halvings(W))
         self.max_u = _halvings(W) if self.latlong else self.max_v
         self.offsets = _level_offsets(self.latlong, shape, self.max_u, self.max_v)
+        #: Each level's index in ``offsets`` (whose order is that of the first rows).
+        self.key_id = {key: i for i, key in enumerate(self.offsets)}
         self.total = _level_rows(shape, self.offsets)
         self.used: dict[tuple[int, int], None] = {}
         self._valid: _Levels | None = None
@@ -1137,6 +1238,19 @@ class _Taps:
         return self.offset(0, 0) + pp * ((H + 2) * (W + 2)) + (jj + 1) * (W + 2) + ii + 1
 
 
+#: Floats a part of a level's rows should hold at least before it gets its own thread.
+_PART_FLOATS = 1 << 16
+
+
+def _in_parts(fn: Callable[[list[slice]], None], runs: Sequence[slice], row_floats: int) -> None:
+    """``fn`` over the row runs ``runs``, cut into parts of nearly equal rows that run on
+    worker threads (:mod:`._parallel`); ``row_floats``: the floats one row reads."""
+    nt = _parallel.threads()
+    min_rows = max(1, _PART_FLOATS // max(row_floats, 1))
+    parts = _parallel.split_runs(runs, nt, min_rows)
+    _parallel.run([functools.partial(fn, part) for part in parts])
+
+
 @functools.lru_cache(maxsize=8)
 def _pair_sum(c: int) -> F32:
     """(2c, c): the sum of two texels of c channels each, side by side in a row."""
@@ -1236,17 +1350,23 @@ def _weighted_halve(
         out[...] = r
 
 
+#: The border ring of a padded level: rows -1 and H, then columns -1 and W between them.
+_RING = (np.s_[:, 0], np.s_[:, -1], np.s_[:, 1:-1, 0], np.s_[:, 1:-1, -1])
+
+
 @functools.lru_cache(maxsize=16)
-def _padded_table(name: str, shape: Shape) -> NDArray[np.int64]:
-    """The layout's pad table with texel indices turned into indices of the padded array
-    (P * (H+2) * (W+2) rows); the negative codes kept."""
+def _padded_ring(name: str, shape: Shape) -> tuple[NDArray[np.int64], ...]:
+    """The layout's pad ring (:meth:`Layout.pad_ring`) with texel indices turned into indices
+    of the padded array (P * (H+2) * (W+2) rows); the negative codes kept."""
     P, H, W = shape
-    t = get_layout(name).pad_table(shape)
-    p, rem = np.divmod(np.maximum(t, 0), H * W)
-    j, i = np.divmod(rem, W)
-    out = np.where(t >= 0, (p * (H + 2) + j + 1) * (W + 2) + i + 1, t)
-    out.setflags(write=False)
-    return out
+    out = []
+    for t in get_layout(name).pad_ring(shape):
+        p, rem = np.divmod(np.maximum(t, 0), H * W)
+        j, i = np.divmod(rem, W)
+        r = np.where(t >= 0, (p * (H + 2) + j + 1) * (W + 2) + i + 1, t)
+        r.setflags(write=False)
+        out.append(r)
+    return tuple(out)
 
 
 def _ext_take(flat: F32, ext: F32, n: int, table: NDArray[np.int64]) -> F32:

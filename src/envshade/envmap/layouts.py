@@ -148,6 +148,15 @@ class Layout:
         """
         return _pad_table(self, tuple(shape))
 
+    def pad_ring(self, shape: Shape) -> tuple[NDArray[np.int64], ...]:
+        """The border ring of :meth:`pad_table`, without the interior: its rows -1 and H,
+        (P, W + 2) each, then its columns -1 and W between them, (P, H) each."""
+        return _pad_ring(self, tuple(shape))
+
+    def _ring(self, shape: Shape) -> tuple[NDArray[np.int64], ...]:
+        t = self.pad_table(shape)
+        return t[:, 0], t[:, -1], t[:, 1:-1, 0], t[:, 1:-1, -1]
+
     def nearest_valid(self, shape: Shape) -> NDArray[np.int64]:
         """(P, H + 2, W + 2) flat index of the nearest texel holding data (for fallbacks)."""
         return _nearest_valid(self, tuple(shape))
@@ -228,6 +237,14 @@ def _pad_table(layout: Layout, shape: Shape) -> NDArray[np.int64]:
     t = layout._pad(shape)
     t.setflags(write=False)
     return t
+
+
+@functools.lru_cache(maxsize=32)
+def _pad_ring(layout: Layout, shape: Shape) -> tuple[NDArray[np.int64], ...]:
+    ring = tuple(np.array(r, np.int64) for r in layout._ring(shape))
+    for r in ring:
+        r.setflags(write=False)
+    return ring
 
 
 @functools.lru_cache(maxsize=32)
@@ -336,13 +353,18 @@ class CubeLayout(Layout):
         return cube_solid_angles(shape[1])
 
     def _pad(self, shape: Shape) -> NDArray[np.int64]:
+        n = shape[1]
+        table = np.empty((6, n + 2, n + 2), np.int64)
+        table[:, 1:-1, 1:-1] = np.arange(6 * n * n, dtype=np.int64).reshape(6, n, n)
+        top, bottom, left, right = self.pad_ring(shape)
+        table[:, 0], table[:, -1], table[:, 1:-1, 0], table[:, 1:-1, -1] = top, bottom, left, right
+        return table
+
+    def _ring(self, shape: Shape) -> tuple[NDArray[np.int64], ...]:
         # Beyond an edge: the texel of the adjacent face that touches this one, found by
         # stepping a hair across the edge (GL_TEXTURE_CUBE_MAP_SEAMLESS). Corners (where three
         # faces meet and no fourth texel exists) are -2: the sampler averages the other three.
         n = shape[1]
-        table = np.empty((6, n + 2, n + 2), np.int64)
-        table[:, 1:-1, 1:-1] = np.arange(6 * n * n, dtype=np.int64).reshape(6, n, n)
-        # Only the border ring needs the lookup.
         k = np.arange(-1, n + 1)
         ring_j = np.concatenate([np.full(n + 2, -1), np.full(n + 2, n), k[1:-1], k[1:-1]])
         ring_i = np.concatenate([k, k, np.full(n, -1), np.full(n, n)])
@@ -357,8 +379,10 @@ class CubeLayout(Layout):
         i2 = np.clip((s2 * n).astype(np.int64), 0, n - 1)
         j2 = np.clip((t2 * n).astype(np.int64), 0, n - 1)
         corner = ((ii < 0) | (ii >= n)) & ((jj < 0) | (jj >= n))
-        table[f, jj + 1, ii + 1] = np.where(corner, CORNER, (f2 * n + j2) * n + i2)
-        return table
+        ring = np.where(corner, CORNER, (f2 * n + j2) * n + i2).reshape(6, -1)
+        cut = np.cumsum([n + 2, n + 2, n])
+        top, bottom, left, right = np.split(ring, cut, axis=1)
+        return top, bottom, left, right
 
 
 @functools.cache

@@ -1,0 +1,109 @@
+"""Worker threads for the resampler's large NumPy/SciPy steps.
+
+NumPy's copies and ufunc loops and SciPy's sparse products release the GIL on large arrays, so
+a conversion split into a few big independent parts runs on several cores from plain threads.
+The number of threads is ``ENVSHADE_THREADS`` if set (1 turns this off), else the CPUs this
+process may use, at most 8 (the steps are bound by memory bandwidth beyond that). Results do
+not depend on it: every part writes its own rows, and sums are combined in a fixed order.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import TypeVar
+
+T = TypeVar("T")
+
+_MAX_THREADS = 8
+_pool: ThreadPoolExecutor | None = None
+_pool_size = 0
+_pool_lock = threading.Lock()
+_inside = threading.local()
+
+
+def threads() -> int:
+    """How many threads a step may use (see the module docstring)."""
+    text = os.environ.get("ENVSHADE_THREADS", "").strip()
+    if text:
+        try:
+            n = int(text)
+        except ValueError:
+            raise ValueError(f"ENVSHADE_THREADS must be a whole number, got {text!r}") from None
+        if n < 1:
+            raise ValueError(f"ENVSHADE_THREADS must be at least 1, got {n}")
+        return min(n, _MAX_THREADS)
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        n = os.cpu_count() or 1
+    return max(1, min(n, _MAX_THREADS))
+
+
+def _executor(n: int) -> ThreadPoolExecutor:
+    global _pool, _pool_size
+    with _pool_lock:
+        if _pool is None or _pool_size != n:
+            if _pool is not None:
+                _pool.shutdown(wait=False)
+            _pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="envshade")
+            _pool_size = n
+        return _pool
+
+
+def _call(task: Callable[[], T]) -> T:
+    _inside.active = True
+    try:
+        return task()
+    finally:
+        _inside.active = False
+
+
+def run(tasks: Sequence[Callable[[], T]]) -> list[T]:
+    """Run ``tasks`` (independent callables), the first in this thread and the rest in worker
+    threads; their results in order. Serial when one thread is allowed, for a single task, and
+    inside a task (no nesting). Every task has finished when this returns or raises."""
+    n = threads()
+    if n == 1 or len(tasks) <= 1 or getattr(_inside, "active", False):
+        return [task() for task in tasks]
+    pool = _executor(n - 1)
+    futures: list[Future[T]] = [pool.submit(_call, task) for task in tasks[1:]]
+    try:
+        first = _call(tasks[0])
+    finally:
+        for f in futures:
+            f.exception()  # wait for every part before returning or raising
+    return [first] + [f.result() for f in futures]
+
+
+def split(n: int, parts: int) -> list[slice]:
+    """``n`` items as up to ``parts`` contiguous, nearly equal, non-empty slices."""
+    parts = max(1, min(parts, n))
+    cuts = [n * k // parts for k in range(parts + 1)]
+    return [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
+
+
+def split_runs(runs: Sequence[slice], parts: int, min_rows: int = 1) -> list[list[slice]]:
+    """Row runs ``runs`` (slices with start and stop) cut into up to ``parts`` groups of nearly
+    equal total rows (pieces of at least ``min_rows`` rows), in order."""
+    total = sum(r.stop - r.start for r in runs)
+    parts = max(1, min(parts, total // max(min_rows, 1)))
+    if parts == 1:
+        return [list(runs)] if total else []
+    bounds = [total * k // parts for k in range(1, parts)]
+    groups: list[list[slice]] = [[]]
+    done = 0
+    for r in runs:
+        start = r.start
+        while start < r.stop:
+            room = bounds[len(groups) - 1] - done if len(groups) < parts else r.stop - start
+            take = min(r.stop - start, room)
+            if take > 0:
+                groups[-1].append(slice(start, start + take))
+                start += take
+                done += take
+            if len(groups) < parts and done >= bounds[len(groups) - 1]:
+                groups.append([])
+    return [g for g in groups if g]
