@@ -122,6 +122,10 @@ def cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
     return tuple(maps)
 
 
+#: Taps placed at a time (their float64 temporaries stay small).
+_PLACE_CHUNK = 1 << 14
+
+
 class _LevelGeometry:
     """Where a tap lies: its level, face, row and column (padded), from its flat index into
     the concatenated padded levels and its level id (a position in ``keys``)."""
@@ -168,14 +172,16 @@ class _LevelGeometry:
         nonzero = np.ascontiguousarray(w != 0)
         if step:
             nonzero = nonzero.view(np.uint32)  # (n, k / 4): a quad's four flags at once
-        for j in range(lev.shape[1]):
-            used = nonzero[:, j] != 0
-            tap = 4 * j if step else j
-            g, r, c = self.place(taps[:, tap].compress(used), lev[:, j].compress(used))
-            np.minimum.at(lo[:, 0], g, r)
-            np.minimum.at(lo[:, 1], g, c)
-            np.maximum.at(hi[:, 0], g, r + step)
-            np.maximum.at(hi[:, 1], g, c + step)
+        for c0 in range(0, len(taps), _PLACE_CHUNK):  # (small temporaries: no fresh pages)
+            sl = slice(c0, c0 + _PLACE_CHUNK)
+            for j in range(lev.shape[1]):
+                used = nonzero[sl, j] != 0
+                tap = 4 * j if step else j
+                g, r, c = self.place(taps[sl, tap].compress(used), lev[sl, j].compress(used))
+                np.minimum.at(lo[:, 0], g, r)
+                np.minimum.at(lo[:, 1], g, c)
+                np.maximum.at(hi[:, 0], g, r + step)
+                np.maximum.at(hi[:, 1], g, c + step)
         return lo, hi
 
     def columns(
@@ -191,9 +197,9 @@ class _LevelGeometry:
         (b the box's width)."""
         width = hi[:, 1] - lo[:, 1] + 1
         quads = taps.shape[1] % 4 == 0
-        for c0 in range(0, len(taps), 1 << 15):
-            part = taps[c0 : c0 + (1 << 15)]
-            lv = lev[c0 : c0 + (1 << 15)]
+        for c0 in range(0, len(taps), _PLACE_CHUNK):
+            part = taps[c0 : c0 + _PLACE_CHUNK]
+            lv = lev[c0 : c0 + _PLACE_CHUNK]
             for j in range(lv.shape[1]):
                 q = 4 * j if quads else j
                 g, r, c = self.place(part[:, q], lv[:, j])
@@ -266,8 +272,8 @@ def block_rows(shape: Shape, bl: tuple[Block, ...]) -> NDArray[np.intp]:
     P, H, W = shape
     parts = []
     for p, j0, j1, i0, i1 in bl:
-        jj, ii = np.meshgrid(np.arange(j0, j1), np.arange(i0, i1), indexing="ij")
-        parts.append((p * H * W + jj * W + ii).ravel())
+        jj = np.arange(j0, j1, dtype=np.intp)[:, None] * W + (p * H * W)
+        parts.append((jj + np.arange(i0, i1, dtype=np.intp)[None, :]).ravel())
     return np.concatenate(parts)
 
 

@@ -391,17 +391,22 @@ def _build_symmetric_plan(
     bl = _symmetry.blocks(dg, dst_shape)
     rows = _symmetry.block_rows(dst_shape, bl)
     omega = _compact_weights(dg, dst_shape)  # (cached: before the threads that read it)
+    if antialias:
+        _dst_size(dg, dst_shape, rows[:1])
     k = _tap_count(filter, antialias)
     idx = np.empty((len(rows), k), np.int32)
     w = np.empty((len(rows), k), np.float32)
     lev = np.empty((len(rows), max(k // 4, 1)), np.int16)
 
-    def taps(sl: slice) -> None:
-        # Directions, footprints and taps of a part of F (each part in its own thread).
-        r = rows[sl]
-        s_t = _dst_size(dg, dst_shape, r) if antialias else None
-        d = _dst_dirs(dg, dst_shape, r)
-        _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), lev[sl])
+    def taps(part: slice) -> None:
+        # Directions, footprints and taps of a part of F (each part in its own thread), a
+        # chunk at a time (small temporaries stay in the caches and need no fresh pages).
+        for c0 in range(part.start, part.stop, _CHUNK):
+            sl = slice(c0, min(c0 + _CHUNK, part.stop))
+            r = rows[sl]
+            s_t = _dst_size(dg, dst_shape, r) if antialias else None
+            d = _dst_dirs(dg, dst_shape, r)
+            _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), lev[sl])
 
     parts = _parallel.split(len(rows), _parallel.threads())
     _parallel.run([functools.partial(taps, sl) for sl in parts])
@@ -747,11 +752,25 @@ def _compact_weights_new(geo: Layout, shape: Shape) -> NDArray[np.float64]:
         ct = np.cos(np.pi * np.arange(H + 1) / H)
         return ((2.0 * np.pi / W) * (ct[:-1] - ct[1:]))[None, :, None]
     if geo.name == "cube":
-        # The closed form of cube_solid_angles, for one face.
-        e = np.linspace(-1.0, 1.0, H + 1)
+        # The closed form of cube_solid_angles, for one face, on the texels from the middle
+        # on (the corner function atan2(xy, sqrt(x^2 + y^2 + 1)) is odd in x and y, so the
+        # texels' solid angles are mirror-symmetric), then mirrored (no big temporaries).
+        m = H // 2
+        e = np.linspace(-1.0, 1.0, H + 1)[m:]
         area = np.arctan2(e[:, None] * e[None, :], np.sqrt(e[:, None] ** 2 + e[None, :] ** 2 + 1))
-        return (area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]).T[None]
+        q = area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
+        j = np.arange(H)
+        src = np.where(j >= m, j - m, H - 1 - j - m)
+        return q[np.ix_(src, src)][None]
     return np.array(geo.solid_angles(shape))
+
+
+@functools.lru_cache(maxsize=8)
+def _cube_edges(shape: Shape) -> F32:
+    """(N * N,) float32: sqrt of the solid angle of each texel of a cube face (read-only)."""
+    e = np.sqrt(_compact_weights(get_layout("cube"), shape)[0]).astype(np.float32).reshape(-1)
+    e.setflags(write=False)
+    return e
 
 
 # -- geometry in float32 -------------------------------------------------------------------------
@@ -904,7 +923,7 @@ def _dst_size(geo: Layout, shape: Shape, rows: NDArray[np.intp] | None) -> F32:
             return side[rows // W]
         s = np.repeat(side, W)
     elif geo.name == "cube":
-        face = np.sqrt(_compact_weights(geo, shape)[0]).astype(np.float32).reshape(-1)
+        face = _cube_edges(shape)
         if rows is not None:
             return face[rows % (H * W)]
         s = np.tile(face, 6)
