@@ -655,50 +655,17 @@ def _trilinear(
     # The next level up (zero weights are dropped from plans).
     b_hi = np.minimum(lo_i + 1, top)
     a_hi = b_hi if delta is None else np.minimum(b_hi + delta, pl.max_u)
-    for (a, b), sel in _groups(a_lo, lo_i):
-        lev[sel, 0] = pl.key_id[(a, b)]
-        if isinstance(sel, slice):
-            pl.bilinear(a, b, p, x, y, w_lo, (idx[:, :4], w[:, :4]))
-        else:
-            idx[sel, :4], w[sel, :4] = pl.bilinear(a, b, p[sel], x[sel], y[sel], w_lo[sel])
+    lev[:, 0] = pl.id_table[a_lo, lo_i]
+    pl.bilinear_at(lev[:, 0], p, x, y, w_lo, (idx[:, :4], w[:, :4]))
     hi = t > 0
-    n_hi = int(np.count_nonzero(hi))
-    if n_hi > len(t) // 2:
-        # Most texels blend in the next level: taps for all (weight 0 where t = 0).
-        for (a, b), sel in _groups(a_hi, b_hi):
-            lev[sel, 1] = pl.key_id[(a, b)]
-            if isinstance(sel, slice):
-                pl.bilinear(a, b, p, x, y, t, (idx[:, 4:], w[:, 4:]))
-            else:
-                idx[sel, 4:], w[sel, 4:] = pl.bilinear(a, b, p[sel], x[sel], y[sel], t[sel])
+    if hi.any():
+        lev[:, 1] = pl.id_table[a_hi, b_hi]
+        pl.bilinear_at(lev[:, 1], p, x, y, t, (idx[:, 4:], w[:, 4:]), hi)
     else:
-        # Few (or none) do: the others repeat their first taps with weight 0.
         idx[:, 4:] = idx[:, :4]
         w[:, 4:] = 0.0
         lev[:, 1] = lev[:, 0]
-        if n_hi:
-            hi_i = np.flatnonzero(hi)
-            for (a, b), sub in _groups(a_hi[hi_i], b_hi[hi_i]):
-                sel = hi_i[sub]
-                lev[sel, 1] = pl.key_id[(a, b)]
-                idx[sel, 4:], w[sel, 4:] = pl.bilinear(a, b, p[sel], x[sel], y[sel], t[sel])
     pl.finish(idx, w, p, x, y)
-
-
-def _groups(a: NDArray[np.int32], b: NDArray[np.int32]):  # type: ignore[no-untyped-def]
-    """Yield ((a, b), indices) for every distinct pair of levels."""
-    key = a.astype(np.int32) * 64 + b
-    k0 = int(key[0]) if len(key) else 0
-    if len(key) == 0 or (key == k0).all():
-        if len(key):
-            yield (k0 // 64, k0 % 64), slice(None)
-        return
-    order = np.argsort(key.astype(np.int16), kind="stable")
-    ks = key[order]
-    cut = np.flatnonzero(ks[1:] != ks[:-1]) + 1
-    for s, e in zip(np.r_[0, cut], np.r_[cut, len(ks)], strict=True):
-        k = int(ks[s])
-        yield (k // 64, k % 64), order[s:e]
 
 
 def _match_power(out: F32, dg: Layout, dst_shape: Shape, env: EnvMap) -> None:
@@ -1148,6 +1115,21 @@ class _Taps:
         self.offsets = _level_offsets(self.latlong, shape, self.max_u, self.max_v)
         #: Each level's index in ``offsets`` (whose order is that of the first rows).
         self.key_id = {key: i for i, key in enumerate(self.offsets)}
+        self.keys = list(self.offsets)
+        #: (a, b) -> level id (-1: no such level); per level id: 2^-a, 2^-b, W, H (float32),
+        #: padded row and plane (int32) and first row (int32) of its padded texels.
+        ids = np.full((self.max_u + 1, self.max_v + 1), -1, np.int16)
+        for (a, b), i in self.key_id.items():
+            ids[a, b] = i
+        self.id_table = ids
+        sh = [self.level_shape(a, b) for a, b in self.keys]
+        self.t_inv_a = np.array([1.0 / (1 << a) for a, _ in self.keys], np.float32)
+        self.t_inv_b = np.array([1.0 / (1 << b) for _, b in self.keys], np.float32)
+        self.t_w = np.array([w_ for _, _, w_ in sh], np.float32)
+        self.t_h = np.array([h_ for _, h_, _ in sh], np.float32)
+        self.t_row = np.array([w_ + 2 for _, _, w_ in sh], np.int32)
+        self.t_plane = np.array([(h_ + 2) * (w_ + 2) for _, h_, w_ in sh], np.int32)
+        self.t_off = np.array([self.offsets[k] for k in self.keys], np.int64)
         self.total = _level_rows(shape, self.offsets)
         self.used: dict[tuple[int, int], None] = {}
         self._valid: _Levels | None = None
@@ -1216,6 +1198,64 @@ class _Taps:
         np.multiply(gx, fy, out=w[:, 2])
         np.multiply(fx, fy, out=w[:, 3])
         return idx, w
+
+    def bilinear_at(
+        self,
+        lev: NDArray[np.int16],
+        p: NDArray[np.intp],
+        x: F32,
+        y: F32,
+        scale: F32,
+        out: _Tapped,
+        used: NDArray[np.bool_] | None = None,
+    ) -> None:
+        """:meth:`bilinear` with each point on its own level ``lev`` (n,) (level ids, see
+        ``id_table``): the same float32 operations with per-point level constants, so no
+        grouping by level. Levels of the points where ``used`` (default: all) are recorded
+        in ``self.used``."""
+        xs = x * np.take(self.t_inv_a, lev) - np.float32(0.5)
+        ys = y * np.take(self.t_inv_b, lev) - np.float32(0.5)
+        w_l = np.take(self.t_w, lev)
+        h_l = np.take(self.t_h, lev)
+        x0 = np.floor(xs)
+        np.clip(x0, -1, w_l - 1, out=x0)
+        y0 = np.floor(ys)
+        np.clip(y0, -1, h_l - 1, out=y0)
+        fx = np.subtract(xs, x0, out=xs)
+        np.clip(fx, 0.0, 1.0, out=fx)
+        fy = np.subtract(ys, y0, out=ys)
+        np.clip(fy, 0.0, 1.0, out=fy)
+        if self.latlong:
+            # Towards the pole value beyond the first and last rows' centres (see bilinear).
+            top, bot = y0 < 0, y0 >= h_l - 1
+            if top.any():
+                fy[top] = np.clip(2.0 * fy[top] - 1.0, 0.0, 1.0)
+            if bot.any():
+                fy[bot] = np.clip(2.0 * fy[bot], 0.0, 1.0)
+        row = np.take(self.t_row, lev)
+        base = y0.astype(np.int32)
+        base *= row
+        base += x0.astype(np.int32)
+        base += row + 1
+        base += np.take(self.t_off, lev).astype(np.int32)
+        if self.shape0[0] > 1:
+            base += p * np.take(self.t_plane, lev)
+        gx = np.float32(1.0) - fx
+        gy = np.float32(1.0) - fy
+        gy *= scale
+        fy *= scale
+        idx, w = out
+        np.copyto(idx[:, 0], base)
+        np.add(base, 1, out=idx[:, 1])
+        np.add(base, row, out=idx[:, 2])
+        np.add(idx[:, 2], 1, out=idx[:, 3])
+        np.multiply(gx, gy, out=w[:, 0])
+        np.multiply(fx, gy, out=w[:, 1])
+        np.multiply(gx, fy, out=w[:, 2])
+        np.multiply(fx, fy, out=w[:, 3])
+        hit = np.bincount(lev if used is None else lev[used], minlength=len(self.keys))
+        for i in np.flatnonzero(hit).tolist():
+            self.used[self.keys[i]] = None
 
     def validity(self, idx: NDArray[np.int32]) -> F32:
         """1 where a tap holds data, 0 where not (masked layouts)."""
