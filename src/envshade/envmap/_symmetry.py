@@ -122,94 +122,70 @@ def cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
     return tuple(maps)
 
 
-#: Taps placed at a time (their float64 temporaries stay small).
+#: Taps handled at a time (their temporaries stay small).
 _PLACE_CHUNK = 1 << 14
 
+_Place = tuple[NDArray[np.int16], NDArray[np.int32], NDArray[np.int32]]
 
-class _LevelGeometry:
-    """Where a tap lies: its level, face, row and column (padded), from its flat index into
-    the concatenated padded levels and its level id (a position in ``keys``)."""
 
-    def __init__(
-        self,
-        keys: list[tuple[int, int]],
-        offsets: dict[tuple[int, int], int],
-        shapes: dict[tuple[int, int], Shape],
-    ) -> None:
-        self.planes = max(shapes[k][0] for k in keys)
-        self.n = len(keys) * self.planes  # box ids: level id * planes + face
-        self.off = np.array([offsets[k] for k in keys], np.int64)
-        self.row = np.array([shapes[k][2] + 2 for k in keys], np.float64)
-        self.plane = np.array([(shapes[k][1] + 2) * (shapes[k][2] + 2) for k in keys], np.float64)
+def _sub(place: _Place, rows: slice) -> _Place:
+    return (place[0][rows], place[1][rows], place[2][rows])
 
-    def place(
-        self, taps: NDArray[np.int32], lev: NDArray[np.int16]
-    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-        """Box id, row and column of each tap (n,) of the levels ``lev`` (n,)."""
-        # (Divisions in float64, exact for these integers (< 2^31) and much faster than
-        # integer ones by per-element divisors.)
-        rel = (taps - np.take(self.off, lev)).astype(np.float64)
-        plane = np.take(self.plane, lev)
-        p = np.floor(rel / plane)
-        rem = rel - p * plane
-        row = np.take(self.row, lev)
-        r = np.floor(rem / row)
-        c = rem - r * row
-        g = lev.astype(np.int64) * self.planes + p.astype(np.int64)
-        return g, r.astype(np.int64), c.astype(np.int64)
 
-    def bounds(
-        self, taps: NDArray[np.int32], w: F32, lev: NDArray[np.int16]
-    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """Per box id, the least and the greatest (row, column) that the taps (n, k) with
-        nonzero weights w (n, k) read, (n_boxes, 2) each (-1 where none). Bilinear taps come
-        in quads t, t + 1, t + R, t + R + 1 (R the padded row): the first one and a step
-        down and right bound the quad."""
-        lo = np.full((self.n, 2), np.iinfo(np.int64).max, np.int64)
-        hi = np.full((self.n, 2), -1, np.int64)
-        k = taps.shape[1]
-        step = 1 if k % 4 == 0 else 0
-        nonzero = np.ascontiguousarray(w != 0)
-        if step:
-            nonzero = nonzero.view(np.uint32)  # (n, k / 4): a quad's four flags at once
-        for c0 in range(0, len(taps), _PLACE_CHUNK):  # (small temporaries: no fresh pages)
-            sl = slice(c0, c0 + _PLACE_CHUNK)
-            for j in range(lev.shape[1]):
-                used = nonzero[sl, j] != 0
-                tap = 4 * j if step else j
-                g, r, c = self.place(taps[sl, tap].compress(used), lev[sl, j].compress(used))
-                np.minimum.at(lo[:, 0], g, r)
-                np.minimum.at(lo[:, 1], g, c)
-                np.maximum.at(hi[:, 0], g, r + step)
-                np.maximum.at(hi[:, 1], g, c + step)
-        return lo, hi
+def _bounds(n_ids: int, w: F32, place: _Place) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Per box id, the least and the greatest (row, column) that the taps with nonzero
+    weights w (n, k) read, (n_ids, 2) each (-1 where none); ``place``: (box id, row, column)
+    (n, q) of the first tap of each group of four (q = k / 4; for k = 1, of the tap). A quad
+    t, t + 1, t + R, t + R + 1 is bounded by its first tap and one step down and right."""
+    lo = np.full((n_ids, 2), np.iinfo(np.int64).max, np.int64)
+    hi = np.full((n_ids, 2), -1, np.int64)
+    step = 1 if w.shape[1] % 4 == 0 else 0
+    nonzero = np.ascontiguousarray(w != 0)
+    if step:
+        nonzero = nonzero.view(np.uint32)  # (n, k / 4): a quad's four flags at once
+    g_all, r_all, c_all = place
+    for c0 in range(0, len(w), _PLACE_CHUNK):
+        sl = slice(c0, c0 + _PLACE_CHUNK)
+        for j in range(g_all.shape[1]):
+            used = nonzero[sl, j] != 0
+            # (ufunc.at runs its fast loop only for matching dtypes: intp and int64)
+            g = g_all[sl, j].compress(used).astype(np.intp)
+            r = r_all[sl, j].compress(used).astype(np.int64)
+            c = c_all[sl, j].compress(used).astype(np.int64)
+            np.minimum.at(lo[:, 0], g, r)
+            np.minimum.at(lo[:, 1], g, c)
+            np.maximum.at(hi[:, 0], g, r + step)
+            np.maximum.at(hi[:, 1], g, c + step)
+    return lo, hi
 
-    def columns(
-        self,
-        taps: NDArray[np.int32],
-        lev: NDArray[np.int16],
-        first: NDArray[np.int64],
-        lo: NDArray[np.int64],
-        hi: NDArray[np.int64],
-    ) -> None:
-        """Replace the taps (n, k) by their columns: ``first`` (the box's first column) +
-        its place in the box (row-major); the four of a quad are c, c + 1, c + b, c + b + 1
-        (b the box's width)."""
-        width = hi[:, 1] - lo[:, 1] + 1
-        quads = taps.shape[1] % 4 == 0
-        for c0 in range(0, len(taps), _PLACE_CHUNK):
-            part = taps[c0 : c0 + _PLACE_CHUNK]
-            lv = lev[c0 : c0 + _PLACE_CHUNK]
-            for j in range(lv.shape[1]):
-                q = 4 * j if quads else j
-                g, r, c = self.place(part[:, q], lv[:, j])
-                bw = np.take(width, g)
-                col = np.take(first, g) + (r - np.take(lo[:, 0], g)) * bw + c - np.take(lo[:, 1], g)
-                part[:, q] = col
-                if quads:
-                    part[:, q + 1] = col + 1
-                    part[:, q + 2] = col + bw
-                    part[:, q + 3] = col + bw + 1
+
+def _columns(
+    taps: NDArray[np.int32],
+    place: _Place,
+    first: NDArray[np.int64],
+    lo: NDArray[np.int64],
+    hi: NDArray[np.int64],
+) -> None:
+    """Replace the taps (n, k) by their columns: ``first`` (the box's first column) + the
+    place in the box (row-major); the four of a quad are c, c + 1, c + b, c + b + 1 (b the
+    box's width)."""
+    width = (hi[:, 1] - lo[:, 1] + 1).astype(np.int32)
+    base = (first - lo[:, 0] * width - lo[:, 1]).astype(np.int64)
+    quads = taps.shape[1] % 4 == 0
+    g_all, r_all, c_all = place
+    for c0 in range(0, len(taps), _PLACE_CHUNK):
+        sl = slice(c0, c0 + _PLACE_CHUNK)
+        part = taps[sl]
+        for j in range(g_all.shape[1]):
+            q = 4 * j if quads else j
+            g = g_all[sl, j]
+            bw = np.take(width, g)
+            col = np.take(base, g) + r_all[sl, j] * bw.astype(np.int64) + c_all[sl, j]
+            part[:, q] = col
+            if quads:
+                part[:, q + 1] = col + 1
+                part[:, q + 2] = col + bw
+                part[:, q + 3] = col + bw + 1
 
 
 def _omega_blocks(omega: NDArray[np.float64], shape: Shape, bl: tuple[Block, ...]) -> F32:
@@ -293,10 +269,9 @@ class SymPlan:
         dst: Layout,
         dst_shape: Shape,
         level_shapes: dict[tuple[int, int], Shape],
-        offsets: dict[tuple[int, int], int],
         idx: NDArray[np.int32],
         w: F32,
-        lev: NDArray[np.int16],
+        place: _Place,
         out_blocks: tuple[Block, ...],
         omega: NDArray[np.float64],
     ) -> None:
@@ -305,36 +280,39 @@ class SymPlan:
         self.dst_shape = dst_shape
         self.out_blocks = out_blocks
         n_f = len(idx)
-        keys = list(offsets)  # level ids of ``lev``: positions in ``offsets``
-        geom = _LevelGeometry(keys, offsets, level_shapes)
+        keys = list(level_shapes)  # level ids: positions in ``level_shapes``
+        planes = max(sh[0] for sh in level_shapes.values())
+        n_ids = len(keys) * planes
         sizes = [(j1 - j0) * (i1 - i0) for _, j0, j1, i0, i1 in out_blocks]
         boxes = []
         total = 0
         row = 0
         nt = _parallel.threads()
         for size in sizes:
-            t, wt, lv = idx[row : row + size], w[row : row + size], lev[row : row + size]
+            sl_b = slice(row, row + size)
+            t, wt = idx[sl_b], w[sl_b]
+            pb = _sub(place, sl_b)
             parts = _parallel.split(size, nt)
             # The bounding box, on every level and face, of the texels that the block's taps
             # with nonzero weights read (per part, then merged) ...
             bounds = _parallel.run(
-                [functools.partial(geom.bounds, t[sl], wt[sl], lv[sl]) for sl in parts]
+                [functools.partial(_bounds, n_ids, wt[sl], _sub(pb, sl)) for sl in parts]
             )
             lo = np.minimum.reduce([b_[0] for b_ in bounds])
             hi = np.maximum.reduce([b_[1] for b_ in bounds])
-            first = np.zeros(len(lo), np.int64)
+            first = np.zeros(n_ids, np.int64)
             has = hi[:, 0] >= 0
             lo[~has], hi[~has] = 0, 0  # no box (only zero-weight taps): any small numbers
             for g in np.flatnonzero(has).tolist():
                 r0, c0, r1, c1 = int(lo[g, 0]), int(lo[g, 1]), int(hi[g, 0]) + 1, int(hi[g, 1]) + 1
-                key, p = keys[g // geom.planes], g % geom.planes
+                key, p = keys[g // planes], g % planes
                 boxes.append((key, p, r0, r1, c0, c1, total))
                 first[g] = total
                 total += (r1 - r0) * (c1 - c0)
             # ... and each tap's column of the matrix: the box's first column plus the tap's
             # place in the box, row-major (written over the taps).
             _parallel.run(
-                [functools.partial(geom.columns, t[sl], lv[sl], first, lo, hi) for sl in parts]
+                [functools.partial(_columns, t[sl], _sub(pb, sl), first, lo, hi) for sl in parts]
             )
             row += size
         # ``idx`` holds the columns now. Zero-weight taps may lie outside every box: any valid
@@ -380,7 +358,7 @@ class SymPlan:
         # large part of a conversion): S and R (4 channels at most), and the source's levels.
         self._lock = threading.Lock()
         self._buffers: dict[str, np.ndarray] = {}
-        total_src = max(offsets[k] + _plane_rows(level_shapes[k]) for k in keys)
+        total_src = sum(_plane_rows(sh) for sh in level_shapes.values())
         self.nbytes += self.n_u * len(GROUP) * 16 + 16 * total_src
         #: Rows (unpadded) of each source level that the boxes and their images read
         #: (a pole pad row needs the level's first or last row, whose mean it is).

@@ -396,7 +396,12 @@ def _build_symmetric_plan(
     k = _tap_count(filter, antialias)
     idx = np.empty((len(rows), k), np.int32)
     w = np.empty((len(rows), k), np.float32)
-    lev = np.empty((len(rows), max(k // 4, 1)), np.int16)
+    q = max(k // 4, 1)
+    place = (
+        np.empty((len(rows), q), np.int16),
+        np.empty((len(rows), q), np.int32),
+        np.empty((len(rows), q), np.int32),
+    )
 
     def taps(part: slice) -> None:
         # Directions, footprints and taps of a part of F (each part in its own thread), a
@@ -406,12 +411,26 @@ def _build_symmetric_plan(
             r = rows[sl]
             s_t = _dst_size(dg, dst_shape, r) if antialias else None
             d = _dst_dirs(dg, dst_shape, r)
-            _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), lev[sl])
+            here = None if filter == "nearest" else tuple(a[sl] for a in place)
+            _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), here)  # type: ignore[arg-type]
+            if here is None:  # nearest: one tap of level 0, placed from its index
+                _place_nearest(pl, idx[sl, 0], tuple(a[sl, 0] for a in place))  # type: ignore[arg-type]
 
     parts = _parallel.split(len(rows), _parallel.threads())
     _parallel.run([functools.partial(taps, sl) for sl in parts])
     shapes = {key: pl.level_shape(*key) for key in pl.offsets}
-    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, pl.offsets, idx, w, lev, bl, omega)
+    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, idx, w, place, bl, omega)
+
+
+def _place_nearest(pl: _Taps, taps: NDArray[np.int32], place: _Placed) -> None:
+    """``place`` (see :data:`_Placed`) of taps into the padded level 0."""
+    P, H, W = pl.shape0
+    rel = taps - pl.offsets[(0, 0)]
+    p, rem = np.divmod(rel, (H + 2) * (W + 2))
+    r, c = np.divmod(rem, W + 2)
+    place[0][...] = pl.key_id[(0, 0)] * P + p
+    place[1][...] = r
+    place[2][...] = c
 
 
 def _apply_symmetric(plan: _symmetry.SymPlan, env: EnvMap, antialias: bool) -> F32:
@@ -566,13 +585,13 @@ def _read(
     antialias: bool,
     s_full: F32 | None,
     out: _Tapped | None = None,
-    lev: NDArray[np.int16] | None = None,
+    place: _Placed | None = None,
 ) -> _Tapped:
     """Taps (n, k) (columns of the plan's matrix) and weights (n, k) float32 of the source at
     output directions ``dirs`` (n, 3); k = 1 (nearest), 4 (bilinear) or 8 (trilinear).
     ``s_full`` (n,) the footprint edge (radians) of each, None for plain bilinear. Written
-    into ``out`` if given; ``lev`` (n, max(k // 4, 1)), if given, gets the level of each
-    group of four taps (its index in ``pl.offsets``).
+    into ``out`` if given; ``place``, if given, gets where the first tap of each group of
+    four lies (see :meth:`_Taps.bilinear_at`; not for nearest filtering).
 
     Works in chunks of _CHUNK texels, so that the temporaries stay in the CPU caches.
     """
@@ -592,25 +611,27 @@ def _read(
             idx[sl, 0] = pl.nearest(p, x, y)
             w[sl] = 1.0
         elif s_full is None or sig_v is None:
-            pl.bilinear(0, 0, p, x, y, None, (idx[sl], w[sl]))
+            if place is None:
+                pl.bilinear(0, 0, p, x, y, None, (idx[sl], w[sl]))
+            else:
+                lev0 = np.full(len(p), pl.key_id[(0, 0)], np.int16)
+                one = np.ones(len(p), np.float32)
+                pl.bilinear_at(
+                    lev0, p, x, y, one, (idx[sl], w[sl]), None, _slice_place(place, sl, 0)
+                )
             pl.finish(idx[sl], w[sl], p, x, y)
         else:
-            _trilinear(
-                pl,
-                p,
-                x,
-                y,
-                s_full[sl],
-                sig_v,
-                sig_u,
-                idx[sl],
-                w[sl],
-                None if lev is None else lev[sl],
-            )
-            continue
-        if lev is not None:
-            lev[sl] = pl.key_id[(0, 0)]
+            _trilinear(pl, p, x, y, s_full[sl], sig_v, sig_u, idx[sl], w[sl], place, sl)
     return idx, w
+
+
+#: Where taps lie: (box id = level id * planes + plane (n, q) int16, padded row (n, q) int32,
+#: padded column (n, q) int32), one per group of four taps.
+_Placed = tuple[NDArray[np.int16], NDArray[np.int32], NDArray[np.int32]]
+
+
+def _slice_place(place: _Placed, rows: slice, j: int) -> _Placed:
+    return (place[0][rows, j], place[1][rows, j], place[2][rows, j])
 
 
 def _tap_count(filter: str, antialias: bool) -> int:
@@ -628,13 +649,12 @@ def _trilinear(
     sig_u: F32 | None,
     idx: NDArray[np.int32],
     w: F32,
-    lev: NDArray[np.int16] | None = None,
+    place: _Placed | None = None,
+    rows: slice = slice(None),
 ) -> None:
     """Blend of two mip (rip) levels per output texel, lambda = log2(footprint / texel):
     taps and weights into ``idx`` and ``w`` (n, 8), the lower level's in the first four
-    (their levels into ``lev`` (n, 2) if given)."""
-    if lev is None:
-        lev = np.empty((len(idx), 2), np.int16)
+    (where they lie into rows ``rows`` of ``place``, if given)."""
     lam = np.log2(np.maximum(s_t / np.maximum(sig_v, 1e-30), 1e-30))
     lam0 = np.maximum(lam, 0.0)
     lo = np.floor(lam0)
@@ -655,16 +675,18 @@ def _trilinear(
     # The next level up (zero weights are dropped from plans).
     b_hi = np.minimum(lo_i + 1, top)
     a_hi = b_hi if delta is None else np.minimum(b_hi + delta, pl.max_u)
-    lev[:, 0] = pl.id_table[a_lo, lo_i]
-    pl.bilinear_at(lev[:, 0], p, x, y, w_lo, (idx[:, :4], w[:, :4]))
+    pl0 = None if place is None else _slice_place(place, rows, 0)
+    pl1 = None if place is None else _slice_place(place, rows, 1)
+    pl.bilinear_at(pl.id_table[a_lo, lo_i], p, x, y, w_lo, (idx[:, :4], w[:, :4]), None, pl0)
     hi = t > 0
     if hi.any():
-        lev[:, 1] = pl.id_table[a_hi, b_hi]
-        pl.bilinear_at(lev[:, 1], p, x, y, t, (idx[:, 4:], w[:, 4:]), hi)
+        lev1 = pl.id_table[a_hi, b_hi]
+        pl.bilinear_at(lev1, p, x, y, t, (idx[:, 4:], w[:, 4:]), hi, pl1)
     else:
         idx[:, 4:] = idx[:, :4]
         w[:, 4:] = 0.0
-        lev[:, 1] = lev[:, 0]
+        if pl0 is not None and pl1 is not None:
+            pl1[0][...], pl1[1][...], pl1[2][...] = pl0
     pl.finish(idx, w, p, x, y)
 
 
@@ -1208,11 +1230,13 @@ class _Taps:
         scale: F32,
         out: _Tapped,
         used: NDArray[np.bool_] | None = None,
+        place: _Placed | None = None,
     ) -> None:
         """:meth:`bilinear` with each point on its own level ``lev`` (n,) (level ids, see
         ``id_table``): the same float32 operations with per-point level constants, so no
         grouping by level. Levels of the points where ``used`` (default: all) are recorded
-        in ``self.used``."""
+        in ``self.used``. ``place`` (n,) each, if given, gets each point's box id (level id
+        * planes + plane), and the padded row and column of its first tap."""
         xs = x * np.take(self.t_inv_a, lev) - np.float32(0.5)
         ys = y * np.take(self.t_inv_b, lev) - np.float32(0.5)
         w_l = np.take(self.t_w, lev)
@@ -1234,6 +1258,11 @@ class _Taps:
                 fy[bot] = np.clip(2.0 * fy[bot], 0.0, 1.0)
         row = np.take(self.t_row, lev)
         base = y0.astype(np.int32)
+        if place is not None:
+            np.add(base, 1, out=place[1])
+            np.add(x0, 1, out=place[2], casting="unsafe")
+            np.multiply(lev, self.shape0[0], out=place[0])
+            np.add(place[0], p.astype(np.int16), out=place[0])
         base *= row
         base += x0.astype(np.int32)
         base += row + 1
