@@ -240,18 +240,9 @@ class _Plan:
         return _finish_rows(vals, env.channels, self.rows, self.n_dst)
 
 
-def _level_store(
-    env: EnvMap,
-    rows: dict[tuple[int, int], NDArray[np.bool_]] | None = None,
-    buffers: dict[str, np.ndarray] | None = None,
-    copy0: bool = True,
-) -> tuple[_Levels, F32]:
+def _level_store(env: EnvMap) -> tuple[_Levels, F32]:
     """The source's levels, built on demand into one zeroed (rows, width) float32 array (the
-    plan's columns): untouched levels and rows cost no memory (lazily zeroed pages).
-    ``rows``: for a lat-long source, the rows of each level that are read (see :class:`_Levels`).
-    ``buffers``: keep the array there and reuse it (symmetric plans, which read only the
-    rows and levels they build, so that leftovers of an earlier call are never read).
-    ``copy0``: False leaves level 0 as the map itself until :meth:`_Levels.padded` needs it."""
+    plan's columns): untouched levels and rows cost no memory (lazily zeroed pages)."""
     geo = env.geometry
     latlong = geo.name == "latlong"
     P, H, W = env.plane_shape
@@ -259,13 +250,22 @@ def _level_store(
     max_u = _halvings(W) if latlong else max_v
     offsets = _level_offsets(latlong, env.plane_shape, max_u, max_v)
     width = env.channels + (1 if geo.masked else 0)
-    shape = (_level_rows(env.plane_shape, offsets), width)
-    flat = None if buffers is None else buffers.get("levels")
-    if flat is None or flat.shape != shape:
-        flat = np.zeros(shape, np.float32)
-        if buffers is not None:
-            buffers["levels"] = flat
-    return _Levels(env, flat, offsets, rows, copy0), flat
+    flat = np.zeros((_level_rows(env.plane_shape, offsets), width), np.float32)
+    return _Levels(env, flat, offsets), flat
+
+
+def _kept_levels(
+    env: EnvMap,
+    rows: dict[tuple[int, int], NDArray[np.bool_]] | None,
+    buffers: dict[str, np.ndarray],
+) -> _Levels:
+    """The source's levels for a symmetric plan: each in its own array kept in ``buffers``
+    and reused by later calls (they read only the rows and levels they build, so leftovers
+    of an earlier call are never read; separate arrays, so that a few rows of a small level
+    do not fault in a whole huge page shared with others). ``rows``: for a lat-long source,
+    the rows of each level that are read (see :class:`_Levels`). Level 0 stays the map
+    itself until :meth:`_Levels.padded` needs it."""
+    return _Levels(env, rows=rows, copy0=False, buffers=buffers)
 
 
 def _finish_rows(vals: F32, C: int, rows: NDArray[np.intp] | None, n_dst: int) -> F32:
@@ -436,7 +436,7 @@ def _place_nearest(pl: _Taps, taps: NDArray[np.int32], place: _Placed) -> None:
 def _apply_symmetric(plan: _symmetry.SymPlan, env: EnvMap, antialias: bool) -> F32:
     """Resample ``env`` through a symmetric plan (and match its power, with ``antialias``)."""
     with plan.borrow() as buffers:
-        src, _ = _level_store(env, plan.level_rows, buffers, copy0=False)
+        src = _kept_levels(env, plan.level_rows, buffers)
         levels = {}
         for key in plan.keys:
             if key in plan.bare:
@@ -963,8 +963,11 @@ class _Levels:
         offsets: dict[tuple[int, int], int] | None = None,
         rows: dict[tuple[int, int], NDArray[np.bool_]] | None = None,
         copy0: bool = True,
+        buffers: dict[str, np.ndarray] | None = None,
     ) -> None:
         self.geo = env.geometry
+        #: Where levels outside ``store`` are kept between calls (see :func:`_level_store`).
+        self._keep = buffers
         self.shape0 = env.plane_shape
         self.channels = env.channels
         self.masked = self.geo.masked
@@ -1004,7 +1007,13 @@ class _Levels:
         # ride along: whole rows of a level are then contiguous, so numpy's loops are long).
         P, H, W = shape
         off = self._offsets.get(key)
-        if off is None or self._store is None:
+        if self._keep is not None:
+            shape_k = (P, H + 2, W + 2, self._stride)
+            name = f"level{key}"
+            buf = self._keep.get(name)
+            if buf is None or buf.shape != shape_k:
+                buf = self._keep[name] = np.zeros(shape_k, np.float32)
+        elif off is None or self._store is None:
             buf = np.zeros((P, H + 2, W + 2, self._stride), np.float32)
         else:
             n = P * (H + 2) * (W + 2)
@@ -1095,8 +1104,12 @@ class _Levels:
                 ext[2] = inner[0, -1].mean(axis=0)
                 pad[:, 0, :] = ext[1]
                 pad[:, -1, :] = ext[2]
-                pad[:, 1:-1, 0] = pad[:, 1:-1, W]
-                pad[:, 1:-1, -1] = pad[:, 1:-1, 1]
+                # (only the rows computed: the pad columns of the others would fault in
+                # pages of the level that are never read)
+                for rs in self._runs(key, H) if self._rows is not None else [slice(0, H)]:
+                    r = slice(rs.start + 1, rs.stop + 1)
+                    pad[:, r, 0] = pad[:, r, W]
+                    pad[:, r, -1] = pad[:, r, 1]
             else:
                 # The interior of a pad table is the texel itself (or "no data", where the
                 # texels are zero already); only the border ring needs filling.
