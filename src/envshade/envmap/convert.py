@@ -1029,7 +1029,11 @@ class _Levels:
         if key in self._lv:
             return self._lv[key]
         if self.latlong:
-            if a > 0:
+            # (a, b) from (a - 1, b) by halving the columns, (0, b) from (0, b - 1) by halving
+            # the rows; restricted levels (symmetric plans) make (a, b), a, b > 0, from
+            # (a, b - 1) instead (the two halvings commute), so that no full-width level
+            # (0, b) is built only to be narrowed.
+            if a > 0 and not (b > 0 and self._rows is not None):
                 data, w = self.level(a - 1, b)
                 P, H, W, C = data.shape
                 ws = 2.0 * w  # (1, H, 1): the rows' solid angles
@@ -1047,7 +1051,7 @@ class _Levels:
 
                 _in_parts(u_halve, runs, P * W * C)
                 return nxt, ws
-            data, w = self.level(0, b - 1)
+            data, w = self.level(a, b - 1)
             cols = False
         else:
             data, w = self.level(a - 1, b - 1)
@@ -1374,17 +1378,18 @@ def _parent_rows(
     rows: dict[tuple[int, int], NDArray[np.bool_]],
 ) -> dict[tuple[int, int], NDArray[np.bool_]]:
     """Lat-long rip-map: the rows ``rows`` asks of each level (a, b), plus the rows of its
-    ancestors they are made from ((a - 1, b): the same rows; (0, b - 1): twice as many)."""
+    ancestors they are made from ((a, b - 1) for b > 0: twice as many; (a - 1, 0): the same
+    rows; see :meth:`_Levels.level`)."""
     need = {k: v.copy() for k, v in rows.items()}
     a_max = max(a for a, _ in need)
     b_max = max(b for _, b in need)
-    # Children before parents: (a, b) comes from (a - 1, b), and (0, b) from (0, b - 1).
+    # Children before parents: (a, b) comes from (a, b - 1), and (a, 0) from (a - 1, 0).
     for b in range(b_max, -1, -1):
         for a in range(a_max, -1, -1):
             mask = need.get((a, b))
             if mask is None or (a, b) == (0, 0):
                 continue
-            parent, pm = ((a - 1, b), mask) if a > 0 else ((0, b - 1), np.repeat(mask, 2))
+            parent, pm = ((a, b - 1), np.repeat(mask, 2)) if b > 0 else ((a - 1, 0), mask)
             cur = need.get(parent)
             need[parent] = pm.copy() if cur is None else cur | pm
     return need
