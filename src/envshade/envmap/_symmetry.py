@@ -70,14 +70,37 @@ def supported(geo: Layout, shape: Shape) -> bool:
 # -- the action of G on texel indices, found from the layouts' own maps -------------------------
 def _texel_map(geo: Layout, shape: Shape, g: NDArray[np.float64]):  # type: ignore[no-untyped-def]
     """For every texel (p, j, i) of ``shape``: the texel holding g d(p, j, i)."""
+    pp, jj, ii, maps = _texel_maps(geo.name, tuple(shape))
+    p2, j2, i2 = maps[GROUP.index(_element(g))]
+    return pp, jj, ii, p2, j2, i2
+
+
+def _element(g: NDArray[np.float64]) -> tuple[int, int]:
+    for k, f in GROUP:
+        if np.array_equal(group_matrix(k, f), g):
+            return k, f
+    raise ValueError("not an element of the group")  # pragma: no cover
+
+
+@functools.cache
+def _texel_maps(name: str, shape: Shape):  # type: ignore[no-untyped-def]
+    """:func:`_texel_map` for every element of G at once (one direction <-> texel round)."""
+    geo = get_layout(name)
     P, H, W = shape
     grid = np.meshgrid(np.arange(P), np.arange(H), np.arange(W), indexing="ij")
     pp, jj, ii = (a.ravel() for a in grid)
     d, _ = geo.texel_to_dir(pp, (ii + 0.5).astype(np.float64), (jj + 0.5).astype(np.float64), shape)
-    p2, x2, y2 = geo.dir_to_texel(d @ g.T, shape)
+    n = len(pp)
+    turned = np.concatenate([d @ group_matrix(k, f).T for k, f in GROUP])
+    p2, x2, y2 = geo.dir_to_texel(turned, shape)
+    p2 = np.broadcast_to(np.asarray(p2, np.intp), (len(turned),))
     i2 = np.floor(x2).astype(np.intp) % W
     j2 = np.clip(np.floor(y2).astype(np.intp), 0, H - 1)
-    return pp, jj, ii, np.asarray(p2, np.intp), j2, i2
+    maps = [
+        (p2[m * n : (m + 1) * n], j2[m * n : (m + 1) * n], i2[m * n : (m + 1) * n])
+        for m in range(len(GROUP))
+    ]
+    return pp, jj, ii, maps
 
 
 @functools.cache
@@ -340,8 +363,12 @@ class SymPlan:
         # Solid angles are invariant under G, so texel g t has t's; only odd sizes (whose
         # middle rows or columns two blocks' images share) need the winners sorted out.
         om_t = _omega_blocks(omega, dst_shape, out_blocks)
-        cover = np.repeat(om_t[:, None], len(GROUP), axis=1)
-        if dst_shape[1] % 2:
+        #: Whether the images of F's texels are all distinct (even sizes; odd ones share their
+        #: middle rows or columns, which must then be written in order).
+        self.disjoint = dst_shape[1] % 2 == 0
+        # cover (n_F, 8); (n_F, 1) when every image of t has t's weight
+        cover = om_t[:, None] if self.disjoint else np.repeat(om_t[:, None], len(GROUP), axis=1)
+        if not self.disjoint:
             ids = np.arange(n_f * len(GROUP), dtype=np.int64).reshape(n_f, len(GROUP))
             winner = np.empty(dst_shape, np.int64)
             self._spread(ids, winner)
@@ -349,9 +376,6 @@ class SymPlan:
             self._spread(win_f, winner, collect=True)
             cover[win_f != ids] = 0.0
         self.cover = cover
-        #: Whether the images of F's texels are all distinct (even sizes; odd ones share their
-        #: middle rows or columns, which must then be written in order).
-        self.disjoint = dst_shape[1] % 2 == 0
         m = self.matrix
         self.nbytes = int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes + self.cover.nbytes)
         # Scratch arrays kept between calls (fresh big arrays cost their page faults, a
