@@ -151,6 +151,15 @@ _PLACE_CHUNK = 1 << 14
 _Place = tuple[NDArray[np.int16], NDArray[np.int32], NDArray[np.int32]]
 
 
+def _scale(mean_src: NDArray[np.float64], mean_dst: NDArray[np.float64], limit: float) -> F32:
+    """Per channel mean_src / mean_dst, float32; 1 where that is not finite or changes by
+    ``limit`` or more (signed or near-zero data)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.asarray(mean_src, np.float64) / mean_dst
+    ok = np.isfinite(scale) & (np.abs(scale - 1.0) < limit)
+    return np.where(ok, scale, 1.0).astype(np.float32)
+
+
 def _sub(place: _Place, rows: slice) -> _Place:
     return (place[0][rows], place[1][rows], place[2][rows])
 
@@ -382,6 +391,8 @@ class SymPlan:
         # large part of a conversion): S and R (4 channels at most), and the source's levels.
         self._lock = threading.Lock()
         self._buffers: dict[str, np.ndarray] = {}
+        #: The pulled-back weights (n_U,) (see apply), made on first use.
+        self._pull: F32 | None = None
         total_src = sum(_plane_rows(sh) for sh in level_shapes.values())
         self.nbytes += self.n_u * len(GROUP) * 16 + 16 * total_src
         #: Rows (unpadded) of each source level that the boxes and their images read
@@ -471,34 +482,67 @@ class SymPlan:
         # 2. R = M S and 3. its 8 column groups to the images of F, chunk by chunk.
         P, H, W = self.dst_shape
         out = np.empty((P, H, W, channels), np.float32)
+        flat = out.reshape(-1, channels)
         chunks = self._chunks(width)
         parts = nt if self.disjoint else 1
+        # The power match needs the output's mean radiance. Even sizes have it before the
+        # product, from S through the pulled-back weights (so the scale rides along with the
+        # product); odd ones sum it chunk by chunk (cover . R) and scale the output after.
+        tile = None
+        if mean_src is not None and self.disjoint:
+            mean_dst = self._pulled_mean(s, nt)[:channels]
+            full = np.ones(width, np.float32)
+            full[:channels] = _scale(mean_src, mean_dst, max_scale)
+            tile = np.tile(full, ng)
+        summed = mean_src is not None and tile is None
         sums = _parallel.run(
             [
                 functools.partial(
-                    self._product, s, out, chunks[k::parts], buffers, f"r{k}", mean_src is not None
+                    self._product, s, out, chunks[k::parts], buffers, f"r{k}", summed, tile
                 )
                 for k in range(parts)
             ]
         )
-        flat = out.reshape(-1, channels)
-        if mean_src is None:
+        if not summed or mean_src is None:
             return flat
-        mean_dst = np.sum(sums, axis=0)[:channels]  # in the parts' order
-        with np.errstate(divide="ignore", invalid="ignore"):
-            scale = np.asarray(mean_src, np.float64) / mean_dst
-        ok = np.isfinite(scale) & (np.abs(scale - 1.0) < max_scale)
-        if ok.any():
+        scale = _scale(mean_src, np.sum(sums, axis=0)[:channels], max_scale)  # parts in order
+        if (scale != 1.0).any():
             # Whole output rows times the scale tiled along them (long numpy loops).
             rows = out.reshape(P * H, W * channels)
-            tile = np.tile(np.where(ok, scale, 1.0).astype(np.float32), W)
+            row_tile = np.tile(scale, W)
             _parallel.run(
                 [
-                    functools.partial(np.multiply, rows[sl], tile, out=rows[sl])
+                    functools.partial(np.multiply, rows[sl], row_tile, out=rows[sl])
                     for sl in _parallel.split(P * H, nt)
                 ]
             )
         return flat
+
+    def _pulled_mean(self, s: F32, nt: int) -> NDArray[np.float64]:
+        """The output's mean radiance (C',) from S (n_U, 8, C'): pull . sum_g S[:, g], with
+        pull = M^T omega (n_U,) (solid angles of F over the total; every image of a texel
+        of F has its solid angle), computed once."""
+        if self._pull is None:
+            om = np.ascontiguousarray(self.cover[:, 0])
+            self._pull = np.asarray(self.matrix.T @ om, np.float32)
+        pull = self._pull
+        ng, width = s.shape[1:]
+        s2 = s.reshape(self.n_u, ng * width)
+
+        # Sums over fixed blocks of rows, added up in order: the same whatever the threads.
+        block = 1 << 14
+        sums = np.zeros(((self.n_u + block - 1) // block, ng * width), np.float64)
+
+        def part(sl: slice) -> None:
+            for b in range(sl.start, sl.stop):
+                rows = slice(b * block, (b + 1) * block)
+                sums[b] = np.einsum("u,uk->k", pull[rows], s2[rows])
+
+        _parallel.run([functools.partial(part, sl) for sl in _parallel.split(len(sums), nt)])
+        total = np.zeros(ng * width, np.float64)
+        for row in sums:
+            total += row
+        return np.asarray(total.reshape(ng, width).sum(axis=0))
 
     def _fill_s(
         self,
@@ -541,6 +585,7 @@ class SymPlan:
         buffers: dict[str, np.ndarray],
         name: str,
         mean: bool,
+        tile: F32 | None = None,
     ) -> NDArray[np.float64]:
         """R = M S for ``chunks`` of F's rows, spread to ``out`` (P, H, W, C); returns their
         part of the output's mean radiance (cover . R), (C',) float64 (zeros unless ``mean``)."""
@@ -577,6 +622,8 @@ class SymPlan:
                 else:
                     part = np.einsum("ng,ngc->c", cov, res.reshape(n, ng, width))
                 total += part
+            if tile is not None:
+                res *= tile
             vals = res.reshape(n, ng, width)
             if width != channels:
                 vals = np.ascontiguousarray(vals[..., :channels])
