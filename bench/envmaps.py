@@ -5,7 +5,8 @@ resampler on) and cube 512 -> lat-long 2048x1024, on the same input.
 
 * first call: each conversion once in a fresh Python process (imports and reading the input
   not counted), the way `envshade convert` runs; py360convert likewise (its coordinate tables
-  are lru-cached, so its first call builds them too).
+  are lru-cached, so its first call builds them too). Medians of FIRST_RUNS processes of
+  each, the four kinds in turn.
 * second call (envshade only): the same conversion again in that fresh process. These two
   conversions use symmetric plans (envshade.envmap._symmetry): the first call builds the
   plan and keeps it in envshade's in-memory LRU cache, the second reuses it and the
@@ -30,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
-FIRST_RUNS = 5
+FIRST_RUNS = 9
 
 
 def source() -> np.ndarray:
@@ -68,20 +69,23 @@ def first_call(what: str, folder: str) -> tuple[float, float]:
     return times[0], times[1]
 
 
-def fresh(what: str, folder: str) -> tuple[float, float]:
-    """Median first- and second-call times over FIRST_RUNS fresh processes."""
-    times, seconds = [], []
+def fresh(whats: tuple[str, ...], folder: str) -> dict[str, tuple[float, float]]:
+    """Median first- and second-call times over FIRST_RUNS fresh processes of each of
+    ``whats``, run in turn (so that the machine's drifts hit all alike)."""
+    times: dict[str, list[float]] = {w: [] for w in whats}
+    seconds: dict[str, list[float]] = {w: [] for w in whats}
     for _ in range(FIRST_RUNS):
-        res = subprocess.run(
-            [sys.executable, __file__, "--first", what, folder],
-            check=True,
-            capture_output=True,
-            text=True,
-        )
-        first, second = res.stdout.strip().splitlines()[-1].split()
-        times.append(float(first))
-        seconds.append(float(second))
-    return statistics.median(times), statistics.median(seconds)
+        for what in whats:
+            res = subprocess.run(
+                [sys.executable, __file__, "--first", what, folder],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
+            first, second = res.stdout.strip().splitlines()[-1].split()
+            times[what].append(float(first))
+            seconds[what].append(float(second))
+    return {w: (statistics.median(times[w]), statistics.median(seconds[w])) for w in whats}
 
 
 def timeit_pair(
@@ -105,7 +109,7 @@ def main() -> int:
     import cv2  # noqa: F401
     import py360convert
 
-    from envshade.envmap import LatLongMap, convert
+    from envshade.envmap import LatLongMap, _parallel, convert
 
     src = source()
     env = LatLongMap(src)
@@ -114,7 +118,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as folder:
         np.save(Path(folder) / "src.npy", src)
         np.save(Path(folder) / "cube.npy", np.asarray(cube.data))
-        first = {w: fresh(w, folder) for w in ("e2c", "peer-e2c", "c2e", "peer-c2e")}
+        first = fresh(("e2c", "peer-e2c", "c2e", "peer-c2e"), folder)
 
     faces = [np.ascontiguousarray(f) for f in py360convert.e2c(src, 512, cube_format="list")]
     ours_e2c, peer_e2c = timeit_pair(
@@ -131,6 +135,7 @@ def main() -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
         f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
+        f"envshade threads {_parallel.threads()}, "
         f"load {load:.1f}; first call: median of {FIRST_RUNS} fresh processes; "
         "warm: medians of 9 alternating runs"
     )

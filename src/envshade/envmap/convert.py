@@ -45,8 +45,21 @@ Symmetric plans (lat-long <-> cube, the common case)
     of all of it (measured: 8 texels of a 256 x 256 x 6 cube differ, by up to 7.5 %), and (b)
     ties of nearest filtering may pick the other texel. Such a plan is built and cached by the
     first conversion (about an eighth of a full plan: 9 MB for 2048 x 1024 -> cube 512), and
-    keeps scratch arrays between calls (S, the source's levels) so that repeated calls do
-    not pay for fresh memory.
+    keeps scratch arrays between calls (S, each of the source's levels) so that repeated
+    calls do not pay for fresh memory (page faults are a large part of a first call). The
+    power match of even sizes pulls the output's mean back onto S (M^T omega), so the scale
+    rides along with the product; odd sizes sum cover . R chunk by chunk and scale after.
+
+Threads
+    The big steps (the taps of a symmetric plan, their boxes and columns, the copies into S,
+    the CSR product and spreading, and the halvings of every level) run in parts on
+    :func:`._parallel.threads` threads: ``ENVSHADE_THREADS`` if set (1 turns them off),
+    else the CPUs this process may use, at most 8. NumPy and SciPy release the GIL in these
+    loops. Results are the same for any number of threads (each part writes its own rows;
+    sums are combined in a fixed order; odd symmetric sizes spread in order). No step calls
+    a multithreaded BLAS routine (products are einsum or scipy's sparse kernels): OpenBLAS
+    leaves its threads spinning on the cores for a while after such a call, which stalls
+    these threads.
 
 Plans (cost)
     The taps and weights depend only on the geometry: (source layout and plane shape, target
@@ -605,7 +618,8 @@ def _read(
         sl = slice(c0, c0 + _CHUNK)
         d = dirs[sl]
         if r32 is not None:
-            d = d @ r32  # row vectors: (R^T d)^T = d^T R
+            # row vectors: (R^T d)^T = d^T R (einsum, not BLAS: see _mean_radiance)
+            d = np.einsum("nk,kj->nj", d, r32)
         p, x, y, sig_v, sig_u = _src_coords(pl.geo, pl.shape0, d, need_size=antialias)
         if filter == "nearest":
             idx[sl, 0] = pl.nearest(p, x, y)
