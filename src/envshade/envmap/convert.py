@@ -721,17 +721,42 @@ def _mean_radiance(geo: Layout, shape: Shape, flat: F32) -> NDArray[np.float64]:
     P, H, W = shape
     C = flat.shape[-1]
     w = _compact_weights(geo, shape)
-    if geo.name == "latlong":
-        row = w[0, :, 0].astype(np.float32)
-        # (einsum, not BLAS: a multithreaded BLAS call leaves its threads spinning on the
-        # cores for a while after it returns, which stalls the resampler's own threads.)
-        cols = np.einsum("h,hk->k", row, flat.reshape(H, W * C))
-        cols = cols.reshape(W, C).sum(axis=0, dtype=np.float64)
-        return np.asarray(cols / (float(w.sum()) * W))
-    if geo.name == "cube":
-        faces = flat.reshape(6, H * W * C).sum(axis=0)
-        face = np.einsum("n,nc->c", w[0].reshape(-1).astype(np.float32), faces.reshape(H * W, C))
-        return np.asarray(face.astype(np.float64) / (6.0 * float(w.sum())))
+    if geo.name in ("latlong", "cube"):
+        # Blocks of rows (on worker threads), each summed in float32, then added in order in
+        # float64 (the same for any number of threads). einsum, not BLAS: a multithreaded
+        # BLAS call leaves its threads spinning on the cores for a while after it returns,
+        # which stalls the resampler's own threads.
+        blocks = [slice(j, min(j + _MEAN_ROWS, H)) for j in range(0, H, _MEAN_ROWS)]
+        if geo.name == "latlong":
+            row = w[0, :, 0].astype(np.float32)
+            rows = flat.reshape(H, W * C)
+
+            def part(sl: slice) -> NDArray[np.float64]:
+                v = np.einsum("h,hk->k", row[sl], rows[sl]).reshape(W, C)
+                return np.asarray(v.sum(axis=0, dtype=np.float64))
+
+            total_w = float(w.sum()) * W
+        else:
+            wf = w[0].astype(np.float32)
+            faces = flat.reshape(6, H, W * C)
+
+            def part(sl: slice) -> NDArray[np.float64]:
+                summed = faces[:, sl].sum(axis=0).reshape(-1, C)
+                v = np.einsum("n,nc->c", wf[sl].reshape(-1), summed)
+                return np.asarray(v, np.float64)
+
+            total_w = 6.0 * float(w.sum())
+        sums = _parallel.run(
+            [
+                functools.partial(lambda group: [part(b) for b in group], blocks[g])
+                for g in _parallel.split(len(blocks), _parallel.threads())
+            ]
+        )
+        total = np.zeros(C, np.float64)
+        for group in sums:
+            for v in group:
+                total += v
+        return np.asarray(total / total_w)
     wf = w.reshape(-1)
     return np.asarray(wf @ flat.astype(np.float64) / wf.sum())
 
@@ -1356,6 +1381,9 @@ class _Taps:
         jj, ii = np.divmod(rem, W)
         return self.offset(0, 0) + pp * ((H + 2) * (W + 2)) + (jj + 1) * (W + 2) + ii + 1
 
+
+#: Rows of a lat-long map or cube face summed at a time for its mean radiance.
+_MEAN_ROWS = 128
 
 #: Floats a part of a level's rows should hold at least before it gets its own thread.
 _PART_FLOATS = 1 << 16
