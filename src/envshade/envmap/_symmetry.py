@@ -45,8 +45,10 @@ from .layouts import Layout, Shape, get_layout
 
 F32 = NDArray[np.float32]
 
-#: Bytes of S (or R) handled at a time while copying (to stay within the CPU's caches).
-_CHUNK_BYTES = 1 << 19
+#: Bytes of S (or R) handled at a time while copying (a few rows: they stay in the CPU's
+#: caches). Measured here, warm, 2 threads: 2 MB pieces beat 0.5 MB ones by about 20 % (fewer
+#: numpy calls and GIL hand-overs), 4-8 MB ones are slower again.
+_CHUNK_BYTES = 1 << 21
 
 #: The group, as (k, f): k quarter turns about +Y, then the mirror y -> -y if f.
 GROUP: tuple[tuple[int, int], ...] = tuple((k, f) for f in (0, 1) for k in range(4))
