@@ -4,6 +4,8 @@ depend on the number of threads."""
 from __future__ import annotations
 
 import importlib
+import os
+import signal
 import threading
 
 import numpy as np
@@ -128,3 +130,21 @@ def test_directions_and_sizes_at_rows_match_the_whole_map(name: str, size: int) 
     np.testing.assert_array_equal(
         conv._dst_size(geo, shape, rows), conv._dst_size(geo, shape, None)[rows]
     )
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_forked_child_gets_its_own_threads(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A child forked after the pool started has none of its threads: it must start new ones
+    (a stale pool would leave the child's tasks queued for ever)."""
+    monkeypatch.setenv("ENVSHADE_THREADS", "2")
+    assert _parallel.run([lambda: 1, lambda: 2]) == [1, 2]  # the parent's pool is running
+    pid = os.fork()
+    if pid == 0:  # the child: exit 0 only if the threaded run completes
+        code = 1
+        try:
+            signal.alarm(20)
+            code = 0 if _parallel.run([lambda: 3, lambda: 4]) == [3, 4] else 1
+        finally:
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0

@@ -53,6 +53,16 @@ def _executor(n: int) -> ThreadPoolExecutor:
         return _pool
 
 
+def _forget_pool() -> None:
+    # A forked child has none of the parent's worker threads: start a new pool there.
+    global _pool, _pool_size, _pool_lock
+    _pool, _pool_size, _pool_lock = None, 0, threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
 def _call(task: Callable[[], T]) -> T:
     _inside.active = True
     try:

@@ -1208,6 +1208,7 @@ class _Taps:
         self.t_row = np.array([w_ + 2 for _, _, w_ in sh], np.int32)
         self.t_plane = np.array([(h_ + 2) * (w_ + 2) for _, h_, w_ in sh], np.int32)
         self.t_off = np.array([self.offsets[k] for k in self.keys], np.int64)
+        self.t_off32 = self.t_off.astype(np.int32)  # (bilinear taps are int32)
         self.total = _level_rows(shape, self.offsets)
         self.used: dict[tuple[int, int], None] = {}
         self._valid: _Levels | None = None
@@ -1293,10 +1294,11 @@ class _Taps:
         grouping by level. Levels of the points where ``used`` (default: all) are recorded
         in ``self.used``. ``place`` (n,) each, if given, gets each point's box id (level id
         * planes + plane), and the padded row and column of its first tap."""
-        xs = x * np.take(self.t_inv_a, lev) - np.float32(0.5)
-        ys = y * np.take(self.t_inv_b, lev) - np.float32(0.5)
-        w_l = np.take(self.t_w, lev)
-        h_l = np.take(self.t_h, lev)
+        lev_i = lev.astype(np.intp)  # (one conversion for the table look-ups below)
+        xs = x * np.take(self.t_inv_a, lev_i) - np.float32(0.5)
+        ys = y * np.take(self.t_inv_b, lev_i) - np.float32(0.5)
+        w_l = np.take(self.t_w, lev_i)
+        h_l = np.take(self.t_h, lev_i)
         x0 = np.floor(xs)
         np.clip(x0, -1, w_l - 1, out=x0)
         y0 = np.floor(ys)
@@ -1312,7 +1314,7 @@ class _Taps:
                 fy[top] = np.clip(2.0 * fy[top] - 1.0, 0.0, 1.0)
             if bot.any():
                 fy[bot] = np.clip(2.0 * fy[bot], 0.0, 1.0)
-        row = np.take(self.t_row, lev)
+        row = np.take(self.t_row, lev_i)
         base = y0.astype(np.int32)
         if place is not None:
             np.add(base, 1, out=place[1])
@@ -1322,9 +1324,9 @@ class _Taps:
         base *= row
         base += x0.astype(np.int32)
         base += row + 1
-        base += np.take(self.t_off, lev).astype(np.int32)
+        base += np.take(self.t_off32, lev_i)
         if self.shape0[0] > 1:
-            base += p * np.take(self.t_plane, lev)
+            base += p * np.take(self.t_plane, lev_i)
         gx = np.float32(1.0) - fx
         gy = np.float32(1.0) - fy
         gy *= scale
