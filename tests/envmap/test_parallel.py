@@ -7,6 +7,7 @@ import importlib
 import os
 import signal
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -57,11 +58,12 @@ def test_run_order_exceptions_and_nesting(monkeypatch: pytest.MonkeyPatch) -> No
 
     def task(k: int) -> int:
         names.append(threading.current_thread().name)
+        time.sleep(0.02)  # (long enough for both threads to take tasks)
         # Nested runs are serial (no deadlock, same results).
         return k + sum(_parallel.run([lambda: 1, lambda: 2]))
 
-    assert _parallel.run([lambda k=k: task(k) for k in range(5)]) == [3, 4, 5, 6, 7]
-    assert len(set(names)) == 2  # this thread and one worker
+    assert _parallel.run([lambda k=k: task(k) for k in range(6)]) == [3, 4, 5, 6, 7, 8]
+    assert len(set(names)) == 2  # this thread and one worker, taking tasks as they go
 
     done = threading.Event()
 

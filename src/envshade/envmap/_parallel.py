@@ -9,11 +9,12 @@ not depend on it: every part writes its own rows, and sums are combined in a fix
 
 from __future__ import annotations
 
+import itertools
 import os
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import TypeVar
+from typing import Any, TypeVar
 
 T = TypeVar("T")
 
@@ -72,20 +73,38 @@ def _call(task: Callable[[], T]) -> T:
 
 
 def run(tasks: Sequence[Callable[[], T]]) -> list[T]:
-    """Run ``tasks`` (independent callables), the first in this thread and the rest in worker
-    threads; their results in order. Serial when one thread is allowed, for a single task, and
-    inside a task (no nesting). Every task has finished when this returns or raises."""
-    n = threads()
-    if n == 1 or len(tasks) <= 1 or getattr(_inside, "active", False):
+    """Run ``tasks`` (independent callables) on this thread and up to threads() - 1 worker
+    threads, each taking the next task not yet started (so unequal tasks balance out); their
+    results in order. Serial when one thread is allowed, for a single task, and inside a
+    task (no nesting). Every task has finished when this returns or raises (the error of
+    the first task that failed)."""
+    n = min(threads(), len(tasks))
+    if n <= 1 or getattr(_inside, "active", False):
         return [task() for task in tasks]
-    pool = _executor(n - 1)
-    futures: list[Future[T]] = [pool.submit(_call, task) for task in tasks[1:]]
+    results: list[Any] = [None] * len(tasks)
+    errors: dict[int, BaseException] = {}
+    counter = itertools.count()  # next() on it is atomic under the GIL
+
+    def work() -> None:
+        while True:
+            i = next(counter)
+            if i >= len(tasks):
+                return
+            try:
+                results[i] = tasks[i]()
+            except BaseException as exc:  # re-raised below, after every task has finished
+                errors[i] = exc
+
+    pool = _executor(threads() - 1)
+    futures: list[Future[None]] = [pool.submit(_call, work) for _ in range(n - 1)]
     try:
-        first = _call(tasks[0])
+        _call(work)
     finally:
         for f in futures:
-            f.exception()  # wait for every part before returning or raising
-    return [first] + [f.result() for f in futures]
+            f.result()
+    if errors:
+        raise errors[min(errors)]
+    return results
 
 
 def split(n: int, parts: int) -> list[slice]:

@@ -407,14 +407,11 @@ def _build_symmetric_plan(
     if antialias:
         _dst_size(dg, dst_shape, rows[:1])
     k = _tap_count(filter, antialias)
-    idx = np.empty((len(rows), k), np.int32)
-    w = np.empty((len(rows), k), np.float32)
     q = max(k // 4, 1)
-    place = (
-        np.empty((len(rows), q), np.int16),
-        np.empty((len(rows), q), np.int32),
-        np.empty((len(rows), q), np.int32),
-    )
+    n = len(rows)
+    idx = np.empty((n, k), np.int32)
+    w = np.empty((n, k), np.float32)
+    place = (np.empty((n, q), np.int16), np.empty((n, q), np.int32), np.empty((n, q), np.int32))
 
     def taps(part: slice) -> None:
         # Directions, footprints and taps of a part of F (each part in its own thread), a
@@ -424,10 +421,12 @@ def _build_symmetric_plan(
             r = rows[sl]
             s_t = _dst_size(dg, dst_shape, r) if antialias else None
             d = _dst_dirs(dg, dst_shape, r)
-            here = None if filter == "nearest" else tuple(a[sl] for a in place)
-            _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), here)  # type: ignore[arg-type]
-            if here is None:  # nearest: one tap of level 0, placed from its index
-                _place_nearest(pl, idx[sl, 0], tuple(a[sl, 0] for a in place))  # type: ignore[arg-type]
+            here = _slice_place(place, sl)
+            if filter == "nearest":
+                _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]))
+                _place_nearest(pl, idx[sl, 0], _column_place(here, 0))
+            else:
+                _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), here)
 
     parts = _parallel.split(len(rows), _parallel.threads())
     _parallel.run([functools.partial(taps, sl) for sl in parts])
@@ -644,8 +643,15 @@ def _read(
 _Placed = tuple[NDArray[np.int16], NDArray[np.int32], NDArray[np.int32]]
 
 
-def _slice_place(place: _Placed, rows: slice, j: int) -> _Placed:
+def _slice_place(place: _Placed, rows: slice, j: int | None = None) -> _Placed:
+    """Rows ``rows`` of ``place`` (and only its group ``j`` of taps, if given)."""
+    if j is None:
+        return (place[0][rows], place[1][rows], place[2][rows])
     return (place[0][rows, j], place[1][rows, j], place[2][rows, j])
+
+
+def _column_place(place: _Placed, j: int) -> _Placed:
+    return (place[0][:, j], place[1][:, j], place[2][:, j])
 
 
 def _tap_count(filter: str, antialias: bool) -> int:
