@@ -108,6 +108,12 @@ def test_cube_action_is_the_rotation(n: int) -> None:
         np.testing.assert_allclose(img.reshape(-1, 3), d, atol=1e-12)
 
 
+def test_action_tables_are_the_derived_ones() -> None:
+    for k, f in sym.GROUP:
+        assert sym.latlong_action(k, f) == sym.derive_latlong_action(k, f)
+        assert sym.cube_action(k, f) == sym.derive_cube_action(k, f)
+
+
 @pytest.mark.parametrize(("h", "w"), [(4, 8), (6, 12), (5, 20)])
 def test_latlong_action_is_the_rotation(h: int, w: int) -> None:
     geo = get_layout("latlong")

@@ -105,10 +105,15 @@ def _texel_maps(name: str, shape: Shape):  # type: ignore[no-untyped-def]
     return pp, jj, ii, maps
 
 
-@functools.cache
 def latlong_action(k: int, f: int) -> tuple[bool, int]:
     """(flip, q): texel (j, i) of a lat-long (H, W), W % 4 == 0, goes to
-    (H - 1 - j if flip else j, (i + q W / 4) mod W)."""
+    (H - 1 - j if flip else j, (i + q W / 4) mod W). From a table (found by
+    :func:`derive_latlong_action`; a test checks the two agree)."""
+    return _LATLONG_ACTIONS[GROUP.index((k, f))]
+
+
+def derive_latlong_action(k: int, f: int) -> tuple[bool, int]:
+    """:func:`latlong_action` found from the layout's own direction <-> texel maps."""
     shape = (1, 4, 8)
     _, jj, ii, _, j2, i2 = _texel_map(get_layout("latlong"), shape, group_matrix(k, f))
     flip = bool(j2[0] != jj[0])
@@ -123,9 +128,14 @@ def latlong_action(k: int, f: int) -> tuple[bool, int]:
 FaceMap = tuple[int, bool, bool, bool]  # (face', swap, flip_j, flip_i)
 
 
-@functools.cache
 def cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
-    """For each face p of a cube: where g = M^f R^k takes its texels, as a FaceMap."""
+    """For each face p of a cube: where g = M^f R^k takes its texels, as a FaceMap. From a
+    table (found by :func:`derive_cube_action`; a test checks the two agree)."""
+    return _CUBE_ACTIONS[GROUP.index((k, f))]
+
+
+def derive_cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
+    """:func:`cube_action` found from the layout's own direction <-> texel maps."""
     n = 4
     pp, jj, ii, p2, j2, i2 = _texel_map(get_layout("cube"), (6, n, n), group_matrix(k, f))
     shape = (6, n, n)
@@ -145,6 +155,29 @@ def cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
             raise AssertionError("no symmetry of the square matches")  # pragma: no cover
         maps.append((face, swap, fj, fi))
     return tuple(maps)
+
+
+# The actions of G = (k, f) in GROUP order (derive_*_action, written out: deriving them costs
+# a few ms on every first conversion of a process).
+_LATLONG_ACTIONS: tuple[tuple[bool, int], ...] = (
+    (False, 0), (False, 3), (False, 2), (False, 1), (True, 0), (True, 3), (True, 2), (True, 1),
+)  # fmt: skip
+# Cube: per element, per face p, "face' swap flip_j flip_i" as four digits.
+_CUBE_TABLE = """
+0000 1000 2000 3000 4000 5000
+5000 4000 2110 3101 0000 1000
+1000 0000 2011 3011 5000 4000
+4000 5000 2101 3110 1000 0000
+0010 1010 3010 2010 4010 5010
+5010 4010 3100 2111 0010 1010
+1010 0010 3001 2001 5010 4010
+4010 5010 3111 2100 1010 0010
+"""
+_CUBE_ACTIONS: tuple[tuple[FaceMap, ...], ...] = tuple(
+    tuple((int(t[0]), t[1] == "1", t[2] == "1", t[3] == "1") for t in line.split())
+    for line in _CUBE_TABLE.split("\n")
+    if line
+)
 
 
 #: Taps handled at a time (their temporaries stay small).

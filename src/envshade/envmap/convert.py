@@ -793,9 +793,13 @@ def _compact_weights_new(geo: Layout, shape: Shape) -> NDArray[np.float64]:
         e = np.linspace(-1.0, 1.0, H + 1)[m:]
         area = np.arctan2(e[:, None] * e[None, :], np.sqrt(e[:, None] ** 2 + e[None, :] ** 2 + 1))
         q = area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
-        j = np.arange(H)
-        src = np.where(j >= m, j - m, H - 1 - j - m)
-        return q[np.ix_(src, src)][None]
+        # texel m + a is q[a]; texel m - 1 - a is q[a] (even H) or q[a + 1] (odd H)
+        odd = H % 2
+        full = np.empty((H, H))
+        full[m:, m:] = q
+        full[:m, m:] = q[odd:][::-1]
+        full[:, :m] = full[:, m + odd :][:, ::-1]
+        return full[None]
     return np.array(geo.solid_angles(shape))
 
 
