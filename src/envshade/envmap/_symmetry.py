@@ -512,8 +512,20 @@ class SymPlan:
             b0, b1, c0, c1 = box[2:6]
             step = max(1, _CHUNK_BYTES // ((c1 - c0) * ng * 4 * width))
             units += [(box, r0, min(r0 + step, b1)) for r0 in range(b0, b1, step)]
+        # The power match of even sizes needs pull . sum_g S[:, g] (see _pull): summed per
+        # piece while it is in the cache, the pieces added in order after.
+        pulled = mean_src is not None and self.disjoint
+        sums = np.zeros((len(units), ng * width), np.float64) if pulled else None
         # (Parts take every nt-th piece: pieces of one box cost alike, boxes do not.)
-        _parallel.run([functools.partial(self._fill_s, levels, s, units[k::nt]) for k in range(nt)])
+        todo = list(enumerate(units))
+        _parallel.run(
+            [
+                functools.partial(self._fill_s, levels, s, todo[k::nt], self._pull_weights(), sums)
+                if pulled
+                else functools.partial(self._fill_s, levels, s, todo[k::nt])
+                for k in range(nt)
+            ]
+        )
         # 2. R = M S and 3. its 8 column groups to the images of F, chunk by chunk.
         P, H, W = self.dst_shape
         out = np.empty((P, H, W, channels), np.float32)
@@ -524,13 +536,16 @@ class SymPlan:
         # product, from S through the pulled-back weights (so the scale rides along with the
         # product); odd ones sum it chunk by chunk (cover . R) and scale the output after.
         tile = None
-        if mean_src is not None and self.disjoint:
-            mean_dst = self._pulled_mean(s, nt)[:channels]
+        if mean_src is not None and sums is not None:
+            total = np.zeros(ng * width, np.float64)
+            for row in sums:
+                total += row
+            mean_dst = total.reshape(ng, width).sum(axis=0)[:channels]
             full = np.ones(width, np.float32)
             full[:channels] = _scale(mean_src, mean_dst, max_scale)
             tile = np.tile(full, ng)
         summed = mean_src is not None and tile is None
-        sums = _parallel.run(
+        parts_sums = _parallel.run(
             [
                 functools.partial(
                     self._product, s, out, chunks[k::parts], buffers, f"r{k}", summed, tile
@@ -540,7 +555,7 @@ class SymPlan:
         )
         if not summed or mean_src is None:
             return flat
-        scale = _scale(mean_src, np.sum(sums, axis=0)[:channels], max_scale)  # parts in order
+        scale = _scale(mean_src, np.sum(parts_sums, axis=0)[:channels], max_scale)  # in order
         if (scale != 1.0).any():
             # Whole output rows times the scale tiled along them (long numpy loops).
             rows = out.reshape(P * H, W * channels)
@@ -553,43 +568,30 @@ class SymPlan:
             )
         return flat
 
-    def _pulled_mean(self, s: F32, nt: int) -> NDArray[np.float64]:
-        """The output's mean radiance (C',) from S (n_U, 8, C'): pull . sum_g S[:, g], with
-        pull = M^T omega (n_U,) (solid angles of F over the total; every image of a texel
-        of F has its solid angle), computed once."""
+    def _pull_weights(self) -> F32:
+        """pull = M^T omega (n_U,) float32 (omega: the solid angles of F over the total; every
+        image of a texel of F has its solid angle): the output's mean radiance is
+        pull . sum_g S[:, g]. Made on first use."""
         if self._pull is None:
             om = np.ascontiguousarray(self.cover[:, 0])
             self._pull = np.asarray(self.matrix.T @ om, np.float32)
-        pull = self._pull
-        ng, width = s.shape[1:]
-        s2 = s.reshape(self.n_u, ng * width)
-
-        # Sums over fixed blocks of rows, added up in order: the same whatever the threads.
-        block = 1 << 14
-        sums = np.zeros(((self.n_u + block - 1) // block, ng * width), np.float64)
-
-        def part(sl: slice) -> None:
-            for b in range(sl.start, sl.stop):
-                rows = slice(b * block, (b + 1) * block)
-                sums[b] = np.einsum("u,uk->k", pull[rows], s2[rows])
-
-        _parallel.run([functools.partial(part, sl) for sl in _parallel.split(len(sums), nt)])
-        total = np.zeros(ng * width, np.float64)
-        for row in sums:
-            total += row
-        return np.asarray(total.reshape(ng, width).sum(axis=0))
+        return self._pull
 
     def _fill_s(
         self,
         levels: dict[tuple[int, int], tuple[np.ndarray, bool]],
         s: F32,
-        units: list[tuple[Any, int, int]],
+        units: list[tuple[int, tuple[Any, int, int]]],
+        pull: F32 | None = None,
+        sums: NDArray[np.float64] | None = None,
     ) -> None:
-        """Rows r0..r1-1 of each (box, r0, r1) of ``units``: the 8 images into S."""
+        """Rows r0..r1-1 of each (i, (box, r0, r1)) of ``units``: the 8 images into S; with
+        ``pull``, also sums[i] = pull . S for those rows (8 C,)."""
         ng, width = s.shape[1:]
         texel = np.dtype((np.void, 4 * width))  # copy whole texels, not single floats
         sv = s.view(texel)[..., 0]
-        for (key, face, b0, _, c0, c1, first), r0, r1 in units:
+        s2 = s.reshape(self.n_u, ng * width)
+        for i, ((key, face, b0, _, c0, c1, first), r0, r1) in units:
             arr, padded = levels[key]
             a = arr.view(texel)[..., 0]
             pad = 1 if padded else 0
@@ -611,6 +613,8 @@ class SymPlan:
                 np.copyto(dst[:, :n1], plane[:, pad + lo : pad + lo + n1])
                 if n1 < bw:
                     np.copyto(dst[:, n1:], plane[:, pad : pad + bw - n1])
+            if pull is not None and sums is not None:
+                sums[i] = np.einsum("u,uk->k", pull[at : at + n], s2[at : at + n])
 
     def _product(
         self,
