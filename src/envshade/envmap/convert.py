@@ -699,14 +699,28 @@ def _trilinear(
     pl1 = None if place is None else _slice_place(place, rows, 1)
     pl.bilinear_at(pl.id_table[a_lo, lo_i], p, x, y, w_lo, (idx[:, :4], w[:, :4]), None, pl0)
     hi = t > 0
-    if hi.any():
+    n_hi = int(np.count_nonzero(hi))
+    if n_hi > len(t) // 2:
+        # Most texels blend in the next level: its taps for all (weight 0 where t = 0).
         lev1 = pl.id_table[a_hi, b_hi]
         pl.bilinear_at(lev1, p, x, y, t, (idx[:, 4:], w[:, 4:]), hi, pl1)
     else:
+        # Few (or none) do: the others repeat their first taps with weight 0.
         idx[:, 4:] = idx[:, :4]
         w[:, 4:] = 0.0
         if pl0 is not None and pl1 is not None:
             pl1[0][...], pl1[1][...], pl1[2][...] = pl0
+        if n_hi:
+            sel = np.flatnonzero(hi)
+            lev1 = pl.id_table[a_hi[sel], b_hi[sel]]
+            taps = (np.empty((n_hi, 4), np.int32), np.empty((n_hi, 4), np.float32))
+            at: _Placed | None = None
+            if pl1 is not None:
+                at = (np.empty(n_hi, np.int16), np.empty(n_hi, np.int32), np.empty(n_hi, np.int32))
+            pl.bilinear_at(lev1, p[sel], x[sel], y[sel], t[sel], taps, None, at)
+            idx[sel, 4:], w[sel, 4:] = taps
+            if pl1 is not None and at is not None:
+                pl1[0][sel], pl1[1][sel], pl1[2][sel] = at
     pl.finish(idx, w, p, x, y)
 
 
