@@ -107,8 +107,6 @@ __all__ = [
 F32 = NDArray[np.float32]
 #: Largest allowed correction of the final power scale (beyond it the scale is not applied).
 _MAX_POWER_SCALE = 0.1
-#: Scalar types as wide as 1, 2 and 4 float32 texel channels (one gather per texel).
-_WORD = {1: np.float32, 2: np.float64, 4: np.complex128}
 #: Output texels resampled at a time.
 _CHUNK = 1 << 16
 #: Most sub-samples per output texel edge, and the budget of samples per conversion.
@@ -766,19 +764,12 @@ def _mean_radiance(geo: Layout, shape: Shape, flat: F32) -> NDArray[np.float64]:
                 return np.asarray(v, np.float64)
 
             total_w = 6.0 * float(w.sum())
-        sums = _parallel.run(
-            [
-                functools.partial(lambda group: [part(b) for b in group], blocks[g])
-                for g in _parallel.split(len(blocks), _parallel.threads())
-            ]
-        )
         total = np.zeros(C, np.float64)
-        for group in sums:
-            for v in group:
-                total += v
+        for v in _parallel.run([functools.partial(part, b) for b in blocks]):
+            total += v
         return np.asarray(total / total_w)
     wf = w.reshape(-1)
-    return np.asarray(wf @ flat.astype(np.float64) / wf.sum())
+    return np.asarray(np.einsum("n,nc->c", wf, flat.astype(np.float64)) / wf.sum())
 
 
 def _compact_weights(geo: Layout, shape: Shape) -> NDArray[np.float64]:
