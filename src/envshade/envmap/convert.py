@@ -622,14 +622,10 @@ def _read(
             idx[sl, 0] = pl.nearest(p, x, y)
             w[sl] = 1.0
         elif s_full is None or sig_v is None:
-            if place is None:
-                pl.bilinear(0, 0, p, x, y, None, (idx[sl], w[sl]))
-            else:
-                lev0 = np.full(len(p), pl.key_id[(0, 0)], np.int16)
-                one = np.ones(len(p), np.float32)
-                pl.bilinear_at(
-                    lev0, p, x, y, one, (idx[sl], w[sl]), None, _slice_place(place, sl, 0)
-                )
+            lev0 = np.full(len(p), pl.key_id[(0, 0)], np.int16)
+            one = np.ones(len(p), np.float32)
+            here = None if place is None else _slice_place(place, sl, 0)
+            pl.bilinear_at(lev0, p, x, y, one, (idx[sl], w[sl]), None, here)
             pl.finish(idx[sl], w[sl], p, x, y)
         else:
             _trilinear(pl, p, x, y, s_full[sl], sig_v, sig_u, idx[sl], w[sl], place, sl)
@@ -1239,60 +1235,6 @@ class _Taps:
         self.used[key] = None
         return self.offsets[key]
 
-    def bilinear(
-        self,
-        a: int,
-        b: int,
-        p: NDArray[np.intp],
-        x: F32,
-        y: F32,
-        scale: F32 | None = None,
-        out: _Tapped | None = None,
-    ) -> _Tapped:
-        """Seamless bilinear taps of level (a, b) at level-0 coordinates, (n, 4) each, the
-        weights times ``scale`` (n,) if given; written into ``out`` if given."""
-        P, H, W = self.level_shape(a, b)
-        xs = x * np.float32(1.0 / (1 << a)) - np.float32(0.5)
-        ys = y * np.float32(1.0 / (1 << b)) - np.float32(0.5)
-        x0 = np.floor(xs)
-        np.clip(x0, -1, W - 1, out=x0)
-        y0 = np.floor(ys)
-        np.clip(y0, -1, H - 1, out=y0)
-        fx = np.subtract(xs, x0, out=xs)
-        np.clip(fx, 0.0, 1.0, out=fx)
-        fy = np.subtract(ys, y0, out=ys)
-        np.clip(fy, 0.0, 1.0, out=fy)
-        if self.latlong:
-            # Between the first row's centres and the pole (half a texel) interpolate towards
-            # the pole value; likewise at the bottom.
-            top, bot = y0 < 0, y0 >= H - 1
-            if top.any():
-                fy[top] = np.clip(2.0 * fy[top] - 1.0, 0.0, 1.0)
-            if bot.any():
-                fy[bot] = np.clip(2.0 * fy[bot], 0.0, 1.0)
-        row = W + 2
-        base = y0.astype(np.int32)
-        base *= row
-        base += x0.astype(np.int32)
-        base += row + 1 + self.offset(a, b)
-        if P > 1:
-            base += p * ((H + 2) * row)
-        gx = np.float32(1.0) - fx
-        gy = np.float32(1.0) - fy
-        if scale is not None:
-            gy *= scale
-            fy *= scale
-        if out is None:
-            out = (np.empty((len(base), 4), np.int32), np.empty((len(base), 4), np.float32))
-        idx, w = out
-        for k, inc in enumerate((0, 1, row, row + 1)):
-            np.add(base, inc, out=idx[:, k])
-        np.multiply(gx, gy, out=w[:, 0])
-        np.multiply(fx, gy, out=w[:, 1])
-        np.multiply(gx, fy, out=w[:, 2])
-        np.multiply(fx, fy, out=w[:, 3])
-        return idx, w
-
     def bilinear_at(
         self,
         lev: NDArray[np.int16],
@@ -1304,11 +1246,12 @@ class _Taps:
         used: NDArray[np.bool_] | None = None,
         place: _Placed | None = None,
     ) -> None:
-        """:meth:`bilinear` with each point on its own level ``lev`` (n,) (level ids, see
-        ``id_table``): the same float32 operations with per-point level constants, so no
-        grouping by level. Levels of the points where ``used`` (default: all) are recorded
-        in ``self.used``. ``place`` (n,) each, if given, gets each point's box id (level id
-        * planes + plane), and the padded row and column of its first tap."""
+        """Seamless bilinear taps (n, 4) and weights (n, 4) (times ``scale`` (n,)) into ``out``
+        at level-0 coordinates, each point on its own level ``lev`` (n,) (level ids, see
+        ``id_table``; per-point level constants, so no grouping by level). Levels of the
+        points where ``used`` (default: all) are recorded in ``self.used``. ``place`` (n,)
+        each, if given, gets each point's box id (level id * planes + plane), and the padded
+        row and column of its first tap."""
         lev_i = lev.astype(np.intp)  # (one conversion for the table look-ups below)
         xs = x * np.take(self.t_inv_a, lev_i) - np.float32(0.5)
         ys = y * np.take(self.t_inv_b, lev_i) - np.float32(0.5)
@@ -1323,7 +1266,8 @@ class _Taps:
         fy = np.subtract(ys, y0, out=ys)
         np.clip(fy, 0.0, 1.0, out=fy)
         if self.latlong:
-            # Towards the pole value beyond the first and last rows' centres (see bilinear).
+            # Between the first row's centres and the pole (half a texel) interpolate towards
+            # the pole value; likewise at the bottom.
             top, bot = y0 < 0, y0 >= h_l - 1
             if top.any():
                 fy[top] = np.clip(2.0 * fy[top] - 1.0, 0.0, 1.0)
