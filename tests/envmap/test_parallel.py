@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 
+from envshade import EnvshadeError
 from envshade.envmap import CubeMap, LatLongMap, _parallel, convert, get_layout
 
 conv = importlib.import_module("envshade.envmap.convert")
@@ -26,7 +27,7 @@ def test_threads_setting(monkeypatch: pytest.MonkeyPatch) -> None:
     assert 1 <= _parallel.threads() <= 8
     for bad in ("0", "-2", "two"):
         monkeypatch.setenv("ENVSHADE_THREADS", bad)
-        with pytest.raises(ValueError, match="ENVSHADE_THREADS"):
+        with pytest.raises(EnvshadeError, match="ENVSHADE_THREADS"):
             _parallel.threads()
 
 

@@ -16,6 +16,8 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any, TypeVar
 
+from ..errors import EnvshadeError
+
 T = TypeVar("T")
 
 _MAX_THREADS = 8
@@ -32,9 +34,9 @@ def threads() -> int:
         try:
             n = int(text)
         except ValueError:
-            raise ValueError(f"ENVSHADE_THREADS must be a whole number, got {text!r}") from None
+            raise EnvshadeError(f"ENVSHADE_THREADS must be a whole number, got {text!r}") from None
         if n < 1:
-            raise ValueError(f"ENVSHADE_THREADS must be at least 1, got {n}")
+            raise EnvshadeError(f"ENVSHADE_THREADS must be at least 1, got {n}")
         return min(n, _MAX_THREADS)
     try:
         n = len(os.sched_getaffinity(0))
