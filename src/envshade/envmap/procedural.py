@@ -62,10 +62,10 @@ def directional(
     dirs = latlong_texel_directions(height)
     w = latlong_solid_angles(height)
     if spread <= 0:
-        cos = dirs @ d0
+        cos = _dot3(dirs, d0)
         g = (cos >= cos.max()).astype(np.float64)
     else:
-        g = np.exp((dirs @ d0 - 1.0) / (spread * spread))
+        g = np.exp((_dot3(dirs, d0) - 1.0) / (spread * spread))
     g /= (g * w).sum()
     return LatLongMap((g[..., None] * _rgb3(rgb)).astype(np.float32))
 
@@ -105,7 +105,7 @@ def sky(
     w = latlong_solid_angles(height)
     up = dirs[..., 1] > 0
     cos_t = np.maximum(dirs[..., 1], 0.01)
-    gamma = np.arccos(np.clip(dirs @ s, -1.0, 1.0))
+    gamma = np.arccos(np.clip(_dot3(dirs, s), -1.0, 1.0))
     cy = (0.1787 * t - 1.4630, -0.3554 * t + 0.4275, -0.0227 * t + 5.3251,
           0.1206 * t - 2.5771, -0.0670 * t + 0.3703)  # fmt: skip
     cx = (-0.0193 * t - 0.2592, -0.0665 * t + 0.0008, -0.0004 * t + 0.2125,
@@ -136,7 +136,7 @@ def sky(
     y = np.maximum(dist(cyy, yzc), 1e-6)
     X = x * Y / y
     Z = (1.0 - x - y) * Y / y
-    rgb = np.stack([X, Y, Z], axis=-1) @ _XYZ_TO_RGB.T
+    rgb = np.einsum("...k,jk->...j", np.stack([X, Y, Z], axis=-1), _XYZ_TO_RGB)
     rgb = np.where(up[..., None], np.maximum(rgb, 0.0), 0.0)
     if sun and s[1] > -0.01:
         rgb += _sun_disc(dirs, w, s, t, theta_s)
@@ -144,6 +144,12 @@ def sky(
     e = ((rgb * np.maximum(dirs[..., 1:2], 0.0)) * w[..., None]).sum(axis=(0, 1))
     rgb = np.where(up[..., None], rgb, ground_albedo * e / math.pi)
     return LatLongMap(rgb.astype(np.float32))
+
+
+def _dot3(dirs: F64, v: F64) -> F64:
+    """dirs (..., 3) . v (3,), without BLAS (a multithreaded BLAS call leaves its threads
+    spinning on the cores for a while, which stalls the threads of a conversion after it)."""
+    return dirs[..., 0] * v[0] + dirs[..., 1] * v[1] + dirs[..., 2] * v[2]
 
 
 def _sun_disc(dirs: F64, w: F64, s: F64, t: float, theta_s: float) -> F64:
@@ -158,7 +164,7 @@ def _sun_disc(dirs: F64, w: F64, s: F64, t: float, theta_s: float) -> F64:
     # Spread over at least about one texel so the disc is not lost between texel centres.
     h = dirs.shape[0]
     r = max(radius, 1.2 * math.pi / h)
-    ang = np.arccos(np.clip(dirs @ s, -1.0, 1.0))
+    ang = np.arccos(np.clip(_dot3(dirs, s), -1.0, 1.0))
     g = np.clip(1.0 - ang / r, 0.0, None)
     g *= dirs[..., 1] > -0.01
     tot = (g * w).sum()
@@ -173,9 +179,9 @@ def _softbox(dirs: F64, centre: F64, half: tuple[float, float], soft: float) -> 
     right = np.cross(c, ref)
     right /= np.linalg.norm(right)
     upv = np.cross(right, c)
-    fwd = dirs @ c
-    u = np.arctan2(dirs @ right, fwd)
-    v = np.arctan2(dirs @ upv, fwd)
+    fwd = _dot3(dirs, c)
+    u = np.arctan2(_dot3(dirs, right), fwd)
+    v = np.arctan2(_dot3(dirs, upv), fwd)
 
     def edge(a: F64, h: float) -> F64:
         z = np.clip((h - np.abs(a)) / soft + 0.5, 0.0, 1.0)
