@@ -199,7 +199,18 @@ def _sub(place: _Place, rows: slice) -> _Place:
     return (place[0][rows], place[1][rows], place[2][rows])
 
 
-def _bounds(n_ids: int, w: F32, place: _Place) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+#: Per box id, the least and the greatest (row, column) read, (n_ids, 2) int64 each.
+Bounds = tuple[NDArray[np.int64], NDArray[np.int64]]
+
+
+def merge_bounds(a: Bounds | None, b: Bounds | None) -> Bounds | None:
+    """The bounds of both (exact: the same whatever the order)."""
+    if a is None or b is None:
+        return a if b is None else b
+    return np.minimum(a[0], b[0]), np.maximum(a[1], b[1])
+
+
+def tap_bounds(n_ids: int, w: F32, place: _Place) -> Bounds:
     """Per box id, the least and the greatest (row, column) that the taps with nonzero
     weights w (n, k) read, (n_ids, 2) each (-1 where none); ``place``: (box id, row, column)
     (n, q) of the first tap of each group of four (q = k / 4; for k = 1, of the tap). A quad
@@ -341,6 +352,7 @@ class SymPlan:
         place: _Place,
         out_blocks: tuple[Block, ...],
         omega: NDArray[np.float64],
+        bounds: list[Bounds | None] | None = None,
     ) -> None:
         self.src_cube = src.name == "cube"
         self.dst_cube = dst.name == "cube"
@@ -355,18 +367,21 @@ class SymPlan:
         total = 0
         row = 0
         nt = _parallel.threads()
-        for size in sizes:
+        for bi, size in enumerate(sizes):
             sl_b = slice(row, row + size)
             t, wt = idx[sl_b], w[sl_b]
             pb = _sub(place, sl_b)
             parts = _parallel.split(size, nt)
             # The bounding box, on every level and face, of the texels that the block's taps
-            # with nonzero weights read (per part, then merged) ...
-            bounds = _parallel.run(
-                [functools.partial(_bounds, n_ids, wt[sl], _sub(pb, sl)) for sl in parts]
-            )
-            lo = np.minimum.reduce([b_[0] for b_ in bounds])
-            hi = np.maximum.reduce([b_[1] for b_ in bounds])
+            # with nonzero weights read (given, or found per part and merged) ...
+            got = None if bounds is None else bounds[bi]
+            if got is None:
+                for part in _parallel.run(
+                    [functools.partial(tap_bounds, n_ids, wt[sl], _sub(pb, sl)) for sl in parts]
+                ):
+                    got = merge_bounds(got, part)
+            assert got is not None
+            lo, hi = got[0].copy(), got[1].copy()
             first = np.zeros(n_ids, np.int64)
             has = hi[:, 0] >= 0
             lo[~has], hi[~has] = 0, 0  # no box (only zero-weight taps): any small numbers

@@ -411,25 +411,40 @@ def _build_symmetric_plan(
     w = np.empty((n, k), np.float32)
     place = (np.empty((n, q), np.int16), np.empty((n, q), np.int32), np.empty((n, q), np.int32))
 
-    def taps(part: slice) -> None:
+    n_ids = len(pl.offsets) * src_shape[0]  # box ids: level id * planes + plane
+    edges = np.cumsum([0] + [(j1 - j0) * (i1 - i0) for _, j0, j1, i0, i1 in bl]).tolist()
+
+    def taps(part: slice) -> list[_symmetry.Bounds | None]:
         # Directions, footprints and taps of a part of F (each part in its own thread), a
-        # chunk at a time (small temporaries stay in the caches and need no fresh pages).
+        # chunk at a time (small temporaries stay in the caches and need no fresh pages),
+        # and the bounds of what each block's taps read (see SymPlan), while in the cache.
+        bounds: list[_symmetry.Bounds | None] = [None] * len(bl)
         for c0 in range(part.start, part.stop, _CHUNK):
-            sl = slice(c0, min(c0 + _CHUNK, part.stop))
-            r = rows[sl]
-            s_t = _dst_size(dg, dst_shape, r) if antialias else None
-            d = _dst_dirs(dg, dst_shape, r)
-            here = _slice_place(place, sl)
-            if filter == "nearest":
-                _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]))
-                _place_nearest(pl, idx[sl, 0], _column_place(here, 0))
-            else:
-                _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), here)
+            for b in range(len(bl)):  # (a chunk's rows in each block it overlaps)
+                sl = slice(max(c0, edges[b]), min(c0 + _CHUNK, part.stop, edges[b + 1]))
+                if sl.stop <= sl.start:
+                    continue
+                r = rows[sl]
+                s_t = _dst_size(dg, dst_shape, r) if antialias else None
+                d = _dst_dirs(dg, dst_shape, r)
+                here = _slice_place(place, sl)
+                if filter == "nearest":
+                    _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]))
+                    _place_nearest(pl, idx[sl, 0], _column_place(here, 0))
+                else:
+                    _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), here)
+                bounds[b] = _symmetry.merge_bounds(
+                    bounds[b], _symmetry.tap_bounds(n_ids, w[sl], here)
+                )
+        return bounds
 
     parts = _parallel.split(len(rows), _parallel.threads())
-    _parallel.run([functools.partial(taps, sl) for sl in parts])
+    found = _parallel.run([functools.partial(taps, sl) for sl in parts])
+    per_block = [
+        functools.reduce(_symmetry.merge_bounds, [f[b] for f in found]) for b in range(len(bl))
+    ]
     shapes = {key: pl.level_shape(*key) for key in pl.offsets}
-    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, idx, w, place, bl, omega)
+    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, idx, w, place, bl, omega, per_block)
 
 
 def _place_nearest(pl: _Taps, taps: NDArray[np.int32], place: _Placed) -> None:
