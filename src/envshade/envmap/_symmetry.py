@@ -183,7 +183,16 @@ _CUBE_ACTIONS: tuple[tuple[FaceMap, ...], ...] = tuple(
 #: Taps handled at a time (their temporaries stay small).
 _PLACE_CHUNK = 1 << 14
 
-_Place = tuple[NDArray[np.int16], NDArray[np.int32], NDArray[np.int32]]
+#: Where taps lie, one entry per group of four taps (per tap for nearest filtering): box id
+#: (level id * planes + plane) (n, q) int16, padded row (n, q) int32, padded column (n, q) int32.
+Place = tuple[NDArray[np.int16], NDArray[np.int32], NDArray[np.int32]]
+
+
+def place_rows(place: Place, rows: slice, j: int | None = None) -> Place:
+    """Rows ``rows`` of ``place`` (and only its group ``j`` of taps, if given)."""
+    if j is None:
+        return (place[0][rows], place[1][rows], place[2][rows])
+    return (place[0][rows, j], place[1][rows, j], place[2][rows, j])
 
 
 def _scale(mean_src: NDArray[np.float64], mean_dst: NDArray[np.float64], limit: float) -> F32:
@@ -193,10 +202,6 @@ def _scale(mean_src: NDArray[np.float64], mean_dst: NDArray[np.float64], limit: 
         scale = np.asarray(mean_src, np.float64) / mean_dst
     ok = np.isfinite(scale) & (np.abs(scale - 1.0) < limit)
     return np.where(ok, scale, 1.0).astype(np.float32)
-
-
-def _sub(place: _Place, rows: slice) -> _Place:
-    return (place[0][rows], place[1][rows], place[2][rows])
 
 
 #: Per box id, the least and the greatest (row, column) read, (n_ids, 2) int64 each.
@@ -210,7 +215,7 @@ def merge_bounds(a: Bounds | None, b: Bounds | None) -> Bounds | None:
     return np.minimum(a[0], b[0]), np.maximum(a[1], b[1])
 
 
-def tap_bounds(n_ids: int, w: F32, place: _Place) -> Bounds:
+def tap_bounds(n_ids: int, w: F32, place: Place) -> Bounds:
     """Per box id, the least and the greatest (row, column) that the taps with nonzero
     weights w (n, k) read, (n_ids, 2) each (-1 where none); ``place``: (box id, row, column)
     (n, q) of the first tap of each group of four (q = k / 4; for k = 1, of the tap). A quad
@@ -239,7 +244,7 @@ def tap_bounds(n_ids: int, w: F32, place: _Place) -> Bounds:
 
 def _columns(
     taps: NDArray[np.int32],
-    place: _Place,
+    place: Place,
     first: NDArray[np.int64],
     lo: NDArray[np.int64],
     hi: NDArray[np.int64],
@@ -349,10 +354,10 @@ class SymPlan:
         level_shapes: dict[tuple[int, int], Shape],
         idx: NDArray[np.int32],
         w: F32,
-        place: _Place,
+        place: Place,
         out_blocks: tuple[Block, ...],
         omega: NDArray[np.float64],
-        bounds: list[Bounds | None] | None = None,
+        bounds: list[Bounds | None],
     ) -> None:
         self.src_cube = src.name == "cube"
         self.dst_cube = dst.name == "cube"
@@ -369,18 +374,14 @@ class SymPlan:
         nt = _parallel.threads()
         for bi, size in enumerate(sizes):
             sl_b = slice(row, row + size)
-            t, wt = idx[sl_b], w[sl_b]
-            pb = _sub(place, sl_b)
+            t = idx[sl_b]
+            pb = place_rows(place, sl_b)
             parts = _parallel.split(size, nt)
             # The bounding box, on every level and face, of the texels that the block's taps
-            # with nonzero weights read (given, or found per part and merged) ...
-            got = None if bounds is None else bounds[bi]
-            if got is None:
-                for part in _parallel.run(
-                    [functools.partial(tap_bounds, n_ids, wt[sl], _sub(pb, sl)) for sl in parts]
-                ):
-                    got = merge_bounds(got, part)
-            assert got is not None
+            # with nonzero weights read (``bounds``, found while the taps were made) ...
+            got = bounds[bi]
+            if got is None:  # pragma: no cover - every block has texels
+                raise ValueError("no bounds for a block of the plan")
             lo, hi = got[0].copy(), got[1].copy()
             first = np.zeros(n_ids, np.int64)
             has = hi[:, 0] >= 0
@@ -394,7 +395,10 @@ class SymPlan:
             # ... and each tap's column of the matrix: the box's first column plus the tap's
             # place in the box, row-major (written over the taps).
             _parallel.run(
-                [functools.partial(_columns, t[sl], _sub(pb, sl), first, lo, hi) for sl in parts]
+                [
+                    functools.partial(_columns, t[sl], place_rows(pb, sl), first, lo, hi)
+                    for sl in parts
+                ]
             )
             row += size
         # ``idx`` holds the columns now. Zero-weight taps may lie outside every box: any valid

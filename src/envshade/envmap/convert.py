@@ -427,10 +427,10 @@ def _build_symmetric_plan(
                 r = rows[sl]
                 s_t = _dst_size(dg, dst_shape, r) if antialias else None
                 d = _dst_dirs(dg, dst_shape, r)
-                here = _slice_place(place, sl)
+                here = _symmetry.place_rows(place, sl)
                 if filter == "nearest":
                     _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]))
-                    _place_nearest(pl, idx[sl, 0], _column_place(here, 0))
+                    _place_nearest(pl, idx[sl, 0], _symmetry.place_rows(here, slice(None), 0))
                 else:
                     _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), here)
                 bounds[b] = _symmetry.merge_bounds(
@@ -639,7 +639,7 @@ def _read(
         elif s_full is None or sig_v is None:
             lev0 = np.full(len(p), pl.key_id[(0, 0)], np.int16)
             one = np.ones(len(p), np.float32)
-            here = None if place is None else _slice_place(place, sl, 0)
+            here = None if place is None else _symmetry.place_rows(place, sl, 0)
             pl.bilinear_at(lev0, p, x, y, one, (idx[sl], w[sl]), None, here)
             pl.finish(idx[sl], w[sl], p, x, y)
         else:
@@ -647,20 +647,7 @@ def _read(
     return idx, w
 
 
-#: Where taps lie: (box id = level id * planes + plane (n, q) int16, padded row (n, q) int32,
-#: padded column (n, q) int32), one per group of four taps.
-_Placed = tuple[NDArray[np.int16], NDArray[np.int32], NDArray[np.int32]]
-
-
-def _slice_place(place: _Placed, rows: slice, j: int | None = None) -> _Placed:
-    """Rows ``rows`` of ``place`` (and only its group ``j`` of taps, if given)."""
-    if j is None:
-        return (place[0][rows], place[1][rows], place[2][rows])
-    return (place[0][rows, j], place[1][rows, j], place[2][rows, j])
-
-
-def _column_place(place: _Placed, j: int) -> _Placed:
-    return (place[0][:, j], place[1][:, j], place[2][:, j])
+_Placed = _symmetry.Place  # where taps lie (see there)
 
 
 def _tap_count(filter: str, antialias: bool) -> int:
@@ -704,8 +691,8 @@ def _trilinear(
     # The next level up (zero weights are dropped from plans).
     b_hi = np.minimum(lo_i + 1, top)
     a_hi = b_hi if delta is None else np.minimum(b_hi + delta, pl.max_u)
-    pl0 = None if place is None else _slice_place(place, rows, 0)
-    pl1 = None if place is None else _slice_place(place, rows, 1)
+    pl0 = None if place is None else _symmetry.place_rows(place, rows, 0)
+    pl1 = None if place is None else _symmetry.place_rows(place, rows, 1)
     pl.bilinear_at(pl.id_table[a_lo, lo_i], p, x, y, w_lo, (idx[:, :4], w[:, :4]), None, pl0)
     hi = t > 0
     n_hi = int(np.count_nonzero(hi))

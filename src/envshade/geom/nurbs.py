@@ -573,14 +573,58 @@ def _check_weights(w: ArrayLike | None, shape: tuple[int, ...], name: str = "wei
     return ww
 
 
-class NurbsCurve:
+class _ControlNet:
+    """The control net shared by curves and surfaces: control points (..., dim), weights
+    (...) or None, and the homogeneous points (..., dim + 1) = (w P, w); all read-only."""
+
+    __slots__ = ("_cp", "_w", "_pw")
+
+    def _set_net(self, cp: F64, weights: ArrayLike | None) -> None:
+        """Keep control points ``cp`` (..., dim) (finite) and their weights (checked)."""
+        self._cp = _ro(cp)
+        w = _check_weights(weights, cp.shape[:-1])
+        self._w = None if w is None else _ro(w)
+        ww = np.ones(cp.shape[:-1]) if w is None else w
+        self._pw = _ro(np.concatenate([cp * ww[..., None], ww[..., None]], axis=-1))
+
+    @property
+    def control_points(self) -> F64:
+        """(..., dim) Cartesian control points (read-only)."""
+        return self._cp
+
+    @property
+    def weights(self) -> F64:
+        """(...) weights (ones for a polynomial curve or surface)."""
+        return self._w if self._w is not None else np.ones(self._cp.shape[:-1])
+
+    @property
+    def is_rational(self) -> bool:
+        return self._w is not None
+
+    @property
+    def homogeneous(self) -> F64:
+        """(..., dim + 1) homogeneous control points (w P, w)."""
+        return self._pw
+
+    @property
+    def dim(self) -> int:
+        return int(self._cp.shape[-1])
+
+    def _moved_points(self, matrix: ArrayLike) -> F64:
+        """The control points through a (dim+1, dim+1) affine or (dim, dim) linear matrix."""
+        m = np.asarray(matrix, dtype=np.float64)
+        d = self.dim
+        return self._cp @ m[:d, :d].T + (m[:d, d] if m.shape == (d + 1, d + 1) else 0.0)
+
+
+class NurbsCurve(_ControlNet):
     """An immutable NURBS curve C(u) = sum N_{i,p}(u) w_i P_i / sum N_{i,p}(u) w_i.
 
     degree : int >= 1;  knots : (n + p + 1,) full clamped knot vector;
     control_points : (n, dim) float;  weights : (n,) positive, or None (polynomial B-spline).
     """
 
-    __slots__ = ("_p", "_u", "_cp", "_w", "_pw", "_pow")
+    __slots__ = ("_p", "_u", "_pow")
 
     #: From this many parameters on, :meth:`evaluate` uses the cached per-segment power basis.
     POWER_PATH_MIN = 512
@@ -600,11 +644,7 @@ class NurbsCurve:
             raise EnvshadeError("control_points: must be finite numbers")
         self._p = int(degree)
         self._u = _ro(validate_knots(self._p, knots, len(cp)))
-        self._cp = _ro(cp)
-        w = _check_weights(weights, (len(cp),))
-        self._w = None if w is None else _ro(w)
-        ww = np.ones(len(cp)) if w is None else w
-        self._pw = _ro(np.concatenate([cp * ww[:, None], ww[:, None]], axis=1))
+        self._set_net(cp, weights)
 
     @classmethod
     def from_homogeneous(
@@ -625,29 +665,6 @@ class NurbsCurve:
     @property
     def knots(self) -> F64:
         return self._u
-
-    @property
-    def control_points(self) -> F64:
-        """(n, dim) Cartesian control points (read-only)."""
-        return self._cp
-
-    @property
-    def weights(self) -> F64:
-        """(n,) weights (ones for a polynomial curve)."""
-        return self._w if self._w is not None else np.ones(len(self._cp))
-
-    @property
-    def is_rational(self) -> bool:
-        return self._w is not None
-
-    @property
-    def homogeneous(self) -> F64:
-        """(n, dim + 1) homogeneous control points (w P, w)."""
-        return self._pw
-
-    @property
-    def dim(self) -> int:
-        return int(self._cp.shape[1])
 
     @property
     def n_control(self) -> int:
@@ -771,10 +788,7 @@ class NurbsCurve:
 
     def transformed(self, matrix: ArrayLike) -> NurbsCurve:
         """Apply a (dim+1, dim+1) affine or (dim, dim) linear matrix to the control points."""
-        m = np.asarray(matrix, dtype=np.float64)
-        d = self.dim
-        cp = self._cp @ m[:d, :d].T + (m[:d, d] if m.shape == (d + 1, d + 1) else 0.0)
-        return NurbsCurve(self._p, self._u, cp, self._w)
+        return NurbsCurve(self._p, self._u, self._moved_points(matrix), self._w)
 
     def __repr__(self) -> str:
         kind = "rational" if self.is_rational else "polynomial"
@@ -786,7 +800,7 @@ class NurbsCurve:
 # --------------------------------------------------------------------------------------------
 # Surfaces
 # --------------------------------------------------------------------------------------------
-class NurbsSurface:
+class NurbsSurface(_ControlNet):
     """An immutable tensor-product NURBS surface.
 
     degree_u, degree_v : int >= 1;  knots_u (nu + p + 1,), knots_v (nv + q + 1,) full clamped;
@@ -794,7 +808,7 @@ class NurbsSurface:
     weights : (nu, nv) positive, or None (polynomial).
     """
 
-    __slots__ = ("_p", "_q", "_u", "_v", "_cp", "_w", "_pw")
+    __slots__ = ("_p", "_q", "_u", "_v")
 
     def __init__(
         self,
@@ -813,11 +827,7 @@ class NurbsSurface:
         self._p, self._q = int(degree_u), int(degree_v)
         self._u = _ro(validate_knots(self._p, knots_u, cp.shape[0], "knots_u"))
         self._v = _ro(validate_knots(self._q, knots_v, cp.shape[1], "knots_v"))
-        self._cp = _ro(cp)
-        w = _check_weights(weights, cp.shape[:2])
-        self._w = None if w is None else _ro(w)
-        ww = np.ones(cp.shape[:2]) if w is None else w
-        self._pw = _ro(np.concatenate([cp * ww[..., None], ww[..., None]], axis=2))
+        self._set_net(cp, weights)
 
     @classmethod
     def from_homogeneous(
@@ -852,27 +862,6 @@ class NurbsSurface:
     @property
     def knots_v(self) -> F64:
         return self._v
-
-    @property
-    def control_points(self) -> F64:
-        return self._cp
-
-    @property
-    def weights(self) -> F64:
-        return self._w if self._w is not None else np.ones(self._cp.shape[:2])
-
-    @property
-    def is_rational(self) -> bool:
-        return self._w is not None
-
-    @property
-    def homogeneous(self) -> F64:
-        """(nu, nv, dim + 1) homogeneous control points (w P, w)."""
-        return self._pw
-
-    @property
-    def dim(self) -> int:
-        return int(self._cp.shape[2])
 
     @property
     def domain(self) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -1119,10 +1108,7 @@ class NurbsSurface:
         return self._from_rows(direction, kl, rl, deg), self._from_rows(direction, kr, rr, deg)
 
     def transformed(self, matrix: ArrayLike) -> NurbsSurface:
-        m = np.asarray(matrix, dtype=np.float64)
-        d = self.dim
-        cp = self._cp @ m[:d, :d].T + (m[:d, d] if m.shape == (d + 1, d + 1) else 0.0)
-        return NurbsSurface(self._p, self._q, self._u, self._v, cp, self._w)
+        return NurbsSurface(self._p, self._q, self._u, self._v, self._moved_points(matrix), self._w)
 
     def __repr__(self) -> str:
         kind = "rational" if self.is_rational else "polynomial"

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from ..errors import EnvshadeError
 from ..geom import Mesh
 from .atomic import atomic_path
+from .textfiles import read_text
 
 __all__ = [
     "ObjTags",
@@ -66,10 +67,7 @@ def _floats(lines: list[str], p: Path, what: str, ncol: int) -> NDArray[np.float
 def read_obj(path: str | os.PathLike[str]) -> Mesh:
     """Read a Wavefront OBJ file into a polygon Mesh (quads stay quads)."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
+    text = read_text(p)
     recs: dict[str, list[str]] = {"v": [], "vt": [], "vn": [], "f": []}
     for ln in text.splitlines():
         tag = ln.split(None, 1)[0] if ln.strip() else ""
@@ -131,10 +129,7 @@ class ObjTags:
 def read_obj_tags(path: str | os.PathLike[str]) -> ObjTags:
     """Read the ``t`` (tag) records of an OBJ file; unknown tag names are ignored."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
+    text = read_text(p)
     tags = ObjTags()
     n_vertices = 0
     for lineno, ln in enumerate(text.splitlines(), 1):

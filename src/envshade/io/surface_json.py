@@ -20,6 +20,7 @@ from ..errors import EnvshadeError
 from ..geom.nurbs import NurbsCurve, NurbsSurface
 from ..geom.trim import TrimLoop, TrimmedSurface
 from .atomic import atomic_path
+from .textfiles import read_text
 
 __all__ = ["SurfaceModel", "read_surfaces", "write_surfaces", "model_from_dict", "model_to_dict"]
 
@@ -194,10 +195,7 @@ def model_from_dict(doc: Any) -> SurfaceModel:
 def read_surfaces(path: str | os.PathLike[str]) -> SurfaceModel:
     """Read a surface JSON file; one-line EnvshadeError naming the file and field on bad input."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
+    text = read_text(p)
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -153,15 +153,20 @@ class Renderer:
 
     def _gbuffer_targets(self) -> tuple[Any, ...]:
         if self._gbuf is None:
-            ctx = self.ctx
-            texs = [ctx.texture(self.size, 4, dtype="f4") for _ in range(3)]
-            import moderngl
-
-            for t in texs:
-                t.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            depth = ctx.depth_renderbuffer(self.size)
-            self._gbuf = (ctx.framebuffer(texs, depth), *texs, depth)
+            self._gbuf = self._float_targets(3)
         return self._gbuf
+
+    def _float_targets(self, n: int) -> tuple[Any, ...]:
+        """(framebuffer, n RGBA float32 textures (nearest filtering), depth buffer) of the
+        renderer's size."""
+        import moderngl
+
+        ctx = self.ctx
+        texs = [ctx.texture(self.size, 4, dtype="f4") for _ in range(n)]
+        for t in texs:
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        depth = ctx.depth_renderbuffer(self.size)
+        return (ctx.framebuffer(texs, depth), *texs, depth)
 
     def program(self, vert: str, frag: str | None = None) -> Any:
         """Compiled program ``VERT.vert.glsl`` + ``FRAG.frag.glsl`` (one argument: mesh + it)."""
@@ -595,22 +600,7 @@ class Renderer:
         proj: NDArray[np.float64],
         eye: NDArray[np.float64],
     ) -> None:
-        ctx = self.ctx
-        fbo = self._gbuffer_targets()[0]
-        fbo.use()
-        ctx.viewport = (0, 0, *self.size)
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        prog = self.program("gbuffer")
-        vp = proj @ view
-        forward = -view[2, :3]
-        _set(prog, "u_camera_pos", _vec3(eye))
-        _set(prog, "u_forward", _vec3(forward))
-        ctx.enable(ctx.DEPTH_TEST)
-        for k, (obj, _) in enumerate(objects):
-            self._set_transform(prog, obj.transform, vp)
-            _set(prog, "u_object_id", float(k + 1))
-            self.mesh_buffers(obj.mesh, prog).render()
-        ctx.disable(ctx.DEPTH_TEST)
+        self._draw_buffer(self._gbuffer_targets()[0], "gbuffer", objects, view, proj, eye, True)
 
     def _draw_edge_buffer(
         self,
@@ -619,25 +609,35 @@ class Renderer:
         proj: NDArray[np.float64],
         eye: NDArray[np.float64],
     ) -> None:
-        ctx = self.ctx
         if self._edgebuf is None:
-            import moderngl
+            self._edgebuf = self._float_targets(1)
+        self._draw_buffer(self._edgebuf[0], "edgebuf", objects, view, proj, eye, False)
 
-            tex = ctx.texture(self.size, 4, dtype="f4")
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            depth = ctx.depth_renderbuffer(self.size)
-            self._edgebuf = (ctx.framebuffer([tex], depth), tex, depth)
-        fbo = self._edgebuf[0]
+    def _draw_buffer(
+        self,
+        fbo: Any,
+        program: str,
+        objects: list[tuple[SceneObject, dict[str, Any]]],
+        view: NDArray[np.float64],
+        proj: NDArray[np.float64],
+        eye: NDArray[np.float64],
+        ids: bool,
+    ) -> None:
+        """Every object into ``fbo`` (cleared) with the mesh program ``program``, depth-tested;
+        with ``ids``, each object's index + 1 as ``u_object_id``."""
+        ctx = self.ctx
         fbo.use()
         ctx.viewport = (0, 0, *self.size)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        prog = self.program("edgebuf")
+        prog = self.program(program)
         vp = proj @ view
         _set(prog, "u_camera_pos", _vec3(eye))
         _set(prog, "u_forward", _vec3(-view[2, :3]))
         ctx.enable(ctx.DEPTH_TEST)
-        for obj, _ in objects:
+        for k, (obj, _) in enumerate(objects):
             self._set_transform(prog, obj.transform, vp)
+            if ids:
+                _set(prog, "u_object_id", float(k + 1))
             self.mesh_buffers(obj.mesh, prog).render()
         ctx.disable(ctx.DEPTH_TEST)
 
