@@ -43,7 +43,9 @@ CASES = [
     ("latlong", (101, 1024), "cube", 160, {}, 3),  # odd source height
     ("latlong", 128, "cube", 100, {}, 1),  # upsampling
     ("latlong", 256, "cube", 128, {"antialias": False}, 4),
-    ("cube", 256, "latlong", 258, {}, 3),  # downsampling over the cube's mips
+    ("cube", 256, "latlong", 258, {}, 3),  # downsampling over the cube's mips (G8: W % 8 = 4)
+    ("cube", 256, "latlong", 264, {}, 3),  # W % 8 = 0: all 16 elements
+    ("cube", 48, "latlong", 152, {}, 4),  # upsampling, 16 elements
     ("cube", 48, "latlong", 150, {}, 3),
     ("cube", 64, "cube", 160, {}, 3),
 ]
@@ -98,9 +100,9 @@ def test_cube_action_is_the_rotation(n: int) -> None:
     shape = (6, n, n)
     pp, jj, ii = (a.ravel() for a in np.meshgrid(*map(np.arange, shape), indexing="ij"))
     d, _ = geo.texel_to_dir(pp, ii + 0.5, jj + 0.5, shape)
-    for k, f in sym.GROUP:
-        g = sym.group_matrix(k, f)
-        maps = sym.cube_action(k, f)
+    for e in sym.GROUP:
+        g = sym.group_matrix(*e)
+        maps = sym.cube_action(e)
         img = np.zeros(shape + (3,))
         for p in range(6):
             view = sym.face_view(img, maps[p])
@@ -109,9 +111,10 @@ def test_cube_action_is_the_rotation(n: int) -> None:
 
 
 def test_action_tables_are_the_derived_ones() -> None:
-    for k, f in sym.GROUP:
-        assert sym.latlong_action(k, f) == sym.derive_latlong_action(k, f)
-        assert sym.cube_action(k, f) == sym.derive_cube_action(k, f)
+    assert len(set(sym.GROUP)) == 16
+    for e in sym.GROUP:
+        assert sym.latlong_action(e) == sym.derive_latlong_action(e)
+        assert sym.cube_action(e) == sym.derive_cube_action(e)
 
 
 @pytest.mark.parametrize(("h", "w"), [(4, 8), (6, 12), (5, 20)])
@@ -121,15 +124,19 @@ def test_latlong_action_is_the_rotation(h: int, w: int) -> None:
     jj, ii = (a.ravel() for a in np.meshgrid(np.arange(h), np.arange(w), indexing="ij"))
     d, _ = geo.texel_to_dir(np.zeros_like(jj), ii + 0.5, jj + 0.5, shape)
     grid = d.reshape(h, w, 3)
-    for k, f in sym.GROUP:
-        flip, q = sym.latlong_action(k, f)
-        moved = grid @ sym.group_matrix(k, f).T
+    for e in sym.GROUP:
+        flip, q, rev = sym.latlong_action(e)
+        moved = grid @ sym.group_matrix(*e).T
         j2 = (h - 1 - np.arange(h)) if flip else np.arange(h)
-        i2 = (np.arange(w) + q * w // 4) % w
+        i1 = (w - 1 - np.arange(w)) if rev else np.arange(w)
+        i2 = (i1 + q * w // 4) % w
         np.testing.assert_allclose(grid[j2][:, i2], moved, atol=1e-12)
 
 
-@pytest.mark.parametrize(("src", "dst", "size"), [("latlong", "cube", 33), ("cube", "latlong", 42)])
+@pytest.mark.parametrize(
+    ("src", "dst", "size"),
+    [("latlong", "cube", 33), ("cube", "latlong", 42), ("cube", "latlong", 44)],
+)
 def test_every_output_texel_written(src: str, dst: str, size: int) -> None:
     """White furnace (odd faces too): a constant map stays that constant everywhere."""
     n = 16

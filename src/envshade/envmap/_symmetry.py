@@ -1,26 +1,30 @@
 """Symmetric resampling plans for lat-long and cube maps (used by :mod:`.convert`).
 
-Both layouts are invariant under the group G of 8 maps g = M^f R^k (R: a quarter turn about
-+Y, M: the mirror y -> -y; k = 0..3, f = 0, 1), which acts on their texels as index
-permutations: on a lat-long plane (H, W) with W % 4 == 0 as a row flip and a shift of the
-columns by a multiple of W / 4; on a cube as a permutation of the faces and one of the eight
-symmetries of the square on each face (transpose, then flips). Every level of a mip chain
-(a lat-long rip-map level whose width is still a multiple of 4) inherits the same action.
+Both layouts are invariant under the group of 16 maps g = M^f R^k X^m (R: a quarter turn about
++Y, M: the mirror y -> -y, X: the mirror x -> -x; k = 0..3, f, m = 0, 1), which acts on their
+texels as index permutations: on a lat-long plane (H, W) with W % 4 == 0 as a row flip, a
+column reversal and a shift of the columns by a multiple of W / 4; on a cube as a permutation
+of the faces and one of the eight symmetries of the square on each face (transpose, then
+flips). Every level of a mip chain (a lat-long rip-map level whose width is still a multiple of
+4) inherits the same action. Its first 8 elements (m = 0) form the subgroup G8 of the turns and
+M.
 
 A conversion between these layouts without rotation is equivariant: the taps of output
 texel g t are g applied to the taps of t. So the taps are computed only for a set F of
-representative output texels (rectangular blocks whose images under G cover the output, an
-eighth of it and a little more): half a side face and a quadrant of the +Y face of a cube, the
-northern half of the first quarter of the columns of a lat-long map. Applying the plan:
+representative output texels: rectangular blocks, each with the elements (all 16, or G8) whose
+images of it cover the output. For a cube: a quarter of a side face (16) and a quadrant of the
++Y face (G8: the face's own symmetries are 8, so no rectangle is an eighth of it); for a
+lat-long map: the northern half of the first eighth of the columns (16; the first quarter with
+G8 when W % 8 != 0). Applying the plan:
 
-1. S (n_U, 8, C): for every (level, face) box of source texels that F's taps touch, its 8
-   images under G, copied by strided slicing (views, flips, transposes; a column take with
-   wrap for lat-long);
-2. R = M S, one CSR product with 8 C right-hand columns (M: a row per texel of F, columns
-   the box texels), which runs several times faster per tap than with C columns;
-3. the 8 column groups of R written to the images of the blocks of F, again by slicing.
+1. S (n_U, ng, C) per block: for every (level, face) box of source texels that the block's
+   taps touch, its ng images, copied by strided slicing (views, flips, transposes; column runs
+   with wrap, descending under X, for lat-long);
+2. R = M S, one CSR product with ng C right-hand columns (M: a row per texel of the block,
+   columns the box texels), which runs several times faster per tap than with C columns;
+3. the ng column groups of R written to the images of the block, again by slicing.
 
-Memory: the plan holds F's taps only (about an eighth of a full plan).
+Memory: the plan holds F's taps only (about a twelfth of a full plan for a cube).
 """
 
 from __future__ import annotations
@@ -50,16 +54,20 @@ F32 = NDArray[np.float32]
 #: numpy calls and GIL hand-overs), 4-8 MB ones are slower again.
 _CHUNK_BYTES = 1 << 21
 
-#: The group, as (k, f): k quarter turns about +Y, then the mirror y -> -y if f.
-GROUP: tuple[tuple[int, int], ...] = tuple((k, f) for f in (0, 1) for k in range(4))
+#: An element of the group, (k, f, m): g = M^f R^k X^m (X: the mirror x -> -x).
+Element = tuple[int, int, int]
+#: The group of 16, in this order: its first 8 elements (m = 0) are the subgroup G8 of the
+#: turns and the mirror y -> -y; a block of F uses the first 8 or all 16 (see :func:`blocks`).
+GROUP: tuple[Element, ...] = tuple((k, f, m) for m in (0, 1) for f in (0, 1) for k in range(4))
 
 
-def group_matrix(k: int, f: int) -> NDArray[np.float64]:
-    """The 3x3 matrix of g = M^f R^k (exact: entries 0, +-1)."""
+def group_matrix(k: int, f: int, m: int = 0) -> NDArray[np.float64]:
+    """The 3x3 matrix of g = M^f R^k X^m (exact: entries 0, +-1)."""
     c, s = ((1, 0), (0, 1), (-1, 0), (0, -1))[k]
     r = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], np.float64)
-    m = np.diag([1.0, -1.0 if f else 1.0, 1.0])
-    return m @ r
+    my = np.diag([1.0, -1.0 if f else 1.0, 1.0])
+    mx = np.diag([-1.0 if m else 1.0, 1.0, 1.0])
+    return my @ r @ mx
 
 
 def supported(geo: Layout, shape: Shape) -> bool:
@@ -77,10 +85,10 @@ def _texel_map(geo: Layout, shape: Shape, g: NDArray[np.float64]):  # type: igno
     return pp, jj, ii, p2, j2, i2
 
 
-def _element(g: NDArray[np.float64]) -> tuple[int, int]:
-    for k, f in GROUP:
-        if np.array_equal(group_matrix(k, f), g):
-            return k, f
+def _element(g: NDArray[np.float64]) -> Element:
+    for e in GROUP:
+        if np.array_equal(group_matrix(*e), g):
+            return e
     raise ValueError("not an element of the group")  # pragma: no cover
 
 
@@ -93,7 +101,7 @@ def _texel_maps(name: str, shape: Shape):  # type: ignore[no-untyped-def]
     pp, jj, ii = (a.ravel() for a in grid)
     d, _ = geo.texel_to_dir(pp, (ii + 0.5).astype(np.float64), (jj + 0.5).astype(np.float64), shape)
     n = len(pp)
-    turned = np.concatenate([d @ group_matrix(k, f).T for k, f in GROUP])
+    turned = np.concatenate([d @ group_matrix(*e).T for e in GROUP])
     p2, x2, y2 = geo.dir_to_texel(turned, shape)
     p2 = np.broadcast_to(np.asarray(p2, np.intp), (len(turned),))
     i2 = np.floor(x2).astype(np.intp) % W
@@ -105,22 +113,28 @@ def _texel_maps(name: str, shape: Shape):  # type: ignore[no-untyped-def]
     return pp, jj, ii, maps
 
 
-def latlong_action(k: int, f: int) -> tuple[bool, int]:
-    """(flip, q): texel (j, i) of a lat-long (H, W), W % 4 == 0, goes to
-    (H - 1 - j if flip else j, (i + q W / 4) mod W). From a table (found by
-    :func:`derive_latlong_action`; a test checks the two agree)."""
-    return _LATLONG_ACTIONS[GROUP.index((k, f))]
+#: How g moves lat-long texels: (flip, q, rev), see :func:`latlong_action`.
+LatLongAction = tuple[bool, int, bool]
 
 
-def derive_latlong_action(k: int, f: int) -> tuple[bool, int]:
+def latlong_action(g: Element) -> LatLongAction:
+    """(flip, q, rev): texel (j, i) of a lat-long (H, W), W % 4 == 0, goes to
+    (H - 1 - j if flip else j, (i' + q W / 4) mod W) with i' = W - 1 - i if rev else i.
+    From a table (found by :func:`derive_latlong_action`; a test checks the two agree)."""
+    return _LATLONG_ACTIONS[GROUP.index(g)]
+
+
+def derive_latlong_action(g: Element) -> LatLongAction:
     """:func:`latlong_action` found from the layout's own direction <-> texel maps."""
-    shape = (1, 4, 8)
-    _, jj, ii, _, j2, i2 = _texel_map(get_layout("latlong"), shape, group_matrix(k, f))
+    shape = (1, 4, 16)
+    _, jj, ii, _, j2, i2 = _texel_map(get_layout("latlong"), shape, group_matrix(*g))
     flip = bool(j2[0] != jj[0])
-    q = int(((i2 - ii) % 8)[0]) // 2
+    rev = bool(i2[1] != (i2[0] + 1) % 16)
+    base = 15 - ii if rev else ii
+    q = int(((i2 - base) % 16)[0]) // 4
     assert np.array_equal(j2, 3 - jj if flip else jj)
-    assert np.array_equal(i2, (ii + 2 * q) % 8)
-    return flip, q
+    assert np.array_equal(i2, (base + 4 * q) % 16)
+    return flip, q, rev
 
 
 #: A symmetry of the square on a face: texel (j, i) -> (j1, i1) = (i, j) if swap else (j, i),
@@ -128,16 +142,16 @@ def derive_latlong_action(k: int, f: int) -> tuple[bool, int]:
 FaceMap = tuple[int, bool, bool, bool]  # (face', swap, flip_j, flip_i)
 
 
-def cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
-    """For each face p of a cube: where g = M^f R^k takes its texels, as a FaceMap. From a
-    table (found by :func:`derive_cube_action`; a test checks the two agree)."""
-    return _CUBE_ACTIONS[GROUP.index((k, f))]
+def cube_action(g: Element) -> tuple[FaceMap, ...]:
+    """For each face p of a cube: where g = M^f R^k X^m takes its texels, as a FaceMap. From
+    a table (found by :func:`derive_cube_action`; a test checks the two agree)."""
+    return _CUBE_ACTIONS[GROUP.index(g)]
 
 
-def derive_cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
+def derive_cube_action(g: Element) -> tuple[FaceMap, ...]:
     """:func:`cube_action` found from the layout's own direction <-> texel maps."""
     n = 4
-    pp, jj, ii, p2, j2, i2 = _texel_map(get_layout("cube"), (6, n, n), group_matrix(k, f))
+    pp, jj, ii, p2, j2, i2 = _texel_map(get_layout("cube"), (6, n, n), group_matrix(*g))
     shape = (6, n, n)
     pp, jj, ii = pp.reshape(shape), jj.reshape(shape), ii.reshape(shape)
     p2, j2, i2 = p2.reshape(shape), j2.reshape(shape), i2.reshape(shape)
@@ -157,11 +171,11 @@ def derive_cube_action(k: int, f: int) -> tuple[FaceMap, ...]:
     return tuple(maps)
 
 
-# The actions of G = (k, f) in GROUP order (derive_*_action, written out: deriving them costs
+# The actions of g = (k, f, m) in GROUP order (derive_*_action, written out: deriving them costs
 # a few ms on every first conversion of a process).
-_LATLONG_ACTIONS: tuple[tuple[bool, int], ...] = (
-    (False, 0), (False, 3), (False, 2), (False, 1), (True, 0), (True, 3), (True, 2), (True, 1),
-)  # fmt: skip
+_LATLONG_ACTIONS: tuple[LatLongAction, ...] = tuple(
+    (flip, q, rev) for rev in (False, True) for flip in (False, True) for q in (0, 3, 2, 1)
+)
 # Cube: per element, per face p, "face' swap flip_j flip_i" as four digits.
 _CUBE_TABLE = """
 0000 1000 2000 3000 4000 5000
@@ -172,6 +186,14 @@ _CUBE_TABLE = """
 5010 4010 3100 2111 0010 1010
 1010 0010 3001 2001 5010 4010
 4010 5010 3111 2100 1010 0010
+1001 0001 2001 3001 4001 5001
+4001 5001 2100 3111 0001 1001
+0001 1001 2010 3010 5001 4001
+5001 4001 2111 3100 1001 0001
+1011 0011 3011 2011 4011 5011
+4011 5011 3110 2101 0011 1011
+0011 1011 3000 2000 5011 4011
+5011 4011 3101 2110 1011 0011
 """
 _CUBE_ACTIONS: tuple[tuple[FaceMap, ...], ...] = tuple(
     tuple((int(t[0]), t[1] == "1", t[2] == "1", t[3] == "1") for t in line.split())
@@ -278,7 +300,7 @@ def _omega_blocks(omega: NDArray[np.float64], shape: Shape, bl: tuple[Block, ...
     om = np.asarray(omega)
     total = float(om.sum()) * (P * H * W / om.size)
     parts = []
-    for p, j0, j1, i0, i1 in bl:
+    for p, j0, j1, i0, i1, _ in bl:
         part = om[p if om.shape[0] > 1 else 0]
         part = part[j0:j1] if part.shape[0] > 1 else part
         part = part[:, i0:i1] if part.shape[1] > 1 else part
@@ -311,26 +333,32 @@ def face_view(a: np.ndarray, m: FaceMap) -> np.ndarray:
 
 
 # -- representative output blocks -----------------------------------------------------------------
-Block = tuple[int, int, int, int, int]  # (face, j0, j1, i0, i1)
+#: (face, j0, j1, i0, i1, ng): rows j0..j1-1, columns i0..i1-1 of face ``face``, whose images
+#: under the first ``ng`` elements of GROUP (8 or 16) are written from it.
+Block = tuple[int, int, int, int, int, int]
 
 
 def blocks(geo: Layout, shape: Shape) -> tuple[Block, ...]:
-    """Rectangular blocks of output texels whose images under G cover ``shape``."""
+    """Rectangular blocks of output texels whose images under the group cover ``shape``."""
     P, H, W = shape
     if geo.name == "cube":
         h = (H + 1) // 2
-        # Half a side face (-Z; the mirror gives the other half, the turns the other
-        # faces) and a quadrant of +Y (the turns give the other three, the mirror -Y). Both
-        # look away from u = 0, so that their source boxes do not straddle the lat-long seam.
-        return ((5, 0, h, 0, W), (2, 0, h, 0, h))
-    return ((0, 0, (H + 1) // 2, 0, W // 4),)
+        # A quarter of a side face (-Z; the two mirrors give the other quarters, the turns
+        # the other faces; all 16 elements) and a quadrant of +Y (the turns give the other
+        # three, the mirror y -> -y the -Y face; G8: a rectangle cannot be an eighth of a face,
+        # whose own symmetries are 8). Both look away from u = 0, so that their source boxes
+        # do not straddle the lat-long seam.
+        return ((5, 0, h, 0, h, 16), (2, 0, h, 0, h, 8))
+    if W % 8 == 0:  # the first eighth of the columns (its mirror image x -> -x the last)
+        return ((0, 0, (H + 1) // 2, 0, W // 8, 16),)
+    return ((0, 0, (H + 1) // 2, 0, W // 4, 8),)
 
 
 def block_rows(shape: Shape, bl: tuple[Block, ...]) -> NDArray[np.intp]:
     """Flat texel indices (row-major over (P, H, W)) of the blocks, in order."""
     P, H, W = shape
     parts = []
-    for p, j0, j1, i0, i1 in bl:
+    for p, j0, j1, i0, i1, _ in bl:
         jj = np.arange(j0, j1, dtype=np.intp)[:, None] * W + (p * H * W)
         parts.append((jj + np.arange(i0, i1, dtype=np.intp)[None, :]).ravel())
     return np.concatenate(parts)
@@ -340,10 +368,11 @@ def block_rows(shape: Shape, bl: tuple[Block, ...]) -> NDArray[np.intp]:
 class SymPlan:
     """The taps of the representative texels F, and how to spread them over the output.
 
-    ``boxes``: (key, face, r0, r1, c0, c1, first) boxes of padded source texels (rows r0..r1-1,
-    columns c0..c1-1 of face ``face`` of padded level ``key``), one per level, face and block
-    of F that tap them; their texels are the columns ``first`` ... of ``matrix`` (n_F, n_U)
-    float32 CSR, row-major in the box.
+    ``boxes``: (key, face, r0, r1, c0, c1, first, b) boxes of padded source texels (rows
+    r0..r1-1, columns c0..c1-1 of face ``face`` of padded level ``key``), one per level, face
+    and block ``b`` of F that tap them; their texels are the columns ``first`` ... of block b's
+    rows of ``matrix`` (n_F, max n_U) float32 CSR, row-major in the box. Each block has its own
+    S, (n_U of the block, ng of the block, C'), and column numbers.
     """
 
     def __init__(
@@ -367,16 +396,18 @@ class SymPlan:
         keys = list(level_shapes)  # level ids: positions in ``level_shapes``
         planes = max(sh[0] for sh in level_shapes.values())
         n_ids = len(keys) * planes
-        sizes = [(j1 - j0) * (i1 - i0) for _, j0, j1, i0, i1 in out_blocks]
+        sizes = [(j1 - j0) * (i1 - i0) for _, j0, j1, i0, i1, _ in out_blocks]
+        #: Per block: its first row of F, its number of columns (n_U) and of elements (ng).
+        self.block_row0 = np.cumsum([0] + sizes).tolist()
+        self.n_u: list[int] = []
+        self.ng = [blk[5] for blk in out_blocks]
         boxes = []
-        total = 0
-        row = 0
-        nt = _parallel.threads()
+        # (On one thread, like the taps: see _build_symmetric_plan in convert.py.)
         for bi, size in enumerate(sizes):
+            row = self.block_row0[bi]
             sl_b = slice(row, row + size)
             t = idx[sl_b]
             pb = place_rows(place, sl_b)
-            parts = _parallel.split(size, nt)
             # The bounding box, on every level and face, of the texels that the block's taps
             # with nonzero weights read (``bounds``, found while the taps were made) ...
             got = bounds[bi]
@@ -386,56 +417,54 @@ class SymPlan:
             first = np.zeros(n_ids, np.int64)
             has = hi[:, 0] >= 0
             lo[~has], hi[~has] = 0, 0  # no box (only zero-weight taps): any small numbers
+            total = 0
             for g in np.flatnonzero(has).tolist():
                 r0, c0, r1, c1 = int(lo[g, 0]), int(lo[g, 1]), int(hi[g, 0]) + 1, int(hi[g, 1]) + 1
                 key, p = keys[g // planes], g % planes
-                boxes.append((key, p, r0, r1, c0, c1, total))
+                boxes.append((key, p, r0, r1, c0, c1, total, bi))
                 first[g] = total
                 total += (r1 - r0) * (c1 - c0)
-            # ... and each tap's column of the matrix: the box's first column plus the tap's
-            # place in the box, row-major (written over the taps).
-            _parallel.run(
-                [
-                    functools.partial(_columns, t[sl], place_rows(pb, sl), first, lo, hi)
-                    for sl in parts
-                ]
-            )
-            row += size
-        # ``idx`` holds the columns now. Zero-weight taps may lie outside every box: any valid
-        # column will do for them.
-        col = np.clip(idx, 0, max(total - 1, 0), out=idx)
+            # ... and each tap's column of the block's S: the box's first column plus the
+            # tap's place in the box, row-major (written over the taps). Zero-weight taps may
+            # lie outside every box: any valid column will do for them.
+            _columns(t, pb, first, lo, hi)
+            np.clip(t, 0, max(total - 1, 0), out=t)
+            self.n_u.append(total)
+        col = idx  # ``idx`` holds the columns now
         self.boxes = tuple(boxes)
-        self.n_u = total
         self.level_shapes = {k: level_shapes[k] for k in {b[0] for b in boxes}}
-        if max(total, idx.size) >= 2**31:
+        n_cols = max(self.n_u)
+        if max(n_cols, idx.size) >= 2**31:
             raise ValueError("conversion too large for one resampling plan (2^31 taps)")
         k_taps = idx.shape[1]
         self.matrix = sp.csr_matrix(
             (w.reshape(-1), col.reshape(-1), np.arange(n_f + 1, dtype=np.int32) * k_taps),
-            shape=(n_f, total),
+            shape=(n_f, n_cols),
         )
         self.matrix.eliminate_zeros()
         self.src_action: list[Any] = [
-            cube_action(k, f) if self.src_cube else latlong_action(k, f) for k, f in GROUP
+            cube_action(g) if self.src_cube else latlong_action(g) for g in GROUP
         ]
         self.dst_action: list[Any] = [
-            cube_action(k, f) if self.dst_cube else latlong_action(k, f) for k, f in GROUP
+            cube_action(g) if self.dst_cube else latlong_action(g) for g in GROUP
         ]
         # Each output texel once (the last of the (t, g) that write it), with its solid angle
         # over the total: the output's mean radiance is then cover . R, without the output.
-        # Solid angles are invariant under G, so texel g t has t's; only odd sizes (whose
-        # middle rows or columns two blocks' images share) need the winners sorted out.
+        # Solid angles are invariant under the group, so texel g t has t's; only odd sizes
+        # (whose middle rows or columns two blocks' images share) need the winners sorted out.
         om_t = _omega_blocks(omega, dst_shape, out_blocks)
         #: Whether the images of F's texels are all distinct (even sizes; odd ones share their
         #: middle rows or columns, which must then be written in order).
         self.disjoint = dst_shape[1] % 2 == 0
-        # cover (n_F, 8); (n_F, 1) when every image of t has t's weight
-        cover = om_t[:, None] if self.disjoint else np.repeat(om_t[:, None], len(GROUP), axis=1)
+        ng_all = len(GROUP)
+        # cover (n_F, 16) (a block's columns past its ng are 0); (n_F, 1) when every image of
+        # t has t's weight
+        cover = om_t[:, None] if self.disjoint else np.repeat(om_t[:, None], ng_all, axis=1)
         if not self.disjoint:
-            ids = np.arange(n_f * len(GROUP), dtype=np.int64).reshape(n_f, len(GROUP))
+            ids = np.arange(n_f * ng_all, dtype=np.int64).reshape(n_f, ng_all)
             winner = np.empty(dst_shape, np.int64)
             self._spread(ids, winner)
-            win_f = np.empty((n_f, len(GROUP)), np.int64)
+            win_f = np.full((n_f, ng_all), -1, np.int64)
             self._spread(win_f, winner, collect=True)
             cover[win_f != ids] = 0.0
         self.cover = cover
@@ -445,10 +474,11 @@ class SymPlan:
         # large part of a conversion): S and R (4 channels at most), and the source's levels.
         self._lock = threading.Lock()
         self._buffers: dict[str, np.ndarray] = {}
-        #: The pulled-back weights (n_U,) (see apply), made on first use.
-        self._pull: F32 | None = None
+        #: The pulled-back weights of each block (n_U,) (see apply), made on first use.
+        self._pull: list[F32] | None = None
         total_src = sum(_plane_rows(sh) for sh in level_shapes.values())
-        self.nbytes += self.n_u * len(GROUP) * 16 + 16 * total_src
+        self.nbytes += sum(n * g for n, g in zip(self.n_u, self.ng, strict=True)) * 16
+        self.nbytes += 16 * total_src
         #: Rows (unpadded) of each source level that the boxes and their images read
         #: (a pole pad row needs the level's first or last row, whose mean it is).
         self.level_rows: dict[tuple[int, int], NDArray[np.bool_]] | None = None
@@ -488,17 +518,16 @@ class SymPlan:
     def keys(self) -> tuple[tuple[int, int], ...]:
         return tuple(self.level_shapes)
 
-    def _chunks(self, width: int) -> list[tuple[Block, int, int, int]]:
-        """F's rows a chunk at a time for the CSR product and spreading: (block, j0, j1, first
-        row of F), R's chunk (8 ``width`` floats per row) within _CHUNK_BYTES."""
+    def _chunks(self, width: int) -> list[tuple[int, int, int, int]]:
+        """F's rows a chunk at a time for the CSR product and spreading: (block index, j0, j1,
+        first row of F), R's chunk (ng ``width`` floats per row) within _CHUNK_BYTES."""
         chunks = []
-        row = 0
-        for blk in self.out_blocks:
-            _, b0, b1, i0, i1 = blk
-            step = max(1, _CHUNK_BYTES // ((i1 - i0) * len(GROUP) * 4 * width))
+        for bi, (_, b0, b1, i0, i1, ng) in enumerate(self.out_blocks):
+            row = self.block_row0[bi]
+            step = max(1, _CHUNK_BYTES // ((i1 - i0) * ng * 4 * width))
             for j0 in range(b0, b1, step):
                 j1 = min(j0 + step, b1)
-                chunks.append((blk, j0, j1, row))
+                chunks.append((bi, j0, j1, row))
                 row += (j1 - j0) * (i1 - i0)
         return chunks
 
@@ -521,31 +550,34 @@ class SymPlan:
         for odd output sizes, whose blocks' images share texels, the product runs in order).
         """
         width = next(iter(levels.values()))[0].shape[-1]
-        ng = len(GROUP)
         nt = _parallel.threads()
         buffers = {} if buffers is None else buffers
-        s = _buffer(buffers, "s", (self.n_u, ng, width))
-        # 1. S: every box's 8 images, a few rows at a time (S's rows stay in the cache).
+        ss = [
+            _buffer(buffers, f"s{b}", (n, ng, width))
+            for b, (n, ng) in enumerate(zip(self.n_u, self.ng, strict=True))
+        ]
+        # 1. S: every box's images, a few rows at a time (S's rows stay in the cache).
         units = []
         for box in self.boxes:
             b0, b1, c0, c1 = box[2:6]
+            ng = self.ng[box[7]]
             step = max(1, _CHUNK_BYTES // ((c1 - c0) * ng * 4 * width))
             units += [(box, r0, min(r0 + step, b1)) for r0 in range(b0, b1, step)]
         # The power match of even sizes needs pull . sum_g S[:, g] (see _pull): summed per
         # piece while it is in the cache, the pieces added in order after.
         pulled = mean_src is not None and self.disjoint
-        sums = np.zeros((len(units), ng * width), np.float64) if pulled else None
+        sums = np.zeros((len(units), width), np.float64) if pulled else None
         # (Parts take every nt-th piece: pieces of one box cost alike, boxes do not.)
         todo = list(enumerate(units))
         _parallel.run(
             [
-                functools.partial(self._fill_s, levels, s, todo[k::nt], self._pull_weights(), sums)
+                functools.partial(self._fill_s, levels, ss, todo[k::nt], self._pull_weights(), sums)
                 if pulled
-                else functools.partial(self._fill_s, levels, s, todo[k::nt])
+                else functools.partial(self._fill_s, levels, ss, todo[k::nt])
                 for k in range(nt)
             ]
         )
-        # 2. R = M S and 3. its 8 column groups to the images of F, chunk by chunk.
+        # 2. R = M S and 3. its column groups to the images of F, chunk by chunk.
         P, H, W = self.dst_shape
         out = np.empty((P, H, W, channels), np.float32)
         flat = out.reshape(-1, channels)
@@ -554,20 +586,19 @@ class SymPlan:
         # The power match needs the output's mean radiance. Even sizes have it before the
         # product, from S through the pulled-back weights (so the scale rides along with the
         # product); odd ones sum it chunk by chunk (cover . R) and scale the output after.
-        tile = None
+        full = tiles = None
         if mean_src is not None and sums is not None:
-            total = np.zeros(ng * width, np.float64)
+            total = np.zeros(width, np.float64)
             for row in sums:
                 total += row
-            mean_dst = total.reshape(ng, width).sum(axis=0)[:channels]
             full = np.ones(width, np.float32)
-            full[:channels] = _scale(mean_src, mean_dst, max_scale)
-            tile = np.tile(full, ng)
-        summed = mean_src is not None and tile is None
+            full[:channels] = _scale(mean_src, total[:channels], max_scale)
+            tiles = {ng: np.tile(full, ng) for ng in set(self.ng)}
+        summed = mean_src is not None and full is None
         parts_sums = _parallel.run(
             [
                 functools.partial(
-                    self._product, s, out, chunks[k::parts], buffers, f"r{k}", summed, tile
+                    self._product, ss, out, chunks[k::parts], buffers, f"r{k}", summed, tiles
                 )
                 for k in range(parts)
             ]
@@ -587,82 +618,103 @@ class SymPlan:
             )
         return flat
 
-    def _pull_weights(self) -> F32:
-        """pull = M^T omega (n_U,) float32 (omega: the solid angles of F over the total; every
-        image of a texel of F has its solid angle): the output's mean radiance is
-        pull . sum_g S[:, g]. Made on first use."""
+    def _pull_weights(self) -> list[F32]:
+        """Per block, pull = M_b^T omega (n_U,) float32 (omega: the solid angles of the
+        block's texels over the total; every image of a texel of F has its solid angle): the
+        output's mean radiance is the sum over blocks of pull . sum_g S[:, g]. Made on first
+        use."""
         if self._pull is None:
-            om = np.ascontiguousarray(self.cover[:, 0])
-            self._pull = np.asarray(self.matrix.T @ om, np.float32)
+            pulls = []
+            for b, n in enumerate(self.n_u):
+                r0, r1 = self.block_row0[b], self.block_row0[b + 1]
+                om = np.ascontiguousarray(self.cover[r0:r1, 0])
+                pulls.append(np.asarray(self.matrix[r0:r1].T @ om, np.float32)[:n])
+            self._pull = pulls
         return self._pull
 
     def _fill_s(
         self,
         levels: dict[tuple[int, int], tuple[np.ndarray, bool]],
-        s: F32,
+        ss: list[F32],
         units: list[tuple[int, tuple[Any, int, int]]],
-        pull: F32 | None = None,
+        pull: list[F32] | None = None,
         sums: NDArray[np.float64] | None = None,
     ) -> None:
-        """Rows r0..r1-1 of each (i, (box, r0, r1)) of ``units``: the 8 images into S; with
-        ``pull``, also sums[i] = pull . S for those rows (8 C,)."""
-        ng, width = s.shape[1:]
+        """Rows r0..r1-1 of each (i, (box, r0, r1)) of ``units``: their images under the
+        block's elements into its S; with ``pull``, also sums[i] = pull . sum_g S[:, g] for
+        those rows (C',)."""
+        width = ss[0].shape[2]
         texel = np.dtype((np.void, 4 * width))  # copy whole texels, not single floats
-        sv = s.view(texel)[..., 0]
-        s2 = s.reshape(self.n_u, ng * width)
-        for i, ((key, face, b0, _, c0, c1, first), r0, r1) in units:
+        for i, ((key, face, b0, _, c0, c1, first, bi), r0, r1) in units:
+            s = ss[bi]
+            ng = s.shape[1]
+            sv = s.view(texel)[..., 0]
             arr, padded = levels[key]
             a = arr.view(texel)[..., 0]
             pad = 1 if padded else 0
             bw = c1 - c0
             n = (r1 - r0) * bw
             at = first + (r0 - b0) * bw
-            for gi, act in enumerate(self.src_action):
+            for gi in range(ng):
+                act = self.src_action[gi]
                 dst = sv[at : at + n, gi].reshape(r1 - r0, bw)
                 if self.src_cube:
                     np.copyto(dst, face_view(a, act[face])[r0:r1, c0:c1])
                     continue
-                flip, q = act
+                flip, q, rev = act
                 wa = a.shape[2] - 2 * pad
                 plane = (a[0, ::-1] if flip else a[0])[r0 + pad - 1 : r1 + pad - 1]
-                # Padded column c is texel (c - 1) mod wa, turned by q quarters: at
-                # most two runs of interior columns.
-                lo = (c0 - 1 + q * (wa // 4)) % wa
-                n1 = min(bw, wa - lo)
-                np.copyto(dst[:, :n1], plane[:, pad + lo : pad + lo + n1])
+                # Padded column c is texel (c - 1) mod wa, moved by g: at most two runs of
+                # interior columns (descending ones for the mirror x -> -x).
+                if not rev:
+                    lo = (c0 - 1 + q * (wa // 4)) % wa
+                    n1 = min(bw, wa - lo)
+                    np.copyto(dst[:, :n1], plane[:, pad + lo : pad + lo + n1])
+                    if n1 < bw:
+                        np.copyto(dst[:, n1:], plane[:, pad : pad + bw - n1])
+                    continue
+                top = (q * (wa // 4) - c0) % wa  # (wa - 1 - (c0 - 1) + q wa / 4) mod wa
+                n1 = min(bw, top + 1)
+                np.copyto(dst[:, :n1], plane[:, pad + top + 1 - n1 : pad + top + 1][:, ::-1])
                 if n1 < bw:
-                    np.copyto(dst[:, n1:], plane[:, pad : pad + bw - n1])
+                    n2 = bw - n1
+                    np.copyto(dst[:, n1:], plane[:, pad + wa - n2 : pad + wa][:, ::-1])
             if pull is not None and sums is not None:
-                sums[i] = np.einsum("u,uk->k", pull[at : at + n], s2[at : at + n])
+                s2 = s.reshape(len(s), ng * width)
+                got = np.einsum("u,uk->k", pull[bi][at : at + n], s2[at : at + n])
+                sums[i] = got.reshape(ng, width).sum(axis=0)
 
     def _product(
         self,
-        s: F32,
+        ss: list[F32],
         out: F32,
-        chunks: list[tuple[Block, int, int, int]],
+        chunks: list[tuple[int, int, int, int]],
         buffers: dict[str, np.ndarray],
         name: str,
         mean: bool,
-        tile: F32 | None = None,
+        scale: dict[int, F32] | None = None,
     ) -> NDArray[np.float64]:
-        """R = M S for ``chunks`` of F's rows, spread to ``out`` (P, H, W, C); returns their
-        part of the output's mean radiance (cover . R), (C',) float64 (zeros unless ``mean``)."""
-        ng, width = s.shape[1:]
+        """R = M S for ``chunks`` of F's rows, spread to ``out`` (P, H, W, C), times the scale
+        if given (``scale[ng]``: the scale tiled ng times, (ng C',)); returns their part of
+        the output's mean radiance (cover . R), (C',) float64 (zeros unless ``mean``)."""
+        width = ss[0].shape[2]
         channels = out.shape[-1]
         W = self.dst_shape[2]
-        s2 = s.reshape(self.n_u, ng * width)
         ov = out.view(np.dtype((np.void, 4 * channels)))[..., 0]
         m = self.matrix
         total = np.zeros(width, np.float64)
-        for (face, _, _, i0, i1), j0, j1, row in chunks:
+        for bi, j0, j1, row in chunks:
+            face, _, _, i0, i1, ng = self.out_blocks[bi]
+            s = ss[bi]
+            s2 = s.reshape(len(s), ng * width)
             n = (j1 - j0) * (i1 - i0)
-            res = _buffer(buffers, f"{name}:{n}", (n, ng * width))
+            res = _buffer(buffers, f"{name}:{n}:{ng}", (n, ng * width))
             lo, hi = int(m.indptr[row]), int(m.indptr[row + n])
             if _csr_matvecs is not None:
                 res.fill(0.0)
                 _csr_matvecs(
                     n,
-                    self.n_u,
+                    len(s),
                     ng * width,
                     m.indptr[row : row + n + 1] - np.int32(lo),
                     m.indices[lo:hi],
@@ -671,30 +723,30 @@ class SymPlan:
                     res.ravel(),
                 )
             else:  # pragma: no cover
-                res[...] = m[row : row + n] @ s2
+                res[...] = m[row : row + n, : len(s)] @ s2
             if mean:
                 # cover . R (einsum, not BLAS: see _mean_radiance in convert.py)
                 cov = self.cover[row : row + n]
                 if self.disjoint:  # every image of t has t's weight
                     part = np.einsum("n,nk->k", cov[:, 0], res).reshape(ng, width).sum(axis=0)
                 else:
-                    part = np.einsum("ng,ngc->c", cov, res.reshape(n, ng, width))
+                    part = np.einsum("ng,ngc->c", cov[:, :ng], res.reshape(n, ng, width))
                 total += part
-            if tile is not None:
-                res *= tile
+            if scale is not None:
+                res *= scale[ng]  # (tiled: one long loop; a broadcast over C' is slow)
             vals = res.reshape(n, ng, width)
             if width != channels:
                 vals = np.ascontiguousarray(vals[..., :channels])
             vv = vals.view(np.dtype((np.void, 4 * channels))).reshape(n, ng)
-            self._spread_rows(vv, ov, face, j0, j1, i0, i1, W, False)
+            self._spread_rows(vv, ov, bi, j0, j1, W, False)
         return total
 
     def _spread(self, vals: np.ndarray, out: np.ndarray, collect: bool = False) -> None:
-        """Write ``vals`` (n_F, 8) (any item type) to the images of F in ``out`` (P, H, W);
-        with ``collect``, read them from there instead."""
+        """Write ``vals`` (n_F, >= ng) (any item type) to the images of F in ``out``
+        (P, H, W); with ``collect``, read them from there instead."""
         W = self.dst_shape[2]
-        row = 0
-        for face, b0, b1, i0, i1 in self.out_blocks:
+        for bi, (_, b0, b1, i0, i1, _) in enumerate(self.out_blocks):
+            row = self.block_row0[bi]
             bw = i1 - i0
             step = max(1, _CHUNK_BYTES // (bw * vals[0].nbytes))
             for j0 in range(b0, b1, step):
@@ -702,31 +754,28 @@ class SymPlan:
                 n = (j1 - j0) * bw
                 part = vals[row : row + n]
                 row += n
-                self._spread_rows(part, out, face, j0, j1, i0, i1, W, collect)
+                self._spread_rows(part, out, bi, j0, j1, W, collect)
 
     def _spread_rows(
-        self,
-        part: np.ndarray,
-        out: np.ndarray,
-        face: int,
-        j0: int,
-        j1: int,
-        i0: int,
-        i1: int,
-        W: int,
-        collect: bool,
+        self, part: np.ndarray, out: np.ndarray, bi: int, j0: int, j1: int, W: int, collect: bool
     ) -> None:
-        """Rows j0..j1-1 of block (face, ..., i0, i1) of F: ``part`` (n, 8) to (or, with
-        ``collect``, from) their images in ``out``."""
-        for gi, act in enumerate(self.dst_action):
+        """Rows j0..j1-1 of block ``bi`` of F: ``part`` (n, >= ng) to (or, with ``collect``,
+        from) their images in ``out``."""
+        face, _, _, i0, i1, ng = self.out_blocks[bi]
+        for gi in range(ng):
+            act = self.dst_action[gi]
             v = part[:, gi].reshape(j1 - j0, i1 - i0)
             if self.dst_cube:
                 there = face_view(out, act[face])[j0:j1, i0:i1]
             else:
-                flip, q = act
+                flip, q, rev = act
                 plane = out[0, ::-1] if flip else out[0]
-                sh = q * (W // 4)
-                there = plane[j0:j1, i0 + sh : i1 + sh]
+                if rev:  # i -> (W - 1 - i + q W / 4) mod W: one descending run
+                    start = (q * (W // 4) - i1) % W
+                    there = plane[j0:j1, start : start + i1 - i0][:, ::-1]
+                else:
+                    sh = q * (W // 4)
+                    there = plane[j0:j1, i0 + sh : i1 + sh]
             if collect:
                 v[...] = there
             else:

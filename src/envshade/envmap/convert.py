@@ -35,31 +35,33 @@ Power
 
 Symmetric plans (lat-long <-> cube, the common case)
     Without rotation, a conversion between lat-long (width a multiple of 4) and cube maps
-    that reads one trilinear sample per output texel commutes with the 8 symmetries of both
-    layouts (quarter turns about +Y, the mirror y -> -y). :mod:`._symmetry` then computes the
-    taps of an eighth of the output only, and applies them to the source's 8 images at once
-    (one CSR product with 8 C columns). Results equal the general resampler's to float32
-    rounding, except (a) a lat-long source's u-levels stop where the level's width is still a
-    multiple of 4 (W / 4 texels for 2048 columns), so the few output texels nearest the poles
-    (the centres of the +-Y faces) average over a quarter of the circle of longitudes instead
-    of all of it (measured: 8 texels of a 256 x 256 x 6 cube differ, by up to 7.5 %), and (b)
-    ties of nearest filtering may pick the other texel. Such a plan is built and cached by the
-    first conversion (about an eighth of a full plan: 9 MB for 2048 x 1024 -> cube 512), and
-    keeps scratch arrays between calls (S, each of the source's levels) so that repeated
-    calls do not pay for fresh memory (page faults are a large part of a first call). The
-    power match of even sizes pulls the output's mean back onto S (M^T omega), so the scale
-    rides along with the product; odd sizes sum cover . R chunk by chunk and scale after.
+    that reads one trilinear sample per output texel commutes with the 16 symmetries of both
+    layouts (quarter turns about +Y, the mirrors y -> -y and x -> -x). :mod:`._symmetry` then
+    computes the taps of a sixteenth of the output (an eighth of the +-Y faces of a cube and
+    of lat-long widths that are not a multiple of 8) and applies them to the source's 16 (8)
+    images at once (one CSR product with 16 C columns). Results equal the general resampler's
+    to float32 rounding, except (a) a lat-long source's u-levels stop where the level's width
+    is still a multiple of 4 (W / 4 texels for 2048 columns), so the few output texels nearest
+    the poles (the centres of the +-Y faces) average over a quarter of the circle of
+    longitudes instead of all of it (measured: 8 texels of a 256 x 256 x 6 cube differ, by up
+    to 7.5 %), and (b) ties of nearest filtering may pick the other texel. Such a plan is
+    built and cached by the first conversion (6 MB for 2048 x 1024 -> cube 512), and keeps
+    scratch arrays between calls (S, each of the source's levels) so that repeated calls do
+    not pay for fresh memory (page faults are a large part of a first call). The power match
+    of even sizes pulls the output's mean back onto S (M^T omega), so the scale rides along
+    with the product; odd sizes sum cover . R chunk by chunk and scale after.
 
 Threads
-    The big steps (the taps of a symmetric plan, their boxes and columns, the copies into S,
-    the CSR product and spreading, and the halvings of every level) run in parts on
-    :func:`._parallel.threads` threads: ``ENVSHADE_THREADS`` if set (1 turns them off),
-    else the CPUs this process may use, at most 8. NumPy and SciPy release the GIL in these
-    loops. Results are the same for any number of threads (each part writes its own rows;
-    sums are combined in a fixed order; odd symmetric sizes spread in order). No step calls
-    a multithreaded BLAS routine (products are einsum or scipy's sparse kernels): OpenBLAS
-    leaves its threads spinning on the cores for a while after such a call, which stalls
-    these threads.
+    The big steps of applying a plan (the copies into S, the CSR product and spreading, the
+    halvings of every level) run in parts on :func:`._parallel.threads` threads:
+    ``ENVSHADE_THREADS`` if set (1 turns them off), else the CPUs this process may use, at
+    most 8. NumPy and SciPy release the GIL in these loops. Building a symmetric plan runs on
+    one thread: it is many small numpy calls, which ran slower on two threads than on one
+    here (GIL hand-overs). Results are the same for any number of threads (each part writes
+    its own rows; sums are combined in a fixed order; odd symmetric sizes spread in order).
+    No step calls a multithreaded BLAS routine (products are einsum or scipy's sparse
+    kernels): OpenBLAS leaves its threads spinning on the cores for a while after such a
+    call, which stalls these threads.
 
 Plans (cost)
     The taps and weights depend only on the geometry: (source layout and plane shape, target
@@ -109,6 +111,9 @@ F32 = NDArray[np.float32]
 _MAX_POWER_SCALE = 0.1
 #: Output texels resampled at a time.
 _CHUNK = 1 << 16
+#: Output texels of a symmetric plan whose taps are made at a time (fastest here of 2^13,
+#: 2^14 and 2^16: 33-35 ms against 37-48 ms with 2^16 for 2048 x 1024 -> cube 512).
+_SYM_CHUNK = 1 << 14
 #: Most sub-samples per output texel edge, and the budget of samples per conversion.
 _MAX_SUPERSAMPLE = 16
 _SAMPLE_BUDGET = 1 << 19
@@ -401,7 +406,7 @@ def _build_symmetric_plan(
         pl.max_u = min(pl.max_u, _halvings(src_shape[2]) - 2)
     bl = _symmetry.blocks(dg, dst_shape)
     rows = _symmetry.block_rows(dst_shape, bl)
-    omega = _compact_weights(dg, dst_shape)  # (cached: before the threads that read it)
+    omega = _compact_weights(dg, dst_shape)
     if antialias:
         _dst_size(dg, dst_shape, rows[:1])
     k = _tap_count(filter, antialias)
@@ -412,39 +417,29 @@ def _build_symmetric_plan(
     place = (np.empty((n, q), np.int16), np.empty((n, q), np.int32), np.empty((n, q), np.int32))
 
     n_ids = len(pl.offsets) * src_shape[0]  # box ids: level id * planes + plane
-    edges = np.cumsum([0] + [(j1 - j0) * (i1 - i0) for _, j0, j1, i0, i1 in bl]).tolist()
+    edges = np.cumsum([0] + [(j1 - j0) * (i1 - i0) for _, j0, j1, i0, i1, _ in bl]).tolist()
 
-    def taps(part: slice) -> list[_symmetry.Bounds | None]:
-        # Directions, footprints and taps of a part of F (each part in its own thread), a
-        # chunk at a time (small temporaries stay in the caches and need no fresh pages),
-        # and the bounds of what each block's taps read (see SymPlan), while in the cache.
-        bounds: list[_symmetry.Bounds | None] = [None] * len(bl)
-        for c0 in range(part.start, part.stop, _CHUNK):
-            for b in range(len(bl)):  # (a chunk's rows in each block it overlaps)
-                sl = slice(max(c0, edges[b]), min(c0 + _CHUNK, part.stop, edges[b + 1]))
-                if sl.stop <= sl.start:
-                    continue
-                r = rows[sl]
-                s_t = _dst_size(dg, dst_shape, r) if antialias else None
-                d = _dst_dirs(dg, dst_shape, r)
-                here = _symmetry.place_rows(place, sl)
-                if filter == "nearest":
-                    _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]))
-                    _place_nearest(pl, idx[sl, 0], _symmetry.place_rows(here, slice(None), 0))
-                else:
-                    _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), here)
-                bounds[b] = _symmetry.merge_bounds(
-                    bounds[b], _symmetry.tap_bounds(n_ids, w[sl], here)
-                )
-        return bounds
-
-    parts = _parallel.split(len(rows), _parallel.threads())
-    found = _parallel.run([functools.partial(taps, sl) for sl in parts])
-    per_block = [
-        functools.reduce(_symmetry.merge_bounds, [f[b] for f in found]) for b in range(len(bl))
-    ]
+    # Directions, footprints and taps of F, a chunk at a time (small temporaries stay in the
+    # caches and need no fresh pages), and the bounds of what each block's taps read (see
+    # SymPlan), while in the cache. On one thread: these steps are many small numpy calls,
+    # which ran slower on two threads than on one here (GIL hand-overs; 2048 x 1024 -> cube
+    # 512: 50-53 ms against 34-46 ms).
+    bounds: list[_symmetry.Bounds | None] = [None] * len(bl)
+    for b in range(len(bl)):
+        for c0 in range(edges[b], edges[b + 1], _SYM_CHUNK):
+            sl = slice(c0, min(c0 + _SYM_CHUNK, edges[b + 1]))
+            r = rows[sl]
+            s_t = _dst_size(dg, dst_shape, r) if antialias else None
+            d = _dst_dirs(dg, dst_shape, r)
+            here = _symmetry.place_rows(place, sl)
+            if filter == "nearest":
+                _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]))
+                _place_nearest(pl, idx[sl, 0], _symmetry.place_rows(here, slice(None), 0))
+            else:
+                _read(pl, d, None, filter, antialias, s_t, (idx[sl], w[sl]), here)
+            bounds[b] = _symmetry.merge_bounds(bounds[b], _symmetry.tap_bounds(n_ids, w[sl], here))
     shapes = {key: pl.level_shape(*key) for key in pl.offsets}
-    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, idx, w, place, bl, omega, per_block)
+    return _symmetry.SymPlan(sg, dg, dst_shape, shapes, idx, w, place, bl, omega, bounds)
 
 
 def _place_nearest(pl: _Taps, taps: NDArray[np.int32], place: _Placed) -> None:
