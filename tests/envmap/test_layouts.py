@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -58,6 +60,18 @@ def test_approximate_solid_angles_match_jacobian_integral(name: str) -> None:
 
     interior &= binary_erosion(geo.valid(shape), iterations=2)
     assert np.allclose(w[interior], fine[interior], rtol=2e-3)
+
+
+@pytest.mark.parametrize("name", [n for n in LAYOUTS if LAYOUTS[n].mirrored])
+@pytest.mark.parametrize("size", [15, 16])
+def test_mirrored_solid_angles_equal_the_whole_plane_integral(name: str, size: int) -> None:
+    # Layouts marked ``mirrored`` integrate one quadrant and mirror it; integrating every
+    # texel gives the same (also at the rim, and with odd sizes' shared middle lines).
+    geo = LAYOUTS[name]
+    shape = geo.shape(size)
+    whole = copy.copy(geo)
+    whole.mirrored = False
+    np.testing.assert_allclose(geo._solid(shape), whole._solid(shape), rtol=1e-12, atol=1e-18)
 
 
 def _spec_table_lookup(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -73,6 +73,13 @@ _SUB = 4
 _RIM = 16
 
 
+def norm3(d: F64) -> F64:
+    """Lengths of vectors (..., 3) (three times faster than np.linalg.norm(d, axis=-1) on
+    large arrays: no reduction along the short last axis)."""
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    return np.sqrt(x * x + y * y + z * z)
+
+
 class Layout:
     """Geometry of one layout family; stateless, methods take the plane shape (P, H, W)."""
 
@@ -80,6 +87,9 @@ class Layout:
     planes = 1
     #: True where some texels hold no data (outside a disc).
     masked = False
+    #: Whether the solid angles are symmetric under both flips of the plane (x -> W - x,
+    #: y -> H - y): they are then integrated over one quadrant and mirrored.
+    mirrored = False
 
     # -- shapes ----------------------------------------------------------------------------
     def shape(self, size: int) -> Shape:
@@ -117,6 +127,11 @@ class Layout:
 
     def jacobian(self, p: NDArray[np.intp], x: F64, y: F64, shape: Shape) -> F64:
         raise NotImplementedError
+
+    def inside(self, p: NDArray[np.intp], x: F64, y: F64, shape: Shape) -> NDArray[np.bool_]:
+        """Whether points (x, y) of plane p hold data: texel_to_dir's mask (layouts with a
+        disc override it with the cheap test alone)."""
+        return np.asarray(self.texel_to_dir(p, x, y, shape)[1], bool)
 
     # -- derived, cached -------------------------------------------------------------------
     def centres(self, shape: Shape) -> tuple[NDArray[np.intp], F64, F64]:
@@ -182,7 +197,7 @@ class Layout:
         inside = self._integrate(shape, None, _SUB, count=True)
         rim = binary_dilation((inside > 0) & (inside < 1), iterations=1)
         if rim.any():
-            acc[rim] = self._integrate(shape, rim, _RIM)
+            acc[rim] = self._integrate(shape, rim, _RIM)[rim]
         valid = self.valid(shape)
         out = np.where(valid, acc, 0.0)
         lost = (~valid) & (acc > 0)
@@ -194,18 +209,32 @@ class Layout:
     def _integrate(
         self, shape: Shape, where: NDArray[np.bool_] | None, k: int, count: bool = False
     ) -> F64:
+        """(P, H, W): the mean of the Jacobian (or, with ``count``, of :meth:`inside`) over
+        k x k sub-samples of each texel (of those in ``where``; 0 elsewhere). Layouts whose
+        solid angles are ``mirrored`` integrate one quadrant of the plane and mirror it."""
+        P, H, W = shape
+        todo = np.ones(shape, bool) if where is None else where.copy()
+        h2, w2 = (H + 1) // 2, (W + 1) // 2
+        if self.mirrored:
+            todo[:, h2:] = False
+            todo[:, :, w2:] = False
         p, x, y = self.centres(shape)
-        if where is not None:
-            p, x, y = p[where], x[where], y[where]
+        p, x, y = p[todo], x[todo], y[todo]
         off = (np.arange(k) + 0.5) / k - 0.5
         acc = np.zeros(p.shape)
         for oy in off:
             for ox in off:
                 if count:
-                    acc += self.texel_to_dir(p, x + ox, y + oy, shape)[1]
+                    acc += self.inside(p, x + ox, y + oy, shape)
                 else:
                     acc += self.jacobian(p, x + ox, y + oy, shape)
-        return acc / (k * k)
+        out = np.zeros(shape)
+        out[todo] = acc / (k * k)
+        if self.mirrored:
+            # The mirrors x -> W - x and y -> H - y (odd sizes share the middle column / row).
+            out[:, :h2, W - w2 :] = out[:, :h2, :w2][:, :, ::-1]
+            out[:, H - h2 :] = out[:, :h2][:, ::-1]
+        return out
 
 
 @functools.lru_cache(maxsize=32)
@@ -420,7 +449,7 @@ class _Square(Layout):
 
     def dir_to_texel(self, dirs, shape):  # type: ignore[no-untyped-def]
         d = np.asarray(dirs, dtype=np.float64)
-        d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
+        d = d / np.maximum(norm3(d)[..., None], 1e-300)
         a, b = self.dir_to_ab(d)
         x, y = self._xy(a, b, shape)
         return np.zeros(x.shape, np.intp), x, y
@@ -429,6 +458,14 @@ class _Square(Layout):
         _, H, W = shape
         a, b = self._ab(np.asarray(x, float), np.asarray(y, float), shape)
         return self.ab_jacobian(a, b) * (4.0 / (W * H))
+
+    def inside(self, p, x, y, shape):  # type: ignore[no-untyped-def]
+        a, b = self._ab(np.asarray(x, float), np.asarray(y, float), shape)
+        return self.ab_inside(a, b)
+
+    def ab_inside(self, a: F64, b: F64) -> NDArray[np.bool_]:
+        """ab_to_dir's mask of (a, b)."""
+        return np.asarray(self.ab_to_dir(a, b)[1], bool)
 
     # (a, b) versions
     def ab_to_dir(self, a: F64, b: F64) -> tuple[F64, NDArray[np.bool_]]:
@@ -446,6 +483,7 @@ class MirrorBallLayout(_Square):
 
     name = "mirrorball"
     masked = True
+    mirrored = True  # (the Jacobian depends on the radius only)
 
     def ab_to_dir(self, a, b):  # type: ignore[no-untyped-def]
         r2 = a * a + b * b
@@ -459,7 +497,7 @@ class MirrorBallLayout(_Square):
 
     def dir_to_ab(self, d):  # type: ignore[no-untyped-def]
         h = d + np.array([0.0, 0.0, 1.0])
-        n = np.linalg.norm(h, axis=-1)
+        n = norm3(h)
         back = n < 1e-12  # exactly -Z: the whole rim; pick its top point
         n = np.where(back, 1.0, n)
         a = np.where(back, 0.0, h[..., 0] / n)
@@ -468,6 +506,9 @@ class MirrorBallLayout(_Square):
 
     def ab_jacobian(self, a, b):  # type: ignore[no-untyped-def]
         return np.where(a * a + b * b <= 1.0, 4.0, 0.0)
+
+    def ab_inside(self, a, b):  # type: ignore[no-untyped-def]
+        return a * a + b * b <= 1.0  # (as in ab_to_dir)
 
 
 class SphereMapLayout(MirrorBallLayout):
@@ -482,6 +523,7 @@ class AngularLayout(_Square):
 
     name = "angular"
     masked = True
+    mirrored = True  # (the Jacobian depends on the radius only)
 
     def ab_to_dir(self, a, b):  # type: ignore[no-untyped-def]
         r = np.sqrt(a * a + b * b)
@@ -504,11 +546,15 @@ class AngularLayout(_Square):
         j = np.where(r > 1e-12, np.pi * np.sin(theta) / np.maximum(r, 1e-300), np.pi * np.pi)
         return np.where(r <= 1.0, np.maximum(j, 0.0), 0.0)
 
+    def ab_inside(self, a, b):  # type: ignore[no-untyped-def]
+        return np.sqrt(a * a + b * b) <= 1.0  # (as in ab_to_dir)
+
 
 class OctahedralLayout(_Square):
     """Octahedral map: centre +Z, corners -Z, right +X, up +Y."""
 
     name = "octahedral"
+    mirrored = True  # (the Jacobian depends on |a| and |b| only)
 
     def ab_to_dir(self, a, b):  # type: ignore[no-untyped-def]
         z = 1.0 - np.abs(a) - np.abs(b)
@@ -518,7 +564,7 @@ class OctahedralLayout(_Square):
         x = np.where(lower, (1.0 - np.abs(b)) * sa, a)
         y = np.where(lower, (1.0 - np.abs(a)) * sb, b)
         p = np.stack([x, y, z], axis=-1)
-        return p / np.linalg.norm(p, axis=-1, keepdims=True), np.ones(z.shape, bool)
+        return p / norm3(p)[..., None], np.ones(z.shape, bool)
 
     def dir_to_ab(self, d):  # type: ignore[no-untyped-def]
         p = d / np.sum(np.abs(d), axis=-1, keepdims=True)
@@ -559,6 +605,7 @@ class ParaboloidLayout(Layout):
 
     name = "paraboloid"
     masked = True
+    mirrored = True  # (x -> W - x takes one disc onto the other, mirrored)
 
     def shape(self, size: int) -> Shape:
         return (1, size, 2 * size)
@@ -590,7 +637,7 @@ class ParaboloidLayout(Layout):
         _, H, W = shape
         s = W // 2
         d = np.asarray(dirs, dtype=np.float64)
-        d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
+        d = d / np.maximum(norm3(d)[..., None], 1e-300)
         back = d[..., 2] < 0
         den = 1.0 + np.abs(d[..., 2])
         a = np.where(back, -d[..., 0], d[..., 0]) / den
@@ -604,6 +651,10 @@ class ParaboloidLayout(Layout):
         a, b, _ = self._split(np.asarray(x, float), np.asarray(y, float), shape)
         r2 = a * a + b * b
         return np.where(r2 <= 1.0, 4.0 / (1.0 + r2) ** 2, 0.0) * (4.0 / ((W // 2) * H))
+
+    def inside(self, p, x, y, shape):  # type: ignore[no-untyped-def]
+        a, b, _ = self._split(np.asarray(x, float), np.asarray(y, float), shape)
+        return a * a + b * b <= 1.0  # (as in texel_to_dir)
 
 
 LAYOUTS: dict[str, Layout] = {
