@@ -1320,7 +1320,7 @@ class _Taps:
         if not self.geo.masked:
             return
         w *= self.validity(idx)
-        wsum = w.sum(axis=1)
+        wsum = np.einsum("nk->n", w)  # (not w.sum(axis=1): slow along a short axis)
         good = wsum > 1e-6
         w /= np.where(good, wsum, np.float32(1.0))[:, None]
         if not good.all():
