@@ -50,7 +50,7 @@ def test_auto_rejects_5_by_3_and_square(tmp_path: Path) -> None:
     with pytest.raises(EnvshadeError, match=r"odd.exr: cannot detect the layout of a 50x30"):
         load_env(tmp_path / "odd.exr")
     write_image(tmp_path / "sq.exr", np.ones((16, 16, 3), np.float32))
-    with pytest.raises(EnvshadeError, match="pass layout="):
+    with pytest.raises(EnvshadeError, match="with layout= in Python or --from on the command"):
         load_env(tmp_path / "sq.exr")
 
 

@@ -64,7 +64,8 @@ def detect_layout(path: str | os.PathLike[str], width: int, height: int) -> str:
         if width * ah == height * aw and (name == "latlong" or width % aw == 0):
             return name
     hint = (
-        "pass layout= (mirrorball, angular, spheremap, octahedral)"
+        "name its layout (mirrorball, angular, spheremap or octahedral) with layout= in"
+        " Python or --from on the command line"
         if width == height
         else ("expected 2:1 (latlong), 4:3 (hcross), 3:4 (vcross), 6:1 (hstrip) or 1:6 (vstrip)")
     )
