@@ -14,7 +14,11 @@ resampler on) and cube 512 -> lat-long 2048x1024, on the same input.
 * warm: medians of 9 alternating calls in this process (py360convert's tables cached; envshade's
   plan cached: its warm calls build the source's mip levels and do one sparse product).
 
-Run: .venv/bin/python bench/envmaps.py   (prints a Markdown table for bench/README.md)
+* probes (envshade only: py360convert has no probe layouts): lat-long 2048x1024 -> each probe
+  layout at 512, and that probe back to lat-long 2048x1024, first calls in fresh processes
+  (medians of PROBE_RUNS).
+
+Run: .venv/bin/python bench/envmaps.py   (prints Markdown tables for bench/README.md)
 """
 
 from __future__ import annotations
@@ -32,6 +36,8 @@ import numpy as np
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
 FIRST_RUNS = 9
+PROBE_RUNS = 3
+PROBES = ("mirrorball", "angular", "spheremap", "paraboloid", "octahedral")
 
 
 def source() -> np.ndarray:
@@ -40,6 +46,18 @@ def source() -> np.ndarray:
     src = read_image(SHARED / "sunset.hdr")
     # 2048 x 1024 input: the 1024 x 512 panorama upsampled (same content for both tools).
     return np.repeat(np.repeat(src, 2, axis=0), 2, axis=1).astype(np.float32)
+
+
+def probe_calls(layout: str, folder: str) -> tuple[float, float]:
+    """lat-long -> ``layout`` 512 and back to lat-long 2048x1024, first calls (this process)."""
+    from envshade.envmap import LatLongMap, convert
+
+    env = LatLongMap(np.load(Path(folder) / "src.npy"))
+    t0 = time.perf_counter()
+    probe = convert(env, layout, 512)
+    t1 = time.perf_counter()
+    convert(probe, "latlong", 1024)
+    return t1 - t0, time.perf_counter() - t1
 
 
 def first_call(what: str, folder: str) -> tuple[float, float]:
@@ -119,6 +137,18 @@ def main() -> int:
         np.save(Path(folder) / "src.npy", src)
         np.save(Path(folder) / "cube.npy", np.asarray(cube.data))
         first = fresh(("e2c", "peer-e2c", "c2e", "peer-c2e"), folder)
+        probes = {}
+        for layout in PROBES:
+            runs = [
+                subprocess.run(
+                    [sys.executable, __file__, "--probe", layout, folder],
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                ).stdout.split()
+                for _ in range(PROBE_RUNS)
+            ]
+            probes[layout] = [statistics.median(float(r[k]) for r in runs) for k in (0, 1)]
 
     faces = [np.ascontiguousarray(f) for f in py360convert.e2c(src, 512, cube_format="list")]
     ours_e2c, peer_e2c = timeit_pair(
@@ -161,6 +191,13 @@ def main() -> int:
         f"c2e {first['c2e'][1]:.3f} s"
     )
     print(f"envshade power error: cube {perr_cube:.4f} %, back to lat-long {perr_back:.4f} %")
+    print()
+    print(f"Probes (envshade only; first calls, medians of {PROBE_RUNS} fresh processes):")
+    print()
+    print("| layout | lat-long 2048x1024 -> 512 (s) | 512 -> lat-long 2048x1024 (s) |")
+    print("|---|---|---|")
+    for layout, (there, back_t) in probes.items():
+        print(f"| {layout} | {there:.3f} | {back_t:.3f} |")
     return 0
 
 
@@ -172,5 +209,8 @@ def _ratio(peer: float, ours: float) -> str:
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "--first":
         print(*first_call(sys.argv[2], sys.argv[3]))
+        raise SystemExit(0)
+    if len(sys.argv) == 4 and sys.argv[1] == "--probe":
+        print(*probe_calls(sys.argv[2], sys.argv[3]))
         raise SystemExit(0)
     raise SystemExit(main())
