@@ -63,15 +63,26 @@ def test_approximate_solid_angles_match_jacobian_integral(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", [n for n in LAYOUTS if LAYOUTS[n].mirrored])
-@pytest.mark.parametrize("size", [15, 16])
-def test_mirrored_solid_angles_equal_the_whole_plane_integral(name: str, size: int) -> None:
+@pytest.mark.parametrize("size", [15, 16, 417])
+def test_mirrored_layouts_integrate_one_quadrant_and_are_symmetric(name: str, size: int) -> None:
     # Layouts marked ``mirrored`` integrate one quadrant and mirror it; integrating every
-    # texel gives the same (also at the rim, and with odd sizes' shared middle lines).
+    # texel gives the same (also at the rim, and with odd sizes' shared middle lines). Their
+    # solid angles are exactly symmetric under both flips (the symmetric plans rely on it),
+    # and still sum to 4 pi.
     geo = LAYOUTS[name]
     shape = geo.shape(size)
     whole = copy.copy(geo)
     whole.mirrored = False
-    np.testing.assert_allclose(geo._solid(shape), whole._solid(shape), rtol=1e-12, atol=1e-18)
+    for count in (False, True):
+        np.testing.assert_allclose(
+            geo._integrate(shape, None, 4, count=count),
+            whole._integrate(shape, None, 4, count=count),
+            rtol=1e-12,
+            atol=1e-18,
+        )
+    w = geo.solid_angles(shape)
+    assert np.array_equal(w, w[:, ::-1]) and np.array_equal(w, w[:, :, ::-1])
+    assert abs(w.sum() / (4 * np.pi) - 1) < 1e-3
 
 
 def _spec_table_lookup(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -39,9 +39,12 @@ def test_cached_plan_matches_first_call(src: str, dst: str, size: int, rot, filt
     conv.clear_plan_cache()
     env, other = _env(src, 1), _env(src, 2)
     first = convert(env, dst, size, rotation=rot, filter=filt).data
-    # The first conversion keeps no plan, unless it is a small symmetric one (lat-long and
-    # cube without rotation, see envshade.envmap._symmetry).
-    symmetric = rot is None and {src, dst} <= {"latlong", "cube"}
+    # The first conversion keeps no plan, unless it is a symmetric one (no rotation, one
+    # sample per texel, layouts sharing symmetries: see envshade.envmap._symmetry). Here: the
+    # upsampling lat-long <-> cube cases and cube -> octahedral (the two mirrors).
+    symmetric = rot is None and (
+        {src, dst} <= {"latlong", "cube"} or (src, dst) == ("cube", "octahedral")
+    )
     assert len(conv._plans) == (1 if symmetric else 0)
     second = convert(env, dst, size, rotation=rot, filter=filt).data
     assert len(conv._plans) == 1

@@ -8,7 +8,7 @@ import threading
 import numpy as np
 import pytest
 
-from envshade.envmap import CubeMap, LatLongMap, convert, get_layout
+from envshade.envmap import MAP_TYPES, CubeMap, LatLongMap, convert, get_layout
 from envshade.envmap import _symmetry as sym
 
 conv = importlib.import_module("envshade.envmap.convert")
@@ -66,6 +66,55 @@ def test_symmetric_plan_matches_general_resampler(src, n, dst, size, kw, ch) -> 
     # (or, for cube targets, the polar u-level cap) differs: at most a handful.
     assert np.mean(rel > 1e-3) < 2e-4
     assert rel.mean() < 1e-5
+
+
+# Probe layouts share the two mirrors (x -> -x, y -> -y) with lat-long maps. Probe outputs
+# take one sample per texel from about 410 texels up (smaller ones average sub-samples).
+PROBE_CASES = [
+    ("latlong", "mirrorball", 416),
+    ("latlong", "spheremap", 417),  # odd: the quadrants share the middle row and column
+    ("latlong", "angular", 416),
+    ("latlong", "octahedral", 384),
+    ("mirrorball", "latlong", 300),
+    ("angular", "latlong", 300),
+    ("octahedral", "latlong", 301),  # odd height: its rows are shared by the two halves
+]
+
+
+@pytest.mark.parametrize(("src", "dst", "size"), PROBE_CASES)
+def test_probe_plans_match_general_resampler(src: str, dst: str, size: int) -> None:
+    rng = np.random.default_rng(3)
+    if src == "latlong":
+        env = LatLongMap(rng.random((256, 512, 3), dtype=np.float32) + 0.05)
+    else:
+        env = MAP_TYPES[src](rng.random((256, 256, 3), dtype=np.float32) + 0.05)
+    conv.clear_plan_cache()
+    fast = convert(env, dst, size)
+    assert any(isinstance(p, sym.SymPlan) for p in conv._plans.values())
+    slow = _general(env, dst, size)
+    a, b = np.asarray(fast.data), np.asarray(slow.data)
+    assert a.shape == b.shape and np.isfinite(a).all()
+    assert np.array_equal(a == 0, b == 0)  # outside a probe's disc: zero in both
+    rel = np.abs(a - b) / np.maximum(np.abs(b), 1e-6)
+    assert rel.max() < 1e-3 and rel.mean() < 1e-5
+    np.testing.assert_allclose(fast.power(), slow.power(), rtol=1e-4)  # (float32 sums)
+
+
+@pytest.mark.parametrize("name", sym.PROBES)
+def test_probe_action_is_the_mirror(name: str) -> None:
+    """The flips of :func:`probe_action` are the mirrors on the texels holding data."""
+    geo = get_layout(name)
+    n = 9
+    shape = (1, n, n)
+    jj, ii = (a.ravel() for a in np.meshgrid(np.arange(n), np.arange(n), indexing="ij"))
+    d, ok = geo.texel_to_dir(np.zeros_like(jj), ii + 0.5, jj + 0.5, shape)
+    grid, ok = d.reshape(n, n, 3), np.asarray(ok, bool).reshape(n, n)
+    for gi in sym.MIRRORS:
+        img = np.zeros((1, n, n, 3))
+        sym.face_view(img, sym.probe_action(sym.GROUP[gi])[0])[...] = (
+            grid @ sym.group_matrix(*sym.GROUP[gi]).T
+        )
+        np.testing.assert_allclose(img[0][ok], grid[ok], atol=1e-12)
 
 
 def test_polar_texels_stay_close() -> None:

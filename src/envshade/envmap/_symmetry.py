@@ -70,11 +70,22 @@ def group_matrix(k: int, f: int, m: int = 0) -> NDArray[np.float64]:
     return my @ r @ mx
 
 
-def supported(geo: Layout, shape: Shape) -> bool:
-    """Whether G acts on ``shape`` of layout ``geo`` by texel permutations."""
-    if geo.name == "cube":
-        return True
-    return geo.name == "latlong" and shape[2] % 4 == 0
+#: All 16 elements, and the four that fix +Z (the two mirrors y -> -y and x -> -x).
+ALL: tuple[int, ...] = tuple(range(len(GROUP)))
+MIRRORS: tuple[int, ...] = tuple(GROUP.index((0, f, m)) for m in (0, 1) for f in (0, 1))
+#: Square layouts centred on +Z (a -> -a is x -> -x, b -> -b is y -> -y): their texels admit
+#: the two mirrors as flips of the image.
+PROBES = ("mirrorball", "spheremap", "angular", "octahedral")
+
+
+def elements(geo: Layout, shape: Shape) -> frozenset[int]:
+    """The elements of GROUP (indices) that act on ``shape`` of layout ``geo`` by texel
+    permutations (empty: none)."""
+    if geo.name == "cube" or (geo.name == "latlong" and shape[2] % 4 == 0):
+        return frozenset(ALL)
+    if (geo.name in PROBES and shape[1] == shape[2]) or geo.name == "latlong":
+        return frozenset(MIRRORS)  # (lat-long widths 2 mod 4: no quarter turn)
+    return frozenset()
 
 
 # -- the action of G on texel indices, found from the layouts' own maps -------------------------
@@ -135,6 +146,24 @@ def derive_latlong_action(g: Element) -> LatLongAction:
     assert np.array_equal(j2, 3 - jj if flip else jj)
     assert np.array_equal(i2, (base + 4 * q) % 16)
     return flip, q, rev
+
+
+def _action(geo: Layout, g: Element) -> Any:
+    """How g moves the texels of layout ``geo`` (lat-long: (flip, q, rev); the others: a
+    FaceMap per plane)."""
+    if geo.name == "latlong":
+        return latlong_action(g)
+    return cube_action(g) if geo.name == "cube" else probe_action(g)
+
+
+def probe_action(g: Element) -> tuple[FaceMap, ...]:
+    """For the single plane of a probe layout (:data:`PROBES`): where the mirror g (one of
+    :data:`MIRRORS`) takes its texels, as a FaceMap (a test checks it against the layouts'
+    direction maps)."""
+    k, f, m = g
+    if k:
+        raise ValueError(f"{g} is not a symmetry of the probe layouts")
+    return ((0, False, bool(f), bool(m)),)
 
 
 #: A symmetry of the square on a face: texel (j, i) -> (j1, i1) = (i, j) if swap else (j, i),
@@ -333,14 +362,24 @@ def face_view(a: np.ndarray, m: FaceMap) -> np.ndarray:
 
 
 # -- representative output blocks -----------------------------------------------------------------
-#: (face, j0, j1, i0, i1, ng): rows j0..j1-1, columns i0..i1-1 of face ``face``, whose images
-#: under the first ``ng`` elements of GROUP (8 or 16) are written from it.
-Block = tuple[int, int, int, int, int, int]
+#: (face, j0, j1, i0, i1, elems): rows j0..j1-1, columns i0..i1-1 of face ``face``, whose
+#: images under the elements ``elems`` (indices into GROUP) are written from it.
+Block = tuple[int, int, int, int, int, tuple[int, ...]]
+_G8 = tuple(range(8))
 
 
-def blocks(geo: Layout, shape: Shape) -> tuple[Block, ...]:
-    """Rectangular blocks of output texels whose images under the group cover ``shape``."""
+def blocks(geo: Layout, shape: Shape, group: frozenset[int]) -> tuple[Block, ...] | None:
+    """Rectangular blocks of output texels whose images under (a subgroup of) ``group``
+    cover ``shape``; None if there are none."""
     P, H, W = shape
+    if len(group) < len(GROUP):
+        if not set(MIRRORS) <= group:
+            return None
+        if geo.name == "latlong":  # the northern half of the first half of the columns
+            return ((0, 0, (H + 1) // 2, 0, W // 2, MIRRORS),)
+        if geo.name in PROBES:  # the top-left quadrant
+            return ((0, 0, (H + 1) // 2, 0, (W + 1) // 2, MIRRORS),)
+        return None
     if geo.name == "cube":
         h = (H + 1) // 2
         # A quarter of a side face (-Z; the two mirrors give the other quarters, the turns
@@ -348,10 +387,10 @@ def blocks(geo: Layout, shape: Shape) -> tuple[Block, ...]:
         # three, the mirror y -> -y the -Y face; G8: a rectangle cannot be an eighth of a face,
         # whose own symmetries are 8). Both look away from u = 0, so that their source boxes
         # do not straddle the lat-long seam.
-        return ((5, 0, h, 0, h, 16), (2, 0, h, 0, h, 8))
+        return ((5, 0, h, 0, h, ALL), (2, 0, h, 0, h, _G8))
     if W % 8 == 0:  # the first eighth of the columns (its mirror image x -> -x the last)
-        return ((0, 0, (H + 1) // 2, 0, W // 8, 16),)
-    return ((0, 0, (H + 1) // 2, 0, W // 4, 8),)
+        return ((0, 0, (H + 1) // 2, 0, W // 8, ALL),)
+    return ((0, 0, (H + 1) // 2, 0, W // 4, _G8),)
 
 
 def block_rows(shape: Shape, bl: tuple[Block, ...]) -> NDArray[np.intp]:
@@ -388,8 +427,13 @@ class SymPlan:
         omega: NDArray[np.float64],
         bounds: list[Bounds | None],
     ) -> None:
-        self.src_cube = src.name == "cube"
-        self.dst_cube = dst.name == "cube"
+        #: Layouts whose texels the group moves by face maps (cube, probes), not lat-long.
+        self.src_faces = src.name != "latlong"
+        self.dst_faces = dst.name != "latlong"
+        #: Texels of a probe output outside its disc (set to zero after the product).
+        self.dst_invalid: NDArray[np.bool_] | None = None
+        if dst.masked:
+            self.dst_invalid = ~np.asarray(dst.valid(dst_shape), bool).reshape(-1)
         self.dst_shape = dst_shape
         self.out_blocks = out_blocks
         n_f = len(idx)
@@ -400,7 +444,7 @@ class SymPlan:
         #: Per block: its first row of F, its number of columns (n_U) and of elements (ng).
         self.block_row0 = np.cumsum([0] + sizes).tolist()
         self.n_u: list[int] = []
-        self.ng = [blk[5] for blk in out_blocks]
+        self.ng = [len(blk[5]) for blk in out_blocks]
         boxes = []
         # (On one thread, like the taps: see _build_symmetric_plan in convert.py.)
         for bi, size in enumerate(sizes):
@@ -442,12 +486,9 @@ class SymPlan:
             shape=(n_f, n_cols),
         )
         self.matrix.eliminate_zeros()
-        self.src_action: list[Any] = [
-            cube_action(g) if self.src_cube else latlong_action(g) for g in GROUP
-        ]
-        self.dst_action: list[Any] = [
-            cube_action(g) if self.dst_cube else latlong_action(g) for g in GROUP
-        ]
+        used = sorted({gi for blk in out_blocks for gi in blk[5]})
+        self.src_action: dict[int, Any] = {gi: _action(src, GROUP[gi]) for gi in used}
+        self.dst_action: dict[int, Any] = {gi: _action(dst, GROUP[gi]) for gi in used}
         # Each output texel once (the last of the (t, g) that write it), with its solid angle
         # over the total: the output's mean radiance is then cover . R, without the output.
         # Solid angles are invariant under the group, so texel g t has t's; only odd sizes
@@ -482,7 +523,7 @@ class SymPlan:
         #: Rows (unpadded) of each source level that the boxes and their images read
         #: (a pole pad row needs the level's first or last row, whose mean it is).
         self.level_rows: dict[tuple[int, int], NDArray[np.bool_]] | None = None
-        if not self.src_cube:
+        if not self.src_faces:
             need: dict[tuple[int, int], NDArray[np.bool_]] = {}
             for key, _, r0, r1, *_ in boxes:
                 h = level_shapes[key][1]
@@ -498,7 +539,7 @@ class SymPlan:
         #: Lat-long levels read as they are, without padding: level 0 (the map itself), when
         #: no box reaches its pole rows.
         self.bare: frozenset[tuple[int, int]] = frozenset()
-        if not self.src_cube and (0, 0) in self.level_shapes:
+        if not self.src_faces and (0, 0) in self.level_shapes:
             h = self.level_shapes[(0, 0)][1]
             if all(b[2] >= 1 and b[3] <= h + 1 for b in boxes if b[0] == (0, 0)):
                 self.bare = frozenset({(0, 0)})
@@ -522,7 +563,8 @@ class SymPlan:
         """F's rows a chunk at a time for the CSR product and spreading: (block index, j0, j1,
         first row of F), R's chunk (ng ``width`` floats per row) within _CHUNK_BYTES."""
         chunks = []
-        for bi, (_, b0, b1, i0, i1, ng) in enumerate(self.out_blocks):
+        for bi, (_, b0, b1, i0, i1, elems) in enumerate(self.out_blocks):
+            ng = len(elems)
             row = self.block_row0[bi]
             step = max(1, _CHUNK_BYTES // ((i1 - i0) * ng * 4 * width))
             for j0 in range(b0, b1, step):
@@ -603,6 +645,8 @@ class SymPlan:
                 for k in range(parts)
             ]
         )
+        if self.dst_invalid is not None:
+            flat[self.dst_invalid] = 0.0  # (no power there: their solid angle is 0)
         if not summed or mean_src is None:
             return flat
         scale = _scale(mean_src, np.sum(parts_sums, axis=0)[:channels], max_scale)  # in order
@@ -647,7 +691,8 @@ class SymPlan:
         texel = np.dtype((np.void, 4 * width))  # copy whole texels, not single floats
         for i, ((key, face, b0, _, c0, c1, first, bi), r0, r1) in units:
             s = ss[bi]
-            ng = s.shape[1]
+            elems = self.out_blocks[bi][5]
+            ng = len(elems)
             sv = s.view(texel)[..., 0]
             arr, padded = levels[key]
             a = arr.view(texel)[..., 0]
@@ -655,10 +700,10 @@ class SymPlan:
             bw = c1 - c0
             n = (r1 - r0) * bw
             at = first + (r0 - b0) * bw
-            for gi in range(ng):
+            for col, gi in enumerate(elems):
                 act = self.src_action[gi]
-                dst = sv[at : at + n, gi].reshape(r1 - r0, bw)
-                if self.src_cube:
+                dst = sv[at : at + n, col].reshape(r1 - r0, bw)
+                if self.src_faces:
                     np.copyto(dst, face_view(a, act[face])[r0:r1, c0:c1])
                     continue
                 flip, q, rev = act
@@ -704,7 +749,8 @@ class SymPlan:
         m = self.matrix
         total = np.zeros(width, np.float64)
         for bi, j0, j1, row in chunks:
-            face, _, _, i0, i1, ng = self.out_blocks[bi]
+            face, _, _, i0, i1, elems = self.out_blocks[bi]
+            ng = len(elems)
             s = ss[bi]
             s2 = s.reshape(len(s), ng * width)
             n = (j1 - j0) * (i1 - i0)
@@ -761,11 +807,11 @@ class SymPlan:
     ) -> None:
         """Rows j0..j1-1 of block ``bi`` of F: ``part`` (n, >= ng) to (or, with ``collect``,
         from) their images in ``out``."""
-        face, _, _, i0, i1, ng = self.out_blocks[bi]
-        for gi in range(ng):
+        face, _, _, i0, i1, elems = self.out_blocks[bi]
+        for col, gi in enumerate(elems):
             act = self.dst_action[gi]
-            v = part[:, gi].reshape(j1 - j0, i1 - i0)
-            if self.dst_cube:
+            v = part[:, col].reshape(j1 - j0, i1 - i0)
+            if self.dst_faces:
                 there = face_view(out, act[face])[j0:j1, i0:i1]
             else:
                 flip, q, rev = act

@@ -375,13 +375,16 @@ def _resample(
 def _symmetric(
     sg: Layout, src_shape: Shape, dg: Layout, dst_shape: Shape, rot: object, antialias: bool
 ) -> bool:
-    """Whether the conversion can use a symmetric plan (:mod:`._symmetry`): lat-long and cube
-    maps (lat-long widths a multiple of 4), no rotation, one sample per output texel."""
+    """Whether the conversion can use a symmetric plan (:mod:`._symmetry`): between lat-long
+    (widths a multiple of 4), cube and, under the two mirrors, the square probe layouts; no
+    rotation, one sample per output texel."""
     if rot is not None:
         return False
-    if not (_symmetry.supported(sg, src_shape) and _symmetry.supported(dg, dst_shape)):
+    group = _symmetry.elements(sg, src_shape) & _symmetry.elements(dg, dst_shape)
+    if _symmetry.blocks(dg, dst_shape, group) is None:
         return False
-    return not antialias or _supersample(sg, src_shape, dg, dst_shape, None) == 1
+    rows = np.flatnonzero(dg.valid(dst_shape)) if dg.masked else None  # (as _build_plan)
+    return not antialias or _supersample(sg, src_shape, dg, dst_shape, rows) == 1
 
 
 def _build_symmetric_plan(
@@ -402,9 +405,11 @@ def _build_symmetric_plan(
     assert rot_t is None
     sg, dg = get_layout(src_layout), get_layout(dst_name)
     pl = _Taps(sg, src_shape)
-    if pl.latlong:
-        pl.max_u = min(pl.max_u, _halvings(src_shape[2]) - 2)
-    bl = _symmetry.blocks(dg, dst_shape)
+    group = _symmetry.elements(sg, src_shape) & _symmetry.elements(dg, dst_shape)
+    bl = _symmetry.blocks(dg, dst_shape, group)
+    assert bl is not None
+    if pl.latlong and any(_symmetry.GROUP[gi][0] for blk in bl for gi in blk[5]):
+        pl.max_u = min(pl.max_u, _halvings(src_shape[2]) - 2)  # (quarter turns: see above)
     rows = _symmetry.block_rows(dst_shape, bl)
     omega = _compact_weights(dg, dst_shape)
     if antialias:

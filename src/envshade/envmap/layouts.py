@@ -204,6 +204,12 @@ class Layout:
         if lost.any():
             near = self.nearest_valid(shape)[:, 1:-1, 1:-1][lost]
             np.add.at(out.reshape(-1), near, acc[lost])
+            if self.mirrored:
+                # The nearest texel breaks ties one way; the mean of the four mirror images
+                # keeps the sum and makes the map symmetric, as the symmetric resampling
+                # plans assume (the valid texels are symmetric: no centre lies on the rim).
+                out = 0.5 * (out + out[:, ::-1])
+                out = 0.5 * (out + out[:, :, ::-1])
         return out
 
     def _integrate(
