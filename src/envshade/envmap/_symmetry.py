@@ -1,4 +1,4 @@
-"""Symmetric resampling plans for lat-long and cube maps (used by :mod:`.convert`).
+"""Symmetric resampling plans for lat-long, cube and probe maps (used by :mod:`.convert`).
 
 Both layouts are invariant under the group of 16 maps g = M^f R^k X^m (R: a quarter turn about
 +Y, M: the mirror y -> -y, X: the mirror x -> -x; k = 0..3, f, m = 0, 1), which acts on their
@@ -15,7 +15,10 @@ representative output texels: rectangular blocks, each with the elements (all 16
 images of it cover the output. For a cube: a quarter of a side face (16) and a quadrant of the
 +Y face (G8: the face's own symmetries are 8, so no rectangle is an eighth of it); for a
 lat-long map: the northern half of the first eighth of the columns (16; the first quarter with
-G8 when W % 8 != 0). Applying the plan:
+G8 when W % 8 != 0). The probe layouts (:data:`PROBES`, centred on +Z) admit only the two
+mirrors X and M, as flips of the image; a conversion takes the elements both layouts admit,
+and then the top-left quadrant of a probe output or the northern half of the first half of a
+lat-long output's columns (cube outputs need all 16). Applying the plan:
 
 1. S (n_U, ng, C) per block: for every (level, face) box of source texels that the block's
    taps touch, its ng images, copied by strided slicing (views, flips, transposes; column runs

@@ -39,7 +39,12 @@ Symmetric plans (lat-long <-> cube, the common case)
     layouts (quarter turns about +Y, the mirrors y -> -y and x -> -x). :mod:`._symmetry` then
     computes the taps of a sixteenth of the output (an eighth of the +-Y faces of a cube and
     of lat-long widths that are not a multiple of 8) and applies them to the source's 16 (8)
-    images at once (one CSR product with 16 C columns). Results equal the general resampler's
+    images at once (one CSR product with 16 C columns). The probe layouts (mirror ball, sphere
+    map, angular, octahedral) share the two mirrors with lat-long and cube maps, as flips of
+    the image: conversions into a probe layout from lat-long or cube maps, and from a probe
+    layout (or a cube) into lat-long, take a quadrant's taps (lat-long widths 2 mod 4 also,
+    under the mirrors alone); texels outside a probe's disc are set to zero after the
+    product. Results equal the general resampler's
     to float32 rounding, except (a) a lat-long source's u-levels stop where the level's width
     is still a multiple of 4 (W / 4 texels for 2048 columns), so the few output texels nearest
     the poles (the centres of the +-Y faces) average over a quarter of the circle of
