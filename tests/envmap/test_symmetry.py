@@ -78,14 +78,19 @@ PROBE_CASES = [
     ("mirrorball", "latlong", 300),
     ("angular", "latlong", 300),
     ("octahedral", "latlong", 301),  # odd height: its rows are shared by the two halves
+    ("latlong-odd", "mirrorball", 416),  # a 255 x 510 source: no quarter turn, the mirrors
+    ("cube", "latlong", 301),  # the cube's mirrors, into an odd-height lat-long map
 ]
 
 
 @pytest.mark.parametrize(("src", "dst", "size"), PROBE_CASES)
 def test_probe_plans_match_general_resampler(src: str, dst: str, size: int) -> None:
     rng = np.random.default_rng(3)
-    if src == "latlong":
-        env = LatLongMap(rng.random((256, 512, 3), dtype=np.float32) + 0.05)
+    if src.startswith("latlong"):
+        h = 255 if src == "latlong-odd" else 256
+        env = LatLongMap(rng.random((h, 2 * h, 3), dtype=np.float32) + 0.05)
+    elif src == "cube":
+        env = CubeMap(rng.random((6, 128, 128, 3), dtype=np.float32) + 0.05)
     else:
         env = MAP_TYPES[src](rng.random((256, 256, 3), dtype=np.float32) + 0.05)
     conv.clear_plan_cache()
