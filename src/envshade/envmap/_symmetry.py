@@ -18,7 +18,8 @@ lat-long map: the northern half of the first eighth of the columns (16; the firs
 G8 when W % 8 != 0). The probe layouts (:data:`PROBES`, centred on +Z) admit only the two
 mirrors X and M, as flips of the image; a conversion takes the elements both layouts admit,
 and then the top-left quadrant of a probe output or the northern half of the first half of a
-lat-long output's columns (cube outputs need all 16). Applying the plan:
+lat-long output's columns, or, on a cube, the top half of +X, the left half of +Y and a
+quadrant of +Z and of -Z. Applying the plan:
 
 1. S (n_U, ng, C) per block: for every (level, face) box of source texels that the block's
    taps touch, its ng images, copied by strided slicing (views, flips, transposes; column runs
@@ -382,6 +383,16 @@ def blocks(geo: Layout, shape: Shape, group: frozenset[int]) -> tuple[Block, ...
             return ((0, 0, (H + 1) // 2, 0, W // 2, MIRRORS),)
         if geo.name in PROBES:  # the top-left quadrant
             return ((0, 0, (H + 1) // 2, 0, (W + 1) // 2, MIRRORS),)
+        if geo.name == "cube":
+            # X swaps +-X and flips the columns of +-Y, +-Z; M swaps +-Y and flips the rows
+            # of +-X, +-Z: the top half of +X, the left half of +Y, a quadrant of +Z and -Z.
+            h = (H + 1) // 2
+            return (
+                (0, 0, h, 0, W, MIRRORS),
+                (2, 0, H, 0, h, MIRRORS),
+                (4, 0, h, 0, h, MIRRORS),
+                (5, 0, h, 0, h, MIRRORS),
+            )
         return None
     if geo.name == "cube":
         h = (H + 1) // 2

@@ -49,7 +49,10 @@ Symmetric plans (lat-long <-> cube, the common case)
     is still a multiple of 4 (W / 4 texels for 2048 columns), so the few output texels nearest
     the poles (the centres of the +-Y faces) average over a quarter of the circle of
     longitudes instead of all of it (measured: 8 texels of a 256 x 256 x 6 cube differ, by up
-    to 7.5 %), and (b) ties of nearest filtering may pick the other texel. Such a plan is
+    to 7.5 %), (b) ties of nearest filtering may pick the other texel, and (c) a mirror-ball
+    or sphere-map source's whole rim is the one direction -Z, so rounding moves the taps of the
+    few output texels around -Z along it (measured: 7 texels of a 200 x 200 x 6 cube, by up
+    to 0.3 %). Such a plan is
     built and cached by the first conversion (6 MB for 2048 x 1024 -> cube 512), and keeps
     scratch arrays between calls (S, each of the source's levels) so that repeated calls do
     not pay for fresh memory (page faults are a large part of a first call). The power match
