@@ -61,7 +61,7 @@ _CHUNK_BYTES = 1 << 21
 #: An element of the group, (k, f, m): g = M^f R^k X^m (X: the mirror x -> -x).
 Element = tuple[int, int, int]
 #: The group of 16, in this order: its first 8 elements (m = 0) are the subgroup G8 of the
-#: turns and the mirror y -> -y; a block of F uses the first 8 or all 16 (see :func:`blocks`).
+#: turns and the mirror y -> -y; a block of F names the elements it uses (see :func:`blocks`).
 GROUP: tuple[Element, ...] = tuple((k, f, m) for m in (0, 1) for f in (0, 1) for k in range(4))
 
 
@@ -405,6 +405,13 @@ def blocks(geo: Layout, shape: Shape, group: frozenset[int]) -> tuple[Block, ...
     if W % 8 == 0:  # the first eighth of the columns (its mirror image x -> -x the last)
         return ((0, 0, (H + 1) // 2, 0, W // 8, ALL),)
     return ((0, 0, (H + 1) // 2, 0, W // 4, _G8),)
+
+
+def plan_blocks(
+    src: Layout, src_shape: Shape, dst: Layout, dst_shape: Shape
+) -> tuple[Block, ...] | None:
+    """:func:`blocks` of the output under the elements both layouts admit (None: no plan)."""
+    return blocks(dst, dst_shape, elements(src, src_shape) & elements(dst, dst_shape))
 
 
 def block_rows(shape: Shape, bl: tuple[Block, ...]) -> NDArray[np.intp]:

@@ -380,16 +380,16 @@ def _resample(
     return out
 
 
+@functools.lru_cache(maxsize=64)
 def _symmetric(
     sg: Layout, src_shape: Shape, dg: Layout, dst_shape: Shape, rot: object, antialias: bool
 ) -> bool:
     """Whether the conversion can use a symmetric plan (:mod:`._symmetry`): between lat-long
     (widths a multiple of 4), cube and, under the two mirrors, the square probe layouts; no
-    rotation, one sample per output texel."""
+    rotation, one sample per output texel. (Cached: asked on every conversion.)"""
     if rot is not None:
         return False
-    group = _symmetry.elements(sg, src_shape) & _symmetry.elements(dg, dst_shape)
-    if _symmetry.blocks(dg, dst_shape, group) is None:
+    if _symmetry.plan_blocks(sg, src_shape, dg, dst_shape) is None:
         return False
     rows = np.flatnonzero(dg.valid(dst_shape)) if dg.masked else None  # (as _build_plan)
     return not antialias or _supersample(sg, src_shape, dg, dst_shape, rows) == 1
@@ -413,8 +413,7 @@ def _build_symmetric_plan(
     assert rot_t is None
     sg, dg = get_layout(src_layout), get_layout(dst_name)
     pl = _Taps(sg, src_shape)
-    group = _symmetry.elements(sg, src_shape) & _symmetry.elements(dg, dst_shape)
-    bl = _symmetry.blocks(dg, dst_shape, group)
+    bl = _symmetry.plan_blocks(sg, src_shape, dg, dst_shape)
     assert bl is not None
     if pl.latlong and any(_symmetry.GROUP[gi][0] for blk in bl for gi in blk[5]):
         pl.max_u = min(pl.max_u, _halvings(src_shape[2]) - 2)  # (quarter turns: see above)
