@@ -71,12 +71,31 @@ __all__ = [
     "latlong_dir_to_uv",
     "SH_BAND_FACTORS",
     "sh_index",
+    "LUMINANCE",
+    "luminance",
 ]
 
 #: World up (+Y), camera forward (-Z) and right (+X).
 UP = np.array([0.0, 1.0, 0.0])
 FORWARD = np.array([0.0, 0.0, -1.0])
 RIGHT = np.array([1.0, 0.0, 0.0])
+
+#: Relative luminance of linear RGB (Rec. 709 / sRGB primaries, ITU-R BT.709 Y weights).
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+def luminance(rgb: ArrayLike) -> NDArray[np.floating]:
+    """Luminance of ``rgb : (..., 3)`` linear RGB (or ``(..., 1)`` grey, or ``(...,)`` scalar).
+
+    Keeps a float32 input float32; more than 3 channels (RGBA) uses the first three.
+    """
+    a = np.asarray(rgb)
+    if a.ndim and a.shape[-1] >= 3:
+        return a[..., :3] @ LUMINANCE.astype(a.dtype if a.dtype.kind == "f" else np.float64)
+    if a.ndim and a.shape[-1] == 1:
+        return a[..., 0]
+    return a
+
 
 #: Cube faces in OpenGL order.
 CUBE_FACE_NAMES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
