@@ -102,7 +102,7 @@ def test_bad_inputs_one_line_exit_2_no_output(tmp_path: Path, pano: Path, capsys
     _bad(["info", tmp_path / "missing.hdr"], tmp_path, capsys, "no such file")
     square = tmp_path / "square.exr"
     write_image(square, np.ones((16, 16, 3), np.float32))
-    _bad(["info", square], tmp_path, capsys, "--from on the command line")
+    _bad(["info", square], tmp_path, capsys, "with --layout")
 
 
 def test_fix_nonfinite_says_so(tmp_path: Path, capsys) -> None:

@@ -50,7 +50,7 @@ def test_auto_rejects_5_by_3_and_square(tmp_path: Path) -> None:
     with pytest.raises(EnvshadeError, match=r"odd.exr: cannot detect the layout of a 50x30"):
         load_env(tmp_path / "odd.exr")
     write_image(tmp_path / "sq.exr", np.ones((16, 16, 3), np.float32))
-    with pytest.raises(EnvshadeError, match="with layout= in Python or --from on the command"):
+    with pytest.raises(EnvshadeError, match="spheremap or octahedral. with layout="):
         load_env(tmp_path / "sq.exr")
 
 
@@ -76,7 +76,7 @@ def test_bad_files(tmp_path: Path) -> None:
     cut.write_bytes(good.read_bytes()[: len(good.read_bytes()) // 2])
     with pytest.raises(EnvshadeError, match="cut.hdr"):
         load_env(cut)
-    with pytest.raises(EnvshadeError, match="unknown environment layout 'globe'"):
+    with pytest.raises(EnvshadeError, match="layout=.globe. is not a layout"):
         load_env(good, layout="globe")
     with pytest.raises(EnvshadeError, match="wrong.exr: mirrorball maps are square"):
         write_image(tmp_path / "wrong.exr", np.ones((8, 16, 3), np.float32))

@@ -77,7 +77,7 @@ def test_bake_writes_every_output_and_manifest(small_hdr: Path, tmp_path: Path, 
 def test_layouts(small_hdr: Path, tmp_path: Path, layout: str, irr_files: list[str], shape) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / layout
     args = ["bake", str(small_hdr), "-o", str(out), "--irradiance", "8", "--specular", "8"]
-    rc = _run(args + ["--layout", layout, "--format", "hdr", "--lut", "0", "--scale", "irradiance"])
+    rc = _run(args + ["--to", layout, "--format", "hdr", "--lut", "0", "--scale", "irradiance"])
     assert rc == 0
     for name in irr_files:
         assert read_image(out / name).shape == shape
@@ -108,7 +108,9 @@ def test_irradiance_scale_option(small_hdr: Path, tmp_path: Path) -> None:
         (["nope.hdr"], "nope.hdr"),
         (["{bad}"], "cannot detect the layout"),
         (["{src}", "--method", "magic"], "--method"),
-        (["{src}", "--layout", "octahedral"], "--layout"),
+        (["{src}", "--to", "octahedral"], "--to"),
+        (["{src}", "--layout", "globe"], "--layout globe is not a layout"),
+        (["{bad}", "--layout", "latlong", "--input-layout", "mirrorball"], "disagree"),
         (["{src}", "--specular", "100"], "power of two"),
         (["{src}", "--format", "png"], "--format"),
     ],
@@ -136,12 +138,13 @@ def test_bake_reads_any_layout(small_hdr: Path, tmp_path: Path) -> None:
     args = ["bake", str(cross), "-o", str(out), "--irradiance", "4", "--specular", "8"]
     assert _run(args + ["--lights", "4", "--lut", "0"]) == 0
     assert len(json.loads((out / "lights.json").read_text())["lights"]) == 4
-    ball = tmp_path / "ball.exr"
-    save_env(load_env(small_hdr).convert("mirrorball", 32), ball)
-    out2 = tmp_path / "o2"
-    args = ["bake", str(ball), "--input-layout", "mirrorball", "-o", str(out2)]
-    assert _run(args + ["--irradiance", "4", "--specular", "0", "--lut", "0"]) == 0
-    assert (out2 / "irradiance.exr").is_file()
+    ball = tmp_path / "ball.exr"  # as another tool writes it: no layout record, so a hint
+    write_image(ball, load_env(small_hdr).convert("mirrorball", 32).data)
+    for k, hint in enumerate(["--layout", "--input-layout"]):  # the old name stays, hidden
+        out2 = tmp_path / f"o{k + 2}"
+        args = ["bake", str(ball), hint, "mirrorball", "-o", str(out2)]
+        assert _run(args + ["--irradiance", "4", "--specular", "0", "--lut", "0"]) == 0
+        assert (out2 / "irradiance.exr").is_file()
 
 
 def test_output_path_that_is_a_file(small_hdr: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -8,6 +8,8 @@ from typing import Annotated
 
 import typer
 
+from .envmaps import LAYOUT_HINT_HELP
+
 
 def register(app: typer.Typer) -> None:
     @app.command()
@@ -34,17 +36,17 @@ def register(app: typer.Typer) -> None:
             int, typer.Option("--lights", help="Median-cut lights to extract (0: off).")
         ] = 0,
         lut: Annotated[int, typer.Option("--lut", help="BRDF table size (0: off).")] = 128,
-        layout: Annotated[
-            str, typer.Option("--layout", help="Cube layout: hcross, vcross, cube-faces, latlong.")
+        to: Annotated[
+            str, typer.Option("--to", help="Output layout: hcross, vcross, cube-faces, latlong.")
         ] = "hcross",
         fmt: Annotated[str, typer.Option("--format", help="Image format: exr or hdr.")] = "exr",
         scale: Annotated[
             str, typer.Option("--scale", help="Irradiance map stores radiance (E/pi) or E.")
         ] = "radiance",
+        layout: Annotated[str, typer.Option("--layout", help=LAYOUT_HINT_HELP)] = "auto",
         input_layout: Annotated[
-            str,
-            typer.Option("--input-layout", help="Layout of IN (default: from its aspect)."),
-        ] = "auto",
+            str | None, typer.Option("--input-layout", hidden=True, help="Old name of --layout.")
+        ] = None,
         report: Annotated[
             bool, typer.Option("--report", help="Print errors vs brute force, write report.png.")
         ] = False,
@@ -60,10 +62,15 @@ def register(app: typer.Typer) -> None:
         from ..light.bake import bake as run_bake
         from ..light.irradiance import irradiance_map
 
-        if layout not in BAKE_LAYOUTS:
-            raise EnvshadeError(
-                f"--layout must be one of {', '.join(BAKE_LAYOUTS)}, got {layout!r}"
-            )
+        if to not in BAKE_LAYOUTS:
+            raise EnvshadeError(f"--to must be one of {', '.join(BAKE_LAYOUTS)}, got {to!r}")
+        if input_layout is not None:
+            if layout not in ("auto", input_layout):
+                raise EnvshadeError(
+                    f"--layout {layout} and --input-layout {input_layout} disagree; "
+                    "--input-layout is the old name of --layout, give one"
+                )
+            layout = input_layout
         if fmt not in BAKE_FORMATS:
             raise EnvshadeError(f"--format must be one of {', '.join(BAKE_FORMATS)}, got {fmt!r}")
         opts = BakeOptions(
@@ -85,7 +92,7 @@ def register(app: typer.Typer) -> None:
         if out.exists() and not out.is_dir():
             raise EnvshadeError(f"{out}: exists and is not a folder")
         t0 = time.perf_counter()
-        env = load_env(source, layout=input_layout)
+        env = load_env(source, layout=layout, option="--layout")
         console = Console(stderr=True)
         with Progress(
             TextColumn("{task.description:<28}"),
@@ -104,12 +111,12 @@ def register(app: typer.Typer) -> None:
 
             result = run_bake(env, opts, progress)
             ll = None
-            if layout == "latlong" and irradiance:
+            if to == "latlong" and irradiance:
                 progress("irradiance (lat-long)", 0, 1)
                 ll = irradiance_map(env, 2 * irradiance, method, "latlong", scale)
                 progress("irradiance (lat-long)", 1, 1)
             progress("write", 0, 1)
-            paths = write_bake(result, out, layout, fmt, str(source), ll, env)
+            paths = write_bake(result, out, to, fmt, str(source), ll, env)
             progress("write", 1, 1)
         if report:
             for name, e in result.errors.items():

@@ -21,18 +21,15 @@ _LAYOUT_HELP = (
 )
 
 
-def _check_layout(name: str, option: str, allow_auto: bool = False) -> str:
+def _check_layout(name: str, option: str) -> str:
     from ..envmap import ALL_LAYOUTS
 
     names = [n for n in ALL_LAYOUTS if n != "cube"]
     if name == "cube":
         return "hcross"
-    if (allow_auto and name == "auto") or name in names:
+    if name in names:
         return name
-    raise EnvshadeError(
-        f"{option} {name!r} is not a layout; use one of {', '.join(names)}"
-        + (" (or auto)" if allow_auto else "")
-    )
+    raise EnvshadeError(f"{option} {name!r} is not a layout; use one of {', '.join(names)}")
 
 
 def _parse_rotation(text: str | None) -> tuple[float, float, float] | None:
@@ -74,6 +71,13 @@ def _steps(total: int, quiet: bool = False) -> Iterator[Any]:
         yield step
 
 
+#: Help of the input-layout hint, the same on every command that reads an environment.
+LAYOUT_HINT_HELP = (
+    "Layout of the input when the file does not record one (default: from the aspect ratio; "
+    "1:1 probes and the 2:1 paraboloid need it)."
+)
+
+
 def _load(src: Path, layout: str, fix: bool) -> tuple[Any, str]:
     """load_env_layout, with its fix_nonfinite warning printed as one line on stderr."""
     import warnings
@@ -82,7 +86,7 @@ def _load(src: Path, layout: str, fix: bool) -> tuple[Any, str]:
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        out = load_env_layout(src, layout, fix)
+        out = load_env_layout(src, layout, fix, option="--layout")
     for w in caught:
         print(f"envshade: warning: {w.message}", file=sys.stderr)
     return out
@@ -175,9 +179,7 @@ def register(app: typer.Typer) -> None:
                 "(mirrorball, angular, spheremap, octahedral); default: about the input's detail."
             ),
         ] = None,
-        from_: Annotated[
-            str, typer.Option("--from", help="Input layout (default: from the aspect ratio).")
-        ] = "auto",
+        layout: Annotated[str, typer.Option("--layout", "--from", help=LAYOUT_HINT_HELP)] = "auto",
         rotate: Annotated[
             str | None, typer.Option(help="YAW,PITCH,ROLL in degrees (about +Y, +X, +Z).")
         ] = None,
@@ -191,13 +193,12 @@ def register(app: typer.Typer) -> None:
         from ..io import save_env
 
         to = _check_layout(to, "--to")
-        from_ = _check_layout(from_, "--from", allow_auto=True)
         rot = _parse_rotation(rotate)
         if size is not None and size < 1:
             raise EnvshadeError(f"--size must be a positive integer, got {size}")
         with _steps(3, quiet) as step:
             step(f"reading {src.name}")
-            env, found = _load(src, from_, fix_nonfinite)
+            env, found = _load(src, layout, fix_nonfinite)
             step(f"resampling to {to}")
             target = "cube" if to in ("hcross", "vcross", "hstrip", "vstrip", "faces") else to
             res = convert_env(env, target, size, rotation=rot)
@@ -210,8 +211,8 @@ def register(app: typer.Typer) -> None:
     def info(
         src: Annotated[Path, typer.Argument(help="Environment map (for faces: NAME).")],
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
-        from_: Annotated[
-            str, typer.Option("--from", help="Layout (default: from the aspect ratio).")
+        layout_hint: Annotated[
+            str, typer.Option("--layout", "--from", help=LAYOUT_HINT_HELP)
         ] = "auto",
         preview: Annotated[
             Path | None,
@@ -222,10 +223,9 @@ def register(app: typer.Typer) -> None:
         ] = False,
     ) -> None:
         """Layout, resolution, radiance range, dynamic range, power and the brightest direction."""
-        from_ = _check_layout(from_, "--from", allow_auto=True)
         if preview is not None and preview.suffix.lower() != ".png":
             raise EnvshadeError(f"{preview}: --preview writes a .png file")
-        env, layout = _load(src, from_, fix_nonfinite)
+        env, layout = _load(src, layout_hint, fix_nonfinite)
         width, height = _image_dims(env, layout)
         stats = env_stats(env)
         record = {"file": str(src), "layout": layout, "width": width, "height": height}

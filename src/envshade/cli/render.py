@@ -9,6 +9,7 @@ from typing import Annotated, Any
 import typer
 
 from ..errors import EnvshadeError
+from .envmaps import LAYOUT_HINT_HELP
 
 STILL_EXTENSIONS = (".png", ".jpg", ".jpeg", ".exr", ".hdr", ".tif", ".tiff")
 MOVIE_EXTENSIONS = (".gif", ".mp4")
@@ -88,6 +89,7 @@ def register(app: typer.Typer) -> None:
         env: Annotated[str, typer.Option(help="Environment: a file, 'studio' or 'sky'")] = (
             "studio"
         ),
+        layout: Annotated[str, typer.Option("--layout", help=LAYOUT_HINT_HELP)] = "auto",
         shader: Annotated[
             str, typer.Option(help="mirror glass diffuse sh lights pbr toon")
         ] = "mirror",
@@ -165,13 +167,14 @@ def register(app: typer.Typer) -> None:
             bg = parse_color(background, "--background")
         if scene is not None:
             sc = load_scene(scene, detail)
-            env_map = load_environment(env) if env != "studio" else sc.env
+            use_scene_env = env == "studio" and layout == "auto"
+            env_map = sc.env if use_scene_env else load_environment(env, layout, option="--layout")
         else:
             if shader not in SHADERS:
                 raise EnvshadeError(f"unknown shader {shader!r}: use one of {', '.join(SHADERS)}")
             params = parse_param_args(list(param or []))
             mesh = load_model(model, detail)
-            env_map = load_environment(env)
+            env_map = load_environment(env, layout, option="--layout")
             sc = Scene(env=env_map)
             sc.add(mesh, shader, params)
         if scene is not None and param:

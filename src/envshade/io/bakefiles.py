@@ -62,18 +62,18 @@ def _write_cube(
     """Write one cube map; returns the file names (relative to ``out``)."""
     if layout in ("hcross", "vcross"):
         name = f"{stem}.{fmt}"
-        write_image(out / name, pack_cross(cube.data, layout))
+        write_image(out / name, pack_cross(cube.data, layout), layout=layout)
         return [name]
     if layout == "cube-faces":
         names = []
         for f, suf in enumerate(CUBE_FACE_SUFFIXES):
             name = f"{stem}_{suf}.{fmt}"
-            write_image(out / name, cube.data[f])
+            write_image(out / name, cube.data[f], layout="faces")
             names.append(name)
         return names
     ll = latlong if latlong is not None else cube_to_latlong(cube)
     name = f"{stem}.{fmt}"
-    write_image(out / name, ll.data)
+    write_image(out / name, ll.data, layout="latlong")
     return [name]
 
 

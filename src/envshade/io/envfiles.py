@@ -1,10 +1,14 @@
-"""Environment-map files: load any layout (detected from the aspect ratio) and save any layout.
+"""Environment-map files: save any layout with a record of it, load any layout.
 
-Layouts on disk (see :mod:`envshade.envmap.layouts` and :mod:`envshade.envmap.cubelayouts`):
-``latlong`` (2:1), ``hcross`` (4:3), ``vcross`` (3:4), ``hstrip`` (6:1), ``vstrip`` (1:6),
-``faces`` (six files ``NAME_px.EXT`` ... ``NAME_nz.EXT``), ``mirrorball``, ``angular``,
-``spheremap``, ``octahedral`` (1:1, need ``layout=``), ``paraboloid`` (2:1, needs ``layout=``).
-Radiance is read and written untouched (linear float for .hdr/.exr/.tif).
+Layouts on disk (see :mod:`envshade.envmap`): ``latlong`` (2:1), ``hcross`` (4:3), ``vcross``
+(3:4), ``hstrip`` (6:1), ``vstrip`` (1:6), ``faces`` (six files ``NAME_px.EXT`` ...
+``NAME_nz.EXT``), ``mirrorball``, ``angular``, ``spheremap``, ``octahedral`` (1:1),
+``paraboloid`` (2:1). Radiance is read and written untouched (linear float for .hdr/.exr/.tif).
+
+Which layout a file is read as, in order: the layout the file records (:func:`save_env` writes
+it: header attribute or Radiance header line, :mod:`envshade.io.images`); the face names of
+``faces``; the caller's hint (``layout=``, ``--layout`` on the command line, ``layout`` in a
+scene's ``[environment]``); the aspect ratio. A hint that contradicts a record is an error.
 """
 
 from __future__ import annotations
@@ -19,13 +23,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import CUBE_FACE_NAMES, CUBE_FACE_SUFFIXES
-from ..envmap import CubeMap, EnvMap, LatLongMap
-from ..envmap.cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
-from ..envmap.layouts import ALL_LAYOUTS, CUBE_FILE_LAYOUTS
-from ..envmap.maps import MAP_TYPES
+from ..envmap import (
+    ALL_LAYOUTS,
+    CUBE_ARRANGEMENTS,
+    CUBE_FILE_LAYOUTS,
+    CubeMap,
+    EnvMap,
+    LatLongMap,
+    make_env,
+    pack_cube,
+)
 from ..errors import EnvshadeError
 from .atomic import atomic_path
-from .images import IMAGE_EXTENSIONS, read_image, write_image
+from .images import IMAGE_EXTENSIONS, read_image, read_layout, write_image
 
 __all__ = [
     "load_env",
@@ -51,23 +61,43 @@ def _default_env() -> LatLongMap:
     return LatLongMap(read_image(default_env_path()))
 
 
-def _check_layout_name(layout: str) -> None:
-    if layout != "auto" and layout not in ALL_LAYOUTS:
+def _given(option: str, value: str) -> str:
+    """How the hint reads in a message: ``layout='x'``, ``--layout x``, ``layout = "x"``."""
+    if option.endswith("="):
+        return f"{option}{value!r}"
+    if option.startswith("-"):
+        return f"{option} {value}"
+    return f'{option} = "{value}"'
+
+
+def _check_layout_name(layout: object, option: str) -> str:
+    names = [n for n in ALL_LAYOUTS if n != "cube"]
+    if layout == "cube":
         raise EnvshadeError(
-            f"unknown environment layout {layout!r}: use one of auto, {', '.join(ALL_LAYOUTS)}"
+            f"{_given(option, layout)}: 'cube' is the in-memory layout; a cube file is "
+            f"{', '.join(CUBE_FILE_LAYOUTS)}"
         )
+    if not isinstance(layout, str) or (layout != "auto" and layout not in names):
+        shown = _given(option, layout) if isinstance(layout, str) else f"{option} {layout!r}"
+        raise EnvshadeError(f"{shown} is not a layout; use one of auto, {', '.join(names)}")
+    return layout
 
 
-def detect_layout(path: str | os.PathLike[str], width: int, height: int) -> str:
-    """Layout of a width x height image from its aspect ratio (2:1, 4:3, 3:4, 6:1, 1:6)."""
+def detect_layout(
+    path: str | os.PathLike[str], width: int, height: int, *, option: str = "layout="
+) -> str:
+    """Layout of a width x height image from its aspect ratio (2:1, 4:3, 3:4, 6:1, 1:6).
+
+    option : how the error message names the layout hint (the CLI passes ``--layout``).
+    """
     for (aw, ah), name in AUTO_ASPECTS.items():
         if width * ah == height * aw and (name == "latlong" or width % aw == 0):
             return name
     hint = (
-        "name its layout (mirrorball, angular, spheremap or octahedral) with layout= in"
-        " Python or --from on the command line"
+        f"name its layout (mirrorball, angular, spheremap or octahedral) with {option}"
         if width == height
-        else ("expected 2:1 (latlong), 4:3 (hcross), 3:4 (vcross), 6:1 (hstrip) or 1:6 (vstrip)")
+        else "expected 2:1 (latlong), 4:3 (hcross), 3:4 (vcross), 6:1 (hstrip) or 1:6 (vstrip),"
+        f" or name the layout with {option}"
     )
     raise EnvshadeError(f"{path}: cannot detect the layout of a {width}x{height} image; {hint}")
 
@@ -78,14 +108,19 @@ def face_paths(stem: str | os.PathLike[str], ext: str = ".hdr") -> list[Path]:
     return [s.with_name(f"{s.name}_{suf}{ext}") for suf in CUBE_FACE_SUFFIXES]
 
 
+def _face_stem(path: Path) -> tuple[Path, bool]:
+    """(stem, True if ``path`` names one face): "sky", "sky.hdr" and "sky_px.hdr" give "sky"."""
+    stem = path.with_suffix("") if path.suffix.lower() in IMAGE_EXTENSIONS else path
+    for suf in CUBE_FACE_SUFFIXES:
+        if stem.name.endswith("_" + suf):
+            return stem.with_name(stem.name[: -len(suf) - 1]), True
+    return stem, False
+
+
 def _find_faces(path: Path) -> list[Path] | None:
     # PATH may be the stem ("sky"), a stem with extension ("sky.hdr") or one face ("sky_px.hdr").
     ext = path.suffix
-    stem = path.with_suffix("") if ext.lower() in IMAGE_EXTENSIONS else path
-    for suf in CUBE_FACE_SUFFIXES:
-        if stem.name.endswith("_" + suf):
-            stem = stem.with_name(stem.name[: -len(suf) - 1])
-            break
+    stem, _ = _face_stem(path)
     exts = [ext] if ext.lower() in IMAGE_EXTENSIONS else list(IMAGE_EXTENSIONS)
     for e in exts:
         paths = face_paths(stem, e)
@@ -117,66 +152,94 @@ def _check_finite(p: Path, img: NDArray[np.float32], fix: bool, where: str = "")
     return np.where(bad, 0.0, img).astype(np.float32)
 
 
+def _recorded_layout(p: Path, hint: str, option: str) -> tuple[str, str]:
+    """(layout to read ``p`` as, or "auto"; why), from the file's own record, else the hint.
+
+    A hint that contradicts the record is an error; without a record the hint rules.
+    """
+    recorded = read_layout(p) if p.is_file() else None
+    if recorded is None:
+        return hint, f"read as {hint} because of {_given(option, hint)}"
+    if recorded not in ALL_LAYOUTS or recorded == "cube":
+        raise EnvshadeError(f"{p}: the file records an unknown layout {recorded!r}")
+    if hint not in ("auto", recorded):
+        raise EnvshadeError(
+            f"{p}: {_given(option, hint)} contradicts the layout the file records "
+            f"({recorded}); drop the hint or pass {_given(option, recorded)}"
+        )
+    return recorded, f"the layout the file records is {recorded}"
+
+
+def _load_faces(paths: list[Path], fix_nonfinite: bool) -> CubeMap:
+    faces: list[NDArray[np.float32]] = []
+    for q, fname in zip(paths, CUBE_FACE_NAMES, strict=True):
+        recorded = read_layout(q)
+        if recorded not in (None, "faces"):
+            raise EnvshadeError(f"{q}: records the layout {recorded}, not a face of a cube")
+        img = read_image(q)
+        if img.shape[0] != img.shape[1] or (faces and img.shape != faces[0].shape):
+            raise EnvshadeError(
+                f"{q}: face {fname} is {img.shape[1]}x{img.shape[0]}; the six faces must be "
+                "equal squares"
+            )
+        faces.append(_check_finite(q, img, fix_nonfinite))
+    return CubeMap(np.stack(faces))
+
+
 def load_env_layout(
     path: str | os.PathLike[str] | None = None,
     layout: str = "auto",
     fix_nonfinite: bool = False,
+    *,
+    option: str = "layout=",
 ) -> tuple[EnvMap, str]:
     """Like :func:`load_env`, also returning the layout name the file was read as."""
     if path is None:
         return _default_env(), "latlong"
-    _check_layout_name(layout)
+    hint = _check_layout_name(layout, option)
     p = Path(path)
-    if layout == "faces" or (layout == "auto" and not p.is_file() and _find_faces(p)):
+    found, why = _recorded_layout(p, hint, option)
+    if found == "faces" or (found == "auto" and (not p.is_file() or _face_stem(p)[1])):
         paths = _find_faces(p)
-        if paths is None:
+        if paths is not None:
+            return _load_faces(paths, fix_nonfinite), "faces"
+        if found == "faces":
+            stem = _face_stem(p)[0].name
             raise EnvshadeError(
-                f"{p}: the faces layout needs six files {p.name}_px.EXT ... {p.name}_nz.EXT"
+                f"{p}: the faces layout needs six files {stem}_px.EXT ... {stem}_nz.EXT"
             )
-        faces = []
-        for q, fname in zip(paths, CUBE_FACE_NAMES, strict=True):
-            img = read_image(q)
-            if img.shape[0] != img.shape[1] or (faces and img.shape != faces[0].shape):
-                raise EnvshadeError(
-                    f"{q}: face {fname} is {img.shape[1]}x{img.shape[0]}; the six faces must be "
-                    "equal squares"
-                )
-            faces.append(_check_finite(q, img, fix_nonfinite))
-        return CubeMap(np.stack(faces)), "faces"
     img = read_image(p)
     h, w = img.shape[:2]
-    if layout == "auto":
-        layout = detect_layout(p, w, h)
+    if found == "auto":
+        found = detect_layout(p, w, h, option=option)
+        why = f"read as {found} from its aspect ratio"
     img = _check_finite(p, img, fix_nonfinite)
     try:
-        if layout in CUBE_ARRANGEMENTS:
-            return CubeMap(unpack_cube(img, layout)), layout
-        if layout == "cube":
-            raise EnvshadeError(
-                f"{p}: 'cube' is the in-memory layout; a cube file is hcross, vcross, hstrip, "
-                "vstrip or faces"
-            )
-        return MAP_TYPES[layout](img), layout
+        return make_env(found, img), found
     except ValueError as exc:
-        if isinstance(exc, EnvshadeError):
-            raise
-        raise EnvshadeError(f"{p}: {exc}") from exc
+        raise EnvshadeError(f"{p}: {exc} ({why})") from exc
 
 
 def load_env(
     path: str | os.PathLike[str] | None = None,
     layout: str = "auto",
     fix_nonfinite: bool = False,
+    *,
+    option: str = "layout=",
 ) -> EnvMap:
     """Load an environment map in any layout; with no path, the embedded ``studio.hdr``.
 
-    layout : ``auto`` detects it from the aspect ratio (2:1 latlong, 4:3 hcross, 3:4 vcross,
-        6:1 hstrip, 1:6 vstrip; six ``PATH_px.EXT`` ... files are ``faces``); 1:1 probes and
-        the 2:1 paraboloid need the name. Cube arrangements load as a :class:`CubeMap`.
+    The layout a file records (written by :func:`save_env`: an OpenEXR/PNG header attribute,
+    a Radiance header line, or the face names of ``faces``) is used first.
+    layout : a hint for files with no record. ``auto`` detects it from the aspect ratio (2:1
+        latlong, 4:3 hcross, 3:4 vcross, 6:1 hstrip, 1:6 vstrip; ``PATH_px.EXT`` ... six files
+        are ``faces``); 1:1 probes and the 2:1 paraboloid need the name. A hint that
+        contradicts the record is an error. Cube arrangements load as a :class:`CubeMap`.
     fix_nonfinite : non-finite texels are an error naming how many and where, unless this
         replaces them with 0 (with a warning saying so).
+    option : how error messages name the hint (``layout=``; the CLI passes ``--layout``).
     """
-    return load_env_layout(path, layout, fix_nonfinite)[0]
+    return load_env_layout(path, layout, fix_nonfinite, option=option)[0]
 
 
 def _layout_image(env: EnvMap, layout: str, size: int | None) -> EnvMap:
@@ -195,6 +258,10 @@ def save_env(
     size: int | None = None,
 ) -> list[Path]:
     """Write ``env`` to ``path`` in ``layout`` (default: its own; cubes default to hcross).
+
+    The file records its layout (.exr, .png: header attribute ``envshade:layout``; .hdr: the
+    header line ``ENVSHADE_LAYOUT=``; see :mod:`envshade.io.images`), so :func:`load_env`
+    reads it back as written with no hint. .tif and .jpg carry no record.
 
     Converts first when the layout or ``size`` differs (:func:`envshade.envmap.convert`). For
     ``faces``, ``path`` is a name stem (an image extension on it picks the format, default
@@ -218,7 +285,7 @@ def save_env(
         with ExitStack() as stack:
             tmps = [stack.enter_context(atomic_path(q)) for q in paths]
             for tmp, face in zip(tmps, out.data, strict=True):
-                write_image(tmp, face)
+                write_image(tmp, face, layout="faces")
         return paths
     img = pack_cube(out.data, layout) if layout in CUBE_ARRANGEMENTS else out.data
-    return [write_image(p, img)]
+    return [write_image(p, img, layout=layout)]

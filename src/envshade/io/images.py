@@ -4,6 +4,14 @@ Readable and writable: .hdr (Radiance RGBE), .exr (OpenEXR, float32), .png, .jpg
 .tif/.tiff. 8-bit and 16-bit integer files are decoded from sRGB to linear on read; .png and .jpg
 outputs are exposed, tone-mapped and sRGB-encoded on write; .hdr, .exr and float .tif keep linear
 radiance untouched.
+
+Layout record: :func:`write_image` can store the name of an environment layout in the file and
+:func:`read_layout` reads it back. OpenEXR and PNG keep it as the string header attribute
+``envshade:layout``. OpenImageIO's Radiance writer has no way to add a header line, so the
+``.hdr`` file is patched after writing: the line ``ENVSHADE_LAYOUT=NAME`` goes right after the
+``#?RADIANCE`` magic, before ``FORMAT=``: Radiance headers allow any ``VARIABLE=value`` line,
+but readers built on Bruce Walter's original rgbe.c want the blank line right after
+``FORMAT=``, so nothing may follow it. TIFF and JPEG carry no record.
 """
 
 from __future__ import annotations
@@ -18,11 +26,17 @@ from .._imaging import srgb_decode, to_uint8, tonemap
 from ..errors import EnvshadeError
 from .atomic import atomic_path
 
-__all__ = ["read_image", "write_image", "IMAGE_EXTENSIONS", "FLOAT_EXTENSIONS"]
+__all__ = ["read_image", "read_layout", "write_image", "IMAGE_EXTENSIONS", "FLOAT_EXTENSIONS"]
 
 FLOAT_EXTENSIONS = (".hdr", ".exr", ".tif", ".tiff")
 LDR_EXTENSIONS = (".png", ".jpg", ".jpeg")
 IMAGE_EXTENSIONS = FLOAT_EXTENSIONS + LDR_EXTENSIONS
+#: Formats whose header records an environment layout (see the module docstring).
+LAYOUT_RECORD_EXTENSIONS = (".exr", ".hdr", ".png")
+#: Header attribute (OpenEXR, PNG) and Radiance header variable holding the layout name.
+LAYOUT_ATTRIBUTE = "envshade:layout"
+HDR_LAYOUT_VARIABLE = b"ENVSHADE_LAYOUT="
+_HDR_HEADER_LIMIT = 1 << 16  # bytes read to find the end of a Radiance header
 
 
 def _oiio():  # type: ignore[no-untyped-def]
@@ -68,16 +82,67 @@ def read_image(path: str | os.PathLike[str], keep_alpha: bool = False) -> NDArra
     return np.ascontiguousarray(rgb, dtype=np.float32)
 
 
+def read_layout(path: str | os.PathLike[str]) -> str | None:
+    """The environment layout recorded in an image file's header, or None (no record).
+
+    Reads the header only. None also for formats without a record and for files that cannot
+    be read (:func:`read_image` then reports the problem).
+    """
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext not in LAYOUT_RECORD_EXTENSIONS or not p.is_file():
+        return None
+    if ext == ".hdr":
+        return _read_hdr_layout(p)
+    oiio = _oiio()
+    inp = oiio.ImageInput.open(str(p))
+    if inp is None:
+        oiio.geterror()  # clear it; read_image reports the problem
+        return None
+    try:
+        value = inp.spec().getattribute(LAYOUT_ATTRIBUTE)
+    finally:
+        inp.close()
+    return value if isinstance(value, str) and value else None
+
+
+def _read_hdr_layout(p: Path) -> str | None:
+    with open(p, "rb") as f:
+        head = f.read(_HDR_HEADER_LIMIT)
+    if not head.startswith(b"#?"):
+        return None
+    end = head.find(b"\n\n")
+    for line in head[: end if end >= 0 else len(head)].split(b"\n")[1:]:
+        if line.startswith(HDR_LAYOUT_VARIABLE):
+            return line[len(HDR_LAYOUT_VARIABLE) :].strip().decode("ascii", "replace") or None
+    return None
+
+
+def _patch_hdr_layout(p: Path, layout: str) -> None:
+    """Insert ``ENVSHADE_LAYOUT=layout`` after the magic line of the Radiance file ``p``."""
+    if not layout.isascii() or not layout.replace("-", "_").isidentifier():
+        raise EnvshadeError(f"{p}: layout record {layout!r} must be a plain name")
+    data = p.read_bytes()
+    first = data.find(b"\n")
+    if not data.startswith(b"#?") or first < 0:
+        raise EnvshadeError(f"{p}: the Radiance writer gave no header to record the layout in")
+    line = HDR_LAYOUT_VARIABLE + layout.encode("ascii") + b"\n"
+    p.write_bytes(data[: first + 1] + line + data[first + 1 :])
+
+
 def write_image(
     path: str | os.PathLike[str],
     image: ArrayLike,
     exposure: float = 0.0,
     tonemap_op: str = "aces",
+    layout: str | None = None,
 ) -> Path:
     """Write an (H, W, C) linear image atomically; returns the path written.
 
     .hdr/.exr/.tif store linear float radiance (exposure and tone map are ignored); .png/.jpg
-    store ``tonemap(image, exposure, tonemap_op)`` sRGB-encoded in 8 bits.
+    store ``tonemap(image, exposure, tonemap_op)`` sRGB-encoded in 8 bits. ``layout``, an
+    environment layout name, is recorded in the header of .exr, .hdr and .png files (see the
+    module docstring; :func:`read_layout` reads it) and ignored for the others.
     """
     oiio = _oiio()
     p = Path(path)
@@ -103,6 +168,8 @@ def write_image(
         spec = oiio.ImageSpec(w, h, c, oiio.FLOAT)
     if ext in (".exr",):
         spec.attribute("compression", "zip")
+    if layout is not None and ext in (".exr", ".png"):
+        spec.attribute(LAYOUT_ATTRIBUTE, layout)
     with atomic_path(p) as tmp:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):
@@ -112,4 +179,6 @@ def write_image(
         out.close()
         if not ok:
             raise EnvshadeError(f"{p}: write failed ({err.strip()})")
+        if layout is not None and ext == ".hdr":
+            _patch_hdr_layout(tmp, layout)
     return p

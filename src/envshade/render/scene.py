@@ -4,6 +4,7 @@ A scene file is TOML::
 
     [environment]
     map = "studio"          # a file path (relative to the scene file), "studio" or "sky"
+    layout = "mirrorball"   # optional: the map file's layout when the file records none
     [camera]
     azimuth = 25.0          # degrees; 0, 0 is on +Z looking at the target, + toward +X
     elevation = 18.0
@@ -186,10 +187,25 @@ def load_model(model: str | Path | Mesh, detail: int = 16) -> Mesh:
     )
 
 
-def load_environment(spec: str | Path | EnvMap | None) -> EnvMap:
-    """An EnvMap: passed through, ``None``/"studio" (embedded), "sky" (procedural) or a file."""
+#: Environments named instead of read from a file.
+MAPS = ("studio", "sky")
+#: How errors name the ``layout`` key of a scene file's ``[environment]``.
+_SCENE_LAYOUT = "[environment] layout"
+
+
+def load_environment(
+    spec: str | Path | EnvMap | None, layout: str = "auto", *, option: str = "layout="
+) -> EnvMap:
+    """An EnvMap: passed through, ``None``/"studio" (embedded), "sky" (procedural) or a file.
+
+    layout : hint for a file that records no layout (:func:`envshade.io.load_env`); ``option``
+        is how error messages name it.
+    """
     from ..io import load_env
 
+    if layout != "auto" and (spec is None or isinstance(spec, EnvMap) or str(spec) in MAPS):
+        what = "an EnvMap" if isinstance(spec, EnvMap) else repr(str(spec or "studio"))
+        raise EnvshadeError(f"{option.rstrip('= ')} applies to an environment file, not {what}")
     if isinstance(spec, EnvMap):
         return spec
     if spec is None or str(spec) == "studio":
@@ -208,7 +224,7 @@ def load_environment(spec: str | Path | EnvMap | None) -> EnvMap:
     p = Path(spec)
     if not p.exists():
         raise EnvshadeError(f"{p}: no such environment file (or use 'studio' or 'sky')")
-    return load_env(p)
+    return load_env(p, layout, option=option)
 
 
 def transform_matrix(
@@ -287,7 +303,10 @@ def load_scene(path: str | Path, detail: int = 16) -> Scene:
     env_spec = env_sec.get("map", "studio")
     if env_spec not in ("studio", "sky"):
         env_spec = base / str(env_spec)
-    env = load_environment(env_spec)
+    try:
+        env = load_environment(env_spec, env_sec.get("layout", "auto"), option=_SCENE_LAYOUT)
+    except EnvshadeError as exc:
+        raise EnvshadeError(f"{p}: {exc}") from None
     objs = doc.get("object", [])
     if not isinstance(objs, list) or not objs:
         raise EnvshadeError(f"{p}: needs at least one [[object]] table")
