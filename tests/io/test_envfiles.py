@@ -17,18 +17,23 @@ def env32() -> LatLongMap:
     return LatLongMap(rng.random((32, 64, 3)).astype(np.float32) * 4)
 
 
+@pytest.mark.parametrize("ext", [".exr", ".hdr"])
 @pytest.mark.parametrize("layout", ALL_LAYOUTS)
-def test_save_load_every_layout(tmp_path: Path, layout: str) -> None:
+def test_save_load_every_layout_with_no_hint(tmp_path: Path, layout: str, ext: str) -> None:
+    # The file records its layout: it reads back as written, with no hint, power kept.
     env = convert(env32(), layout, 16)
-    target = tmp_path / "sky.exr"
+    target = tmp_path / f"sky{ext}"
     paths = save_env(env, target, layout=layout)
     assert len(paths) == (6 if layout == "faces" else 1) and all(p.is_file() for p in paths)
-    auto = layout in ("latlong", "hcross", "vcross", "hstrip", "vstrip", "faces", "cube")
-    back, found = load_env_layout(target if layout == "faces" else paths[0],
-                                  layout="auto" if auto else layout)  # fmt: skip
-    expect = "hcross" if layout == "cube" else layout
-    assert found == expect
-    assert type(back) is type(env) and np.array_equal(back.data, env.data)
+    back, found = load_env_layout(target if layout == "faces" else paths[0])
+    assert found == ("hcross" if layout == "cube" else layout)
+    assert type(back) is type(env)
+    if ext == ".exr":
+        assert np.array_equal(back.data, env.data)
+    else:  # RGBE: 8 bits of mantissa under the texel's largest channel
+        err = np.abs(back.data - env.data).max(axis=-1)
+        assert (err <= env.data.max(axis=-1) / 64 + 1e-6).all()
+        np.testing.assert_allclose(back.power(), env.power(), rtol=1e-2)
 
 
 def test_faces_named_by_one_face_and_hdr(tmp_path: Path) -> None:

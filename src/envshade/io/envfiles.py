@@ -229,8 +229,8 @@ def load_env(
 ) -> EnvMap:
     """Load an environment map in any layout; with no path, the embedded ``studio.hdr``.
 
-    The layout a file records (written by :func:`save_env`: an OpenEXR/PNG header attribute,
-    a Radiance header line, or the face names of ``faces``) is used first.
+    The layout a file records (written by :func:`save_env`: a header attribute, a Radiance
+    header line, or the face names of ``faces``) is used first.
     layout : a hint for files with no record. ``auto`` detects it from the aspect ratio (2:1
         latlong, 4:3 hcross, 3:4 vcross, 6:1 hstrip, 1:6 vstrip; ``PATH_px.EXT`` ... six files
         are ``faces``); 1:1 probes and the 2:1 paraboloid need the name. A hint that
@@ -260,8 +260,8 @@ def save_env(
     """Write ``env`` to ``path`` in ``layout`` (default: its own; cubes default to hcross).
 
     The file records its layout (.exr, .png: header attribute ``envshade:layout``; .hdr: the
-    header line ``ENVSHADE_LAYOUT=``; see :mod:`envshade.io.images`), so :func:`load_env`
-    reads it back as written with no hint. .tif and .jpg carry no record.
+    header line ``ENVSHADE_LAYOUT=``; .tif, .jpg: the image description; see
+    :mod:`envshade.io.images`), so :func:`load_env` reads it back as written with no hint.
 
     Converts first when the layout or ``size`` differs (:func:`envshade.envmap.convert`). For
     ``faces``, ``path`` is a name stem (an image extension on it picks the format, default

@@ -7,11 +7,12 @@ radiance untouched.
 
 Layout record: :func:`write_image` can store the name of an environment layout in the file and
 :func:`read_layout` reads it back. OpenEXR and PNG keep it as the string header attribute
-``envshade:layout``. OpenImageIO's Radiance writer has no way to add a header line, so the
-``.hdr`` file is patched after writing: the line ``ENVSHADE_LAYOUT=NAME`` goes right after the
-``#?RADIANCE`` magic, before ``FORMAT=``: Radiance headers allow any ``VARIABLE=value`` line,
-but readers built on Bruce Walter's original rgbe.c want the blank line right after
-``FORMAT=``, so nothing may follow it. TIFF and JPEG carry no record.
+``envshade:layout``; TIFF and JPEG as the image description ``envshade:layout=NAME``.
+OpenImageIO's Radiance writer has no way to add a header line, so the ``.hdr`` file is patched
+after writing: the line ``ENVSHADE_LAYOUT=NAME`` goes right after the ``#?RADIANCE`` magic,
+before ``FORMAT=``: Radiance headers allow any ``VARIABLE=value`` line, but readers built on
+Bruce Walter's original rgbe.c want the blank line right after ``FORMAT=``, so nothing may
+follow it.
 """
 
 from __future__ import annotations
@@ -31,10 +32,10 @@ __all__ = ["read_image", "read_layout", "write_image", "IMAGE_EXTENSIONS", "FLOA
 FLOAT_EXTENSIONS = (".hdr", ".exr", ".tif", ".tiff")
 LDR_EXTENSIONS = (".png", ".jpg", ".jpeg")
 IMAGE_EXTENSIONS = FLOAT_EXTENSIONS + LDR_EXTENSIONS
-#: Formats whose header records an environment layout (see the module docstring).
-LAYOUT_RECORD_EXTENSIONS = (".exr", ".hdr", ".png")
-#: Header attribute (OpenEXR, PNG) and Radiance header variable holding the layout name.
+#: Header attribute (OpenEXR, PNG), image description prefix (TIFF, JPEG) and Radiance header
+#: variable that hold the layout name (see the module docstring).
 LAYOUT_ATTRIBUTE = "envshade:layout"
+_DESCRIPTION_FORMATS = (".tif", ".tiff", ".jpg", ".jpeg")
 HDR_LAYOUT_VARIABLE = b"ENVSHADE_LAYOUT="
 _HDR_HEADER_LIMIT = 1 << 16  # bytes read to find the end of a Radiance header
 
@@ -85,12 +86,12 @@ def read_image(path: str | os.PathLike[str], keep_alpha: bool = False) -> NDArra
 def read_layout(path: str | os.PathLike[str]) -> str | None:
     """The environment layout recorded in an image file's header, or None (no record).
 
-    Reads the header only. None also for formats without a record and for files that cannot
-    be read (:func:`read_image` then reports the problem).
+    Reads the header only. None also for files that cannot be read (:func:`read_image` then
+    reports the problem).
     """
     p = Path(path)
     ext = p.suffix.lower()
-    if ext not in LAYOUT_RECORD_EXTENSIONS or not p.is_file():
+    if ext not in IMAGE_EXTENSIONS or not p.is_file():
         return None
     if ext == ".hdr":
         return _read_hdr_layout(p)
@@ -100,10 +101,17 @@ def read_layout(path: str | os.PathLike[str]) -> str | None:
         oiio.geterror()  # clear it; read_image reports the problem
         return None
     try:
-        value = inp.spec().getattribute(LAYOUT_ATTRIBUTE)
+        spec = inp.spec()
+        if ext in _DESCRIPTION_FORMATS:
+            text = spec.getattribute("ImageDescription")
+            prefix = LAYOUT_ATTRIBUTE + "="
+            ours = isinstance(text, str) and text.startswith(prefix)
+            value = text[len(prefix) :] if ours else None
+        else:
+            value = spec.getattribute(LAYOUT_ATTRIBUTE)
     finally:
         inp.close()
-    return value if isinstance(value, str) and value else None
+    return value.strip() if isinstance(value, str) and value.strip() else None
 
 
 def _read_hdr_layout(p: Path) -> str | None:
@@ -141,8 +149,8 @@ def write_image(
 
     .hdr/.exr/.tif store linear float radiance (exposure and tone map are ignored); .png/.jpg
     store ``tonemap(image, exposure, tonemap_op)`` sRGB-encoded in 8 bits. ``layout``, an
-    environment layout name, is recorded in the header of .exr, .hdr and .png files (see the
-    module docstring; :func:`read_layout` reads it) and ignored for the others.
+    environment layout name, is recorded in the file's header (see the module docstring;
+    :func:`read_layout` reads it).
     """
     oiio = _oiio()
     p = Path(path)
@@ -168,7 +176,9 @@ def write_image(
         spec = oiio.ImageSpec(w, h, c, oiio.FLOAT)
     if ext in (".exr",):
         spec.attribute("compression", "zip")
-    if layout is not None and ext in (".exr", ".png"):
+    if layout is not None and ext in _DESCRIPTION_FORMATS:
+        spec.attribute("ImageDescription", f"{LAYOUT_ATTRIBUTE}={layout}")
+    elif layout is not None and ext != ".hdr":
         spec.attribute(LAYOUT_ATTRIBUTE, layout)
     with atomic_path(p) as tmp:
         out = oiio.ImageOutput.create(str(tmp))
