@@ -109,6 +109,7 @@ def test_irradiance_scale_option(small_hdr: Path, tmp_path: Path) -> None:
         (["{bad}"], "cannot detect the layout"),
         (["{src}", "--method", "magic"], "--method"),
         (["{src}", "--to", "octahedral"], "--to"),
+        (["{src}", "--layout", "cube-faces"], "--to cube-faces"),
         (["{src}", "--layout", "globe"], "--layout globe is not a layout"),
         (["{bad}", "--layout", "latlong", "--input-layout", "mirrorball"], "disagree"),
         (["{src}", "--specular", "100"], "power of two"),

@@ -64,6 +64,10 @@ def register(app: typer.Typer) -> None:
 
         if to not in BAKE_LAYOUTS:
             raise EnvshadeError(f"--to must be one of {', '.join(BAKE_LAYOUTS)}, got {to!r}")
+        if layout == "cube-faces":
+            raise EnvshadeError(
+                "--layout names the input's layout; the output layout is --to cube-faces"
+            )
         if input_layout is not None:
             if layout not in ("auto", input_layout):
                 raise EnvshadeError(
