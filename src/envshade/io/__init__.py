@@ -13,7 +13,7 @@ if TYPE_CHECKING:
     from .._imaging import TONEMAPS, png_bytes, srgb_decode, srgb_encode, to_uint8, tonemap
     from .atomic import atomic_path
     from .envfiles import default_env_path, detect_layout, load_env, load_env_layout, save_env
-    from .images import IMAGE_EXTENSIONS, read_image, write_image
+    from .images import IMAGE_EXTENSIONS, read_image, read_layout, write_image
     from .meshes import read_mesh, read_obj, read_ply, write_mesh, write_obj, write_ply
 
 #: Public name -> the module that defines it (relative to this package).
@@ -27,7 +27,7 @@ _LAZY = {
         ["default_env_path", "detect_layout", "load_env", "load_env_layout", "save_env"],
         ".envfiles",
     ),
-    **dict.fromkeys(["IMAGE_EXTENSIONS", "read_image", "write_image"], ".images"),
+    **dict.fromkeys(["IMAGE_EXTENSIONS", "read_image", "read_layout", "write_image"], ".images"),
     **dict.fromkeys(
         ["read_mesh", "read_obj", "read_ply", "write_mesh", "write_obj", "write_ply"], ".meshes"
     ),
@@ -43,6 +43,7 @@ __all__ = [
     "load_env_layout",
     "png_bytes",
     "read_image",
+    "read_layout",
     "read_mesh",
     "read_obj",
     "read_ply",
