@@ -17,11 +17,10 @@ import pytest
 from envshade import EnvshadeError, load_env, save_env
 from envshade.cli.main import main
 from envshade.envmap import LatLongMap, MirrorBallMap, ParaboloidMap, convert
-from envshade.io import load_env_layout, read_image, write_image
-from envshade.io.images import read_layout
+from envshade.io import load_env_layout, read_image, read_layout, write_image
 from envshade.render.scene import load_scene
 
-from ..conftest import HDRI
+from ..conftest import HDRI, requires_gl
 
 
 @pytest.fixture(scope="module")
@@ -216,3 +215,21 @@ def test_scene_environment_layout_key(tmp_path: Path, capsys: pytest.CaptureFixt
         assert needle in str(info.value)
         _bad(["render", "--scene", path, "-o", tmp_path / "out" / "s.png"], tmp_path, capsys,
              needle)  # fmt: skip
+
+
+@requires_gl
+def test_render_takes_the_hint_for_a_square_probe(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A uniform mirror-ball probe from another tool (no record): the whole sphere of directions
+    # has radiance 0.5, so a mirror sphere in front of it renders 0.5 everywhere.
+    n = 32
+    jj, ii = np.mgrid[0:n, 0:n]
+    disc = np.hypot(ii + 0.5 - n / 2, jj + 0.5 - n / 2) < n / 2
+    probe = write_image(tmp_path / "probe.exr", np.where(disc[..., None], 0.5, 0.0))
+    out = tmp_path / "r.exr"
+    args = ["render", "--model", "sphere", "--env", probe, "--layout", "mirrorball"]
+    code, _, err = _run([*args, "--size", "32x24", "--msaa", 0, "-o", out], capsys)
+    assert code == 0, err
+    img = read_image(out)
+    assert np.abs(img - 0.5).max() < 0.02, (img.min(), img.max())
