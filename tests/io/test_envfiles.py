@@ -83,6 +83,6 @@ def test_bad_files(tmp_path: Path) -> None:
         load_env(cut)
     with pytest.raises(EnvshadeError, match="layout=.globe. is not a layout"):
         load_env(good, layout="globe")
-    with pytest.raises(EnvshadeError, match="wrong.exr: mirrorball maps are square"):
+    with pytest.raises(EnvshadeError, match="wrong.exr: cannot read a 16x8 image as mirrorball"):
         write_image(tmp_path / "wrong.exr", np.ones((8, 16, 3), np.float32))
         load_env(tmp_path / "wrong.exr", layout="mirrorball")

@@ -143,7 +143,7 @@ def test_bad_layouts_through_the_api(tmp_path: Path, sunset_paraboloid: Parabolo
         load_env(par, "latlong")
     assert isinstance(load_env(par, "paraboloid"), ParaboloidMap)  # agreeing is fine
     wide = write_image(tmp_path / "wide.exr", np.ones((8, 16, 3), np.float32))
-    square = r"wide.exr: mirrorball maps are square .*because of layout='mirrorball'"
+    square = r"wide.exr: cannot read a 16x8 image as mirrorball \(layout='mirrorball' asked for"
     with pytest.raises(EnvshadeError, match=square):
         load_env(wide, "mirrorball")
     odd = write_image(tmp_path / "odd.exr", np.ones((4, 4, 3), np.float32), layout="globe")
@@ -182,12 +182,12 @@ def test_bad_layouts_through_every_command(
         _bad(argv(par, "--layout", "globe"), work, capsys, "--layout globe is not a layout")
         _bad(argv(par, "--layout", "angular"), work, capsys,
              "--layout angular contradicts the layout the file records (paraboloid)")  # fmt: skip
-        _bad(argv(wide, "--layout", "spheremap"), work, capsys, "wide.exr: spheremap maps are",
-             "because of --layout spheremap")  # fmt: skip
+        probe = "wide.exr: cannot read a 16x8 image as spheremap (--layout spheremap asked"
+        _bad(argv(wide, "--layout", "spheremap"), work, capsys, probe)
         if name != "render":  # (render may only be shown a file it can read without a hint)
             _bad(argv(src / "missing.exr"), work, capsys, "no such file")
     _bad(["convert", wide, o, "--to", "latlong", "--from", "octahedral"], work, capsys,
-         "because of --layout octahedral")  # fmt: skip
+         "(--layout octahedral asked for it)")  # fmt: skip
     _bad(["render", "--layout", "mirrorball", "-o", o], work, capsys,
          "--layout applies to an environment file, not 'studio'")  # fmt: skip
 
@@ -206,7 +206,7 @@ def test_scene_environment_layout_key(tmp_path: Path, capsys: pytest.CaptureFixt
     for env, needle in [
         ('map = "probe.exr"', "with [environment] layout"),
         ('map = "probe.exr"\nlayout = "globe"', '[environment] layout = "globe" is not a layout'),
-        ('map = "wide.exr"\nlayout = "angular"', 'because of [environment] layout = "angular"'),
+        ('map = "wide.exr"\nlayout = "angular"', '([environment] layout = "angular" asked for it)'),
         ('layout = "angular"', "[environment] layout applies to an environment file"),
     ]:
         path = scene(env)

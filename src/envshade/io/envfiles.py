@@ -159,7 +159,7 @@ def _recorded_layout(p: Path, hint: str, option: str) -> tuple[str, str]:
     """
     recorded = read_layout(p) if p.is_file() else None
     if recorded is None:
-        return hint, f"read as {hint} because of {_given(option, hint)}"
+        return hint, f"{_given(option, hint)} asked for it"
     if recorded not in ALL_LAYOUTS or recorded == "cube":
         raise EnvshadeError(f"{p}: the file records an unknown layout {recorded!r}")
     if hint not in ("auto", recorded):
@@ -167,7 +167,7 @@ def _recorded_layout(p: Path, hint: str, option: str) -> tuple[str, str]:
             f"{p}: {_given(option, hint)} contradicts the layout the file records "
             f"({recorded}); drop the hint or pass {_given(option, recorded)}"
         )
-    return recorded, f"the layout the file records is {recorded}"
+    return recorded, "the file records it"
 
 
 def _load_faces(paths: list[Path], fix_nonfinite: bool) -> CubeMap:
@@ -212,12 +212,12 @@ def load_env_layout(
     h, w = img.shape[:2]
     if found == "auto":
         found = detect_layout(p, w, h, option=option)
-        why = f"read as {found} from its aspect ratio"
+        why = "from its aspect ratio"
     img = _check_finite(p, img, fix_nonfinite)
     try:
         return make_env(found, img), found
     except ValueError as exc:
-        raise EnvshadeError(f"{p}: {exc} ({why})") from exc
+        raise EnvshadeError(f"{p}: cannot read a {w}x{h} image as {found} ({why}): {exc}") from exc
 
 
 def load_env(
