@@ -39,7 +39,7 @@ def test_convert_every_layout_and_back(tmp_path: Path, pano: Path, capsys) -> No
         code, text, err = run(["convert", pano, out, "--to", layout, "--size", 16], capsys)
         assert code == 0, err
         assert out.is_file() and f"-> {layout}" in text
-        back = load_env(out, layout=layout)
+        back = load_env(out)  # the file records its layout: no hint needed
         assert np.allclose(back.power(), src.power(), rtol=5e-3)
     code, text, err = run(["convert", pano, tmp_path / "cube", "--to", "faces"], capsys)
     assert code == 0 and len(list(tmp_path.glob("cube_*.hdr"))) == 6
