@@ -2,17 +2,21 @@
 
 The teapot under the embedded studio with every shader (``teapot_<shader>.png``), a dynamic
 cube-map scene, an off-line (supersampled, CPU-shaded) toon still, one labelled contact sheet
-``gallery.png`` and a turntable GIF of the toon teapot.
+``gallery.png``, a turntable GIF of the toon teapot and ``manifest.json`` listing them. The set
+is all or nothing (:func:`envshade.io.atomic.atomic_dir`): staged beside ``out_dir`` and swapped
+in, so an error or a kill leaves the previous gallery whole.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
 from .geom import teapot, uv_sphere
 from .io import atomic_path, load_env, to_uint8, tonemap, write_image
+from .io.atomic import atomic_dir, write_text
 from .render import SHADERS, Scene, get_renderer, orbit_camera, transform_matrix
 
 __all__ = ["render_demo", "DEMO_CAMERA", "EXPOSURE"]
@@ -71,8 +75,17 @@ def _dynamic_scene(mesh: object, env: object) -> Scene:
 def render_demo(
     out_dir: str | Path = "out", size: tuple[int, int] = (1024, 768), turntable: int = 36
 ) -> list[Path]:
-    """Render the gallery into ``out_dir``; returns the paths written."""
-    out = Path(out_dir)
+    """Render the gallery into ``out_dir`` (replacing a previous one); returns the paths."""
+    final = Path(out_dir)
+    with atomic_dir(final) as stage:
+        names = [p.name for p in _render_into(stage, size, turntable)]
+        doc = {"generator": "envshade demo", "files": [{"path": n} for n in names]}
+        write_text(stage / "manifest.json", json.dumps(doc, indent=1) + "\n")
+    return [final / n for n in names] + [final / "manifest.json"]
+
+
+def _render_into(out: Path, size: tuple[int, int], turntable: int) -> list[Path]:
+    """Render and write every file of the gallery into ``out``; returns the paths."""
     env = load_env()
     mesh = teapot(24)
     r = get_renderer(size, 4)

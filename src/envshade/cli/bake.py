@@ -50,8 +50,7 @@ def register(app: typer.Typer) -> None:
         ] = False,
     ) -> None:
         """Bake the lighting data an engine needs from one environment map."""
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
         from ..errors import EnvshadeError
         from ..io import load_env
@@ -86,14 +85,13 @@ def register(app: typer.Typer) -> None:
             raise EnvshadeError(f"{out}: exists and is not a folder")
         t0 = time.perf_counter()
         env = load_env(source, layout=input_layout)
-        console = Console(stderr=True)
-        with Progress(
+        from ._progress import progress_bar
+
+        with progress_bar(
             TextColumn("{task.description:<28}"),
             BarColumn(),
             TextColumn("{task.percentage:>3.0f}%"),
             TimeElapsedColumn(),
-            console=console,
-            transient=False,
         ) as bar:
             tasks: dict[str, int] = {}
 

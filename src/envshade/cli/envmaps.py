@@ -52,18 +52,12 @@ def _parse_rotation(text: str | None) -> tuple[float, float, float] | None:
 @contextmanager
 def _steps(total: int, quiet: bool = False) -> Iterator[Any]:
     """A rich progress bar on stderr (drawn only on a terminal) advanced by ``step(text)``."""
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
-    console = Console(stderr=True)
-    progress = Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-        disable=quiet or not console.is_terminal,
-    )
+    from ._progress import progress_bar
+
+    columns = (TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn())
+    progress = progress_bar(*columns, transient=True, quiet=quiet)
     with progress:
         task = progress.add_task("starting", total=total)
 

@@ -13,8 +13,10 @@ Cube maps are written in one of four layouts:
     An equirectangular map of height 2 x face edge (conventions.py), resampled from the cube
     with seamless bilinear filtering (irradiance: evaluated directly at lat-long normals).
 
-Every file is written atomically (temporary name, then rename); all results are computed
-before the first file is written, so a failure leaves no partial set of outputs behind.
+The set is all or nothing (:func:`envshade.io.atomic.atomic_dir`): staged in a folder beside
+``out_dir``, ``manifest.json`` last, then swapped in, so a failure or a ``kill -9`` leaves the
+old complete set or the new one, and files of an old bake that the new manifest does not list
+are gone.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from ..errors import EnvshadeError
 from ..light.bake import SH_CONVENTION, Bake
 from ..light.irradiance import relative_error
 from ..light.specular import cube_to_latlong, mip_sizes
-from .atomic import atomic_path
+from .atomic import atomic_dir, write_bytes, write_text
 from .images import write_image
 
 __all__ = ["BAKE_LAYOUTS", "BAKE_FORMATS", "write_bake", "report_image", "pack_cross"]
@@ -85,8 +87,7 @@ def _dims(layout: str, face: int) -> dict[str, object]:
 
 
 def _write_json(path: Path, obj: object) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=1) + "\n")
+    write_text(path, json.dumps(obj, indent=1) + "\n")
 
 
 def write_bake(
@@ -107,13 +108,27 @@ def write_bake(
         raise ValueError(f"unknown layout {layout!r}: use one of {', '.join(BAKE_LAYOUTS)}")
     if fmt not in BAKE_FORMATS:
         raise ValueError(f"unknown format {fmt!r}: use one of {', '.join(BAKE_FORMATS)}")
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise EnvshadeError(f"{out}: exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    final = Path(out_dir)
+    if final.exists() and not final.is_dir():
+        raise EnvshadeError(f"{final}: exists and is not a folder")
+    report_png = report_image(result, env) if result.options.report and env is not None else None
+    with atomic_dir(final) as stage:
+        files = _write_set(result, stage, layout, fmt, source, irradiance_latlong, report_png)
+    return [final / str(f["path"]) for f in files] + [final / "manifest.json"]
+
+
+def _write_set(
+    result: Bake,
+    out: Path,
+    layout: str,
+    fmt: str,
+    source: str | None,
+    irradiance_latlong: EnvMap | None,
+    report_png: bytes | None,
+) -> list[dict[str, object]]:
+    """Write the files of ``result`` and (last) manifest.json into ``out``; the file entries."""
     opts = result.options
     files: list[dict[str, object]] = []
-    report_png = report_image(result, env) if opts.report and env is not None else None
 
     def add(names: list[str], **info: object) -> None:
         for nm in names:
@@ -167,8 +182,7 @@ def write_bake(
             "column i: n.v = (i+0.5)/size, row j: roughness = (j+0.5)/size",
         )
     if report_png is not None:
-        with atomic_path(out / "report.png") as tmp:
-            tmp.write_bytes(report_png)
+        write_bytes(out / "report.png", report_png)
         add(["report.png"], kind="report", errors=result.errors)
     manifest = {
         "generator": "envshade bake",
@@ -179,7 +193,7 @@ def write_bake(
         "files": files,
     }
     _write_json(out / "manifest.json", manifest)
-    return [out / str(f["path"]) for f in files] + [out / "manifest.json"]
+    return files
 
 
 def _heat(x: NDArray) -> NDArray[np.float32]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import os
-from contextlib import ExitStack
 from importlib import resources
 from pathlib import Path
 
@@ -24,7 +23,7 @@ from ..envmap.cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
 from ..envmap.layouts import ALL_LAYOUTS, CUBE_FILE_LAYOUTS
 from ..envmap.maps import MAP_TYPES
 from ..errors import EnvshadeError
-from .atomic import atomic_path
+from .atomic import atomic_paths
 from .images import IMAGE_EXTENSIONS, read_image, write_image
 
 __all__ = [
@@ -215,8 +214,7 @@ def save_env(
         ext = p.suffix if p.suffix.lower() in IMAGE_EXTENSIONS else ".hdr"
         stem = p.with_suffix("") if p.suffix.lower() in IMAGE_EXTENSIONS else p
         paths = face_paths(stem, ext)
-        with ExitStack() as stack:
-            tmps = [stack.enter_context(atomic_path(q)) for q in paths]
+        with atomic_paths(paths) as tmps:  # all six written before the first is renamed
             for tmp, face in zip(tmps, out.data, strict=True):
                 write_image(tmp, face)
         return paths

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import EnvshadeError
 from ..geom import Mesh
+from .textfiles import require_file
 
 __all__ = ["read_gltf"]
 
@@ -22,8 +23,7 @@ def read_gltf(path: str | os.PathLike[str]) -> Mesh:
     import trimesh
 
     p = Path(path)
-    if not p.is_file():
-        raise EnvshadeError(f"{p}: no such file")
+    require_file(p)
     try:
         tm = trimesh.load(str(p), force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for malformed files

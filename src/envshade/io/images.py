@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._imaging import srgb_decode, to_uint8, tonemap
 from ..errors import EnvshadeError
 from .atomic import atomic_path
+from .textfiles import require_file
 
 __all__ = ["read_image", "write_image", "IMAGE_EXTENSIONS", "FLOAT_EXTENSIONS"]
 
@@ -39,8 +40,7 @@ def read_image(path: str | os.PathLike[str], keep_alpha: bool = False) -> NDArra
     """
     oiio = _oiio()
     p = Path(path)
-    if not p.is_file():
-        raise EnvshadeError(f"{p}: no such file")
+    require_file(p)
     inp = oiio.ImageInput.open(str(p))
     if inp is None:
         msg = oiio.geterror().strip().splitlines()
@@ -104,12 +104,25 @@ def write_image(
     if ext in (".exr",):
         spec.attribute("compression", "zip")
     with atomic_path(p) as tmp:
-        out = oiio.ImageOutput.create(str(tmp))
-        if out is None or not out.open(str(tmp), spec):
-            raise EnvshadeError(f"{p}: cannot write ({oiio.geterror().strip()})")
-        ok = out.write_image(pix)
-        err = out.geterror()
-        out.close()
-        if not ok:
-            raise EnvshadeError(f"{p}: write failed ({err.strip()})")
+        if ext in (".jpg", ".jpeg"):
+            # libjpeg (inside OpenImageIO) ends the process on a write error: Pillow raises.
+            from PIL import Image
+
+            Image.fromarray(pix[..., 0] if c == 1 else pix).save(tmp, "JPEG", quality=95)
+        else:
+            _oiio_write(oiio, tmp, spec, pix)
     return p
+
+
+def _oiio_write(oiio, tmp: Path, spec, pix: np.ndarray) -> None:  # type: ignore[no-untyped-def]
+    """Write ``pix`` with OpenImageIO; its error state (some writers return True) raises."""
+    out = oiio.ImageOutput.create(str(tmp))
+    if out is None:
+        raise EnvshadeError(f"{tmp}: cannot write ({oiio.geterror().strip()})")
+    ok = out.open(str(tmp), spec) and out.write_image(pix)
+    err = out.geterror()
+    ok = out.close() and ok
+    err = (err + "\n" + out.geterror()).strip()
+    if not ok or err:
+        first = err.splitlines()[0] if err else "unknown error"
+        raise EnvshadeError(f"{tmp}: cannot write (OpenImageIO: {first}); nothing was written")

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from ..errors import EnvshadeError
 from ..geom import Mesh
 from .atomic import atomic_path
-from .textfiles import read_text
+from .textfiles import read_text, require_file
 
 __all__ = [
     "ObjTags",
@@ -35,6 +35,8 @@ __all__ = [
 def read_mesh(path: str | os.PathLike[str]) -> Mesh:
     """Read .obj or .ply by extension."""
     p = Path(path)
+    if p.is_dir():
+        require_file(p)  # "is a directory"
     ext = p.suffix.lower()
     if ext == ".obj":
         return read_obj(p)
@@ -206,7 +208,7 @@ def read_ply(path: str | os.PathLike[str]) -> Mesh:
     """Read a PLY file (ascii or binary) into a polygon Mesh."""
     from plyfile import PlyData
 
-    p = Path(path)
+    p = require_file(path)
     try:
         ply = PlyData.read(str(p))
         vert = ply["vertex"].data

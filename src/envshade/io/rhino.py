@@ -27,6 +27,7 @@ from ..errors import EnvshadeError
 from ..geom.nurbs import NurbsCurve, NurbsSurface
 from ..geom.trim import TrimLoop, TrimmedSurface
 from .surface_json import SurfaceModel
+from .textfiles import require_file
 
 __all__ = ["read_3dm", "surface_from_rhino", "curve_from_rhino", "closest_parameters"]
 
@@ -205,8 +206,7 @@ def read_3dm(path: str | os.PathLike[str], trim_tol: float | None = None) -> Sur
     """
     p = Path(path)
     rh = _rhino(p)
-    if not p.is_file():
-        raise EnvshadeError(f"{p}: no such file")
+    require_file(p)
     f = rh.File3dm.Read(str(p))
     if f is None:
         raise EnvshadeError(f"{p}: not a readable Rhino .3dm file")

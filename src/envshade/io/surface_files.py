@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import EnvshadeError
 from ..geom.tessellate import Tessellation
 from .surface_json import SurfaceModel
+from .textfiles import require_file
 
 __all__ = ["read_surface_model", "default_tolerance", "tessellate_file"]
 
@@ -22,6 +23,8 @@ __all__ = ["read_surface_model", "default_tolerance", "tessellate_file"]
 def read_surface_model(path: str | os.PathLike[str]) -> SurfaceModel:
     """Read surfaces from an envshade .json or a Rhino .3dm file (by extension)."""
     p = Path(path)
+    if p.is_dir():
+        require_file(p)  # "is a directory"
     ext = p.suffix.lower()
     if ext == ".json":
         from .surface_json import read_surfaces

@@ -1,4 +1,4 @@
-"""Reading text input files, with one-line errors that name the file."""
+"""Reading input files, with one-line errors that name the file."""
 
 from __future__ import annotations
 
@@ -8,10 +8,22 @@ from pathlib import Path
 from ..errors import EnvshadeError
 
 
+def require_file(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a Path if it names a readable file's place; else EnvshadeError
+    "PATH: no such file" / "PATH: is a directory (a file is expected)"."""
+    p = Path(path)
+    if p.is_dir():
+        raise EnvshadeError(f"{p}: is a directory (a file is expected)")
+    if not p.exists():
+        raise EnvshadeError(f"{p}: no such file")
+    return p
+
+
 def read_text(path: str | os.PathLike[str]) -> str:
     """The file's text; EnvshadeError "PATH: cannot read (...)" if it cannot be read or decoded."""
-    p = Path(path)
+    p = require_file(path)
     try:
         return p.read_text()
     except (OSError, UnicodeDecodeError) as exc:
-        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise EnvshadeError(f"{p}: cannot read ({reason})") from exc

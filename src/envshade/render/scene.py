@@ -165,6 +165,8 @@ def load_model(model: str | Path | Mesh, detail: int = 16) -> Mesh:
     ext = p.suffix.lower()
     if not p.exists():
         raise EnvshadeError(f"{p}: no such model file (built-in models: {', '.join(MODELS)})")
+    if p.is_dir():
+        raise EnvshadeError(f"{p}: is a directory (a model file is expected)")
     if ext in (".gltf", ".glb"):
         from ..io.gltf import read_gltf
 
@@ -272,6 +274,8 @@ def load_scene(path: str | Path, detail: int = 16) -> Scene:
         doc = tomllib.loads(p.read_text())
     except FileNotFoundError:
         raise EnvshadeError(f"{p}: no such scene file") from None
+    except IsADirectoryError:
+        raise EnvshadeError(f"{p}: is a directory (a scene file is expected)") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
     except tomllib.TOMLDecodeError as exc:
