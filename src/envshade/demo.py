@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from .geom import teapot, uv_sphere
-from .io import atomic_path, load_env, to_uint8, tonemap, write_image
-from .io.atomic import atomic_dir, write_text
+from .io import load_env, to_uint8, tonemap, write_image
+from .io.atomic import atomic_dir, write_bytes, write_text
+from .io.images import pil_bytes
 from .render import SHADERS, Scene, get_renderer, orbit_camera, transform_matrix
 
 __all__ = ["render_demo", "DEMO_CAMERA", "EXPOSURE"]
@@ -118,12 +119,7 @@ def _render_into(out: Path, size: tuple[int, int], turntable: int) -> list[Path]
         small = tile[: th * 2, : tw * 2].reshape(th, 2, tw, 2, 3).mean(axis=(1, 3))
         q, p = divmod(k, cols)
         sheet[q * th : (q + 1) * th, p * tw : (p + 1) * tw] = _label(small.astype(np.uint8), name)
-    from PIL import Image
-
-    gallery = out / "gallery.png"
-    with atomic_path(gallery) as tmp:
-        Image.fromarray(sheet).save(tmp, format="PNG")
-    paths.append(gallery)
+    paths.append(write_bytes(out / "gallery.png", pil_bytes([sheet], "PNG")))
     if turntable:
         rs = get_renderer((400, 300), 4)
         frames = []
@@ -134,17 +130,8 @@ def _render_into(out: Path, size: tuple[int, int], turntable: int) -> list[Path]
                 8.8,
                 target=(0.25, 1.5, 0.0),
             )
-            frames.append(
-                Image.fromarray(
-                    to_uint8(
-                        tonemap(rs.render(mesh, env, cam, "toon", params=GALLERY_PARAMS["toon"]))
-                    )
-                )
-            )
-        gif = out / "teapot_toon_turntable.gif"
-        with atomic_path(gif) as tmp:
-            frames[0].save(
-                tmp, format="GIF", save_all=True, append_images=frames[1:], duration=60, loop=0
-            )
-        paths.append(gif)
+            img = rs.render(mesh, env, cam, "toon", params=GALLERY_PARAMS["toon"])
+            frames.append(to_uint8(tonemap(img)))
+        gif = pil_bytes(frames, "GIF", duration=60, loop=0)
+        paths.append(write_bytes(out / "teapot_toon_turntable.gif", gif))
     return paths

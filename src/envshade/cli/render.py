@@ -36,22 +36,13 @@ def _floats(text: str, n: tuple[int, ...], what: str) -> list[float]:
 
 def _write_movie(path: Path, frames: list[Any], fps: float) -> None:
     from ..io import atomic_path
+    from ..io.atomic import write_bytes
+    from ..io.images import pil_bytes
 
     ext = path.suffix.lower()
     if ext == ".gif":
-        from PIL import Image
-
-        ims = [Image.fromarray(f) for f in frames]
-        with atomic_path(path) as tmp:
-            ims[0].save(
-                tmp,
-                format="GIF",
-                save_all=True,
-                append_images=ims[1:],
-                duration=int(round(1000 / fps)),
-                loop=0,
-                optimize=False,
-            )
+        ms = int(round(1000 / fps))
+        write_bytes(path, pil_bytes(frames, "GIF", duration=ms, loop=0, optimize=False))
         return
     try:
         import imageio_ffmpeg
@@ -70,10 +61,14 @@ def _write_movie(path: Path, frames: list[Any], fps: float) -> None:
             macro_block_size=2,
             output_params=["-f", "mp4"],
         )
-        gen.send(None)
-        for f in frames:
-            gen.send(f[: h - h % 2, : w - w % 2].copy(order="C"))
-        gen.close()
+        try:
+            gen.send(None)
+            for f in frames:
+                gen.send(f[: h - h % 2, : w - w % 2].copy(order="C"))
+            gen.close()
+        except (OSError, RuntimeError) as exc:  # ffmpeg failed (a full disk, ...)
+            last = str(exc).strip().splitlines()[-1:] or ["ffmpeg failed"]
+            raise EnvshadeError(f"{path}: cannot write (ffmpeg: {last[0]})") from None
 
 
 def register(app: typer.Typer) -> None:

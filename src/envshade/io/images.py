@@ -9,17 +9,19 @@ radiance untouched.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._imaging import srgb_decode, to_uint8, tonemap
 from ..errors import EnvshadeError
-from .atomic import atomic_path
+from .atomic import atomic_path, write_bytes
 from .textfiles import require_file
 
-__all__ = ["read_image", "write_image", "IMAGE_EXTENSIONS", "FLOAT_EXTENSIONS"]
+__all__ = ["read_image", "write_image", "pil_bytes", "IMAGE_EXTENSIONS", "FLOAT_EXTENSIONS"]
 
 FLOAT_EXTENSIONS = (".hdr", ".exr", ".tif", ".tiff")
 LDR_EXTENSIONS = (".png", ".jpg", ".jpeg")
@@ -103,15 +105,32 @@ def write_image(
         spec = oiio.ImageSpec(w, h, c, oiio.FLOAT)
     if ext in (".exr",):
         spec.attribute("compression", "zip")
+    if ext in LDR_EXTENSIONS:
+        # libjpeg inside OpenImageIO ends the process on a write error, and neither its PNG
+        # writer nor Pillow's file encoders report a failed last flush: encode in memory,
+        # write with Python's checked I/O.
+        fmt, opts = ("PNG", {}) if ext == ".png" else ("JPEG", {"quality": 95})
+        write_bytes(p, pil_bytes([pix[..., 0] if c == 1 else pix], fmt, **opts))
+        return p
     with atomic_path(p) as tmp:
-        if ext in (".jpg", ".jpeg"):
-            # libjpeg (inside OpenImageIO) ends the process on a write error: Pillow raises.
-            from PIL import Image
-
-            Image.fromarray(pix[..., 0] if c == 1 else pix).save(tmp, "JPEG", quality=95)
-        else:
-            _oiio_write(oiio, tmp, spec, pix)
+        _oiio_write(oiio, tmp, spec, pix)
     return p
+
+
+def pil_bytes(frames: Sequence[ArrayLike], fmt: str, **params: Any) -> bytes:
+    """Encode 8-bit frames ((H, W) or (H, W, 3|4) uint8) with Pillow in memory (several frames:
+    an animation, e.g. GIF with ``duration`` and ``loop``). Write the result with
+    :func:`envshade.io.atomic.write_bytes`: Pillow's file encoders ignore short writes."""
+    import io
+
+    from PIL import Image
+
+    ims = [Image.fromarray(np.asarray(f)) for f in frames]
+    buf = io.BytesIO()
+    if len(ims) > 1:
+        params = {"save_all": True, "append_images": ims[1:], **params}
+    ims[0].save(buf, format=fmt, **params)
+    return buf.getvalue()
 
 
 def _oiio_write(oiio, tmp: Path, spec, pix: np.ndarray) -> None:  # type: ignore[no-untyped-def]
@@ -123,6 +142,24 @@ def _oiio_write(oiio, tmp: Path, spec, pix: np.ndarray) -> None:  # type: ignore
     err = out.geterror()
     ok = out.close() and ok
     err = (err + "\n" + out.geterror()).strip()
+    if ok and not err:  # a failed last flush goes unreported on close: read the file back
+        err = _unreadable(oiio, tmp, spec)
     if not ok or err:
         first = err.splitlines()[0] if err else "unknown error"
         raise EnvshadeError(f"{tmp}: cannot write (OpenImageIO: {first}); nothing was written")
+
+
+def _unreadable(oiio, tmp: Path, spec) -> str:  # type: ignore[no-untyped-def]
+    """'' if ``tmp`` decodes whole with ``spec``'s size, else what is wrong with it."""
+    inp = oiio.ImageInput.open(str(tmp))
+    if inp is None:
+        return oiio.geterror().strip() or "the file written cannot be read back"
+    try:
+        got = inp.spec()
+        data = inp.read_image(0, 0, 0, got.nchannels, oiio.FLOAT)
+        err = inp.geterror().strip()
+    finally:
+        inp.close()
+    if data is None or err or (got.width, got.height) != (spec.width, spec.height):
+        return f"the file written reads back broken, is the disk full? ({err or 'truncated'})"
+    return ""
