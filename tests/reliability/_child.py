@@ -91,3 +91,10 @@ def small_hdr(path: Path, seed: int = 0) -> Path:
 def snapshot(folder: Path) -> dict[str, bytes]:
     """Every visible file of ``folder`` with its bytes."""
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def limit_file_size(nbytes: int) -> Callable[[], None]:
+    """A ``preexec_fn``: a full disk after ``nbytes`` bytes of any one file."""
+    pre = _limit(nbytes)
+    assert pre is not None
+    return pre

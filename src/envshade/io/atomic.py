@@ -230,7 +230,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         _pause()
     finally:
         if tmp is not None:
-            with contextlib.suppress(OSError):
+            with _no_signals(), contextlib.suppress(OSError):
                 tmp.unlink()
 
 
@@ -259,9 +259,10 @@ def atomic_paths(paths: Sequence[str | os.PathLike[str]]) -> Iterator[list[Path]
         for folder in {t.parent for t in targets}:
             _fsync(folder, directory=True)
     finally:
-        for tmp in tmps:
-            with contextlib.suppress(OSError):
-                tmp.unlink()
+        with _no_signals():
+            for tmp in tmps:
+                with contextlib.suppress(OSError):
+                    tmp.unlink()
 
 
 def write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
@@ -327,14 +328,16 @@ def _exchange(a: Path, b: Path) -> bool:
 
 
 def _set_names(folder: Path, manifest: str) -> set[str]:
-    """Names of the set in ``folder``: its manifest and the files the manifest lists."""
+    """Names of the set in ``folder``: its manifest and the files it lists (an envshade one:
+    ``"generator": "envshade ..."``; any other manifest.json is the user's file)."""
     try:
         doc = json.loads((folder / manifest).read_text())
-        files = doc.get("files", []) if isinstance(doc, dict) else []
+        ours = isinstance(doc, dict) and str(doc.get("generator", "")).startswith("envshade")
+        files = doc.get("files", []) if ours else []
         listed = {str(f.get("path", "")) if isinstance(f, dict) else str(f) for f in files}
     except (OSError, ValueError, AttributeError):
         return set()
-    return {manifest} | {p.split("/", 1)[0] for p in listed if p}
+    return ({manifest} if ours else set()) | {p.split("/", 1)[0] for p in listed if p}
 
 
 def _carry_over(old: Path, stage: Path, manifest: str) -> list[str]:
@@ -411,4 +414,5 @@ def atomic_dir(path: str | os.PathLike[str], manifest: str = "manifest.json") ->
     finally:
         if stage is not None:
             _STAGED.pop(str(stage), None)
-            shutil.rmtree(stage, ignore_errors=True)
+            with _no_signals():
+                shutil.rmtree(stage, ignore_errors=True)
