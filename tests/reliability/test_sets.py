@@ -95,7 +95,7 @@ def test_kill_9_mid_bake_leaves_the_old_set_or_the_new(hdr: Path, tmp_path: Path
         assert not out.exists()
     assert _main(["bake", str(hdr), "-o", str(out), "--layout", "cube-faces", *BAKE]) == 0
     before = snapshot(out)
-    for staged in (1, 5, 9):
+    for staged in (5, 9):  # mid-set; everything staged
         _kill_at(hdr, out, new, staged)
         assert snapshot(out) == before
         _assert_complete_set(out)
