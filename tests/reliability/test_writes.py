@@ -120,10 +120,10 @@ def test_subdivide_to_obj_on_a_full_disk(tmp_path: Path) -> None:
 
 
 @requires_gl
-@pytest.mark.parametrize("name", ["r.png", "t.gif"])
+@pytest.mark.parametrize("name", ["r.png", "t.gif", "t.mp4"])
 def test_render_on_a_full_disk(tmp_path: Path, name: str) -> None:
     target = tmp_path / name
     args = ["render", "--model", "sphere", "--size", "48x32", "--msaa", "0", "-o", str(target)]
-    if name.endswith(".gif"):
+    if not name.endswith(".png"):
         args += ["--turntable", "2"]
     _assert_failed_cleanly(run(args, 300), target, tmp_path)

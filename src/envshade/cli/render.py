@@ -66,9 +66,16 @@ def _write_movie(path: Path, frames: list[Any], fps: float) -> None:
             for f in frames:
                 gen.send(f[: h - h % 2, : w - w % 2].copy(order="C"))
             gen.close()
+            # ffmpeg may end "successfully" after a failed write: read the file back.
+            got = imageio_ffmpeg.count_frames_and_secs(str(tmp))[0]
         except (OSError, RuntimeError) as exc:  # ffmpeg failed (a full disk, ...)
             last = str(exc).strip().splitlines()[-1:] or ["ffmpeg failed"]
             raise EnvshadeError(f"{path}: cannot write (ffmpeg: {last[0]})") from None
+        if got != len(frames):
+            raise EnvshadeError(
+                f"{path}: cannot write (the movie reads back with {got} of {len(frames)} "
+                "frames; is the disk full?)"
+            )
 
 
 def register(app: typer.Typer) -> None:
