@@ -78,7 +78,7 @@ def render_demo(
 ) -> list[Path]:
     """Render the gallery into ``out_dir`` (replacing a previous one); returns the paths."""
     final = Path(out_dir)
-    with atomic_dir(final) as stage:
+    with atomic_dir(final, "envshade demo") as stage:
         names = [p.name for p in _render_into(stage, size, turntable)]
         doc = {"generator": "envshade demo", "files": [{"path": n} for n in names]}
         write_text(stage / "manifest.json", json.dumps(doc, indent=1) + "\n")

@@ -149,3 +149,31 @@ def test_demo_on_a_full_disk_keeps_the_old_gallery(tmp_path: Path) -> None:
     one_error_line(res)
     assert snapshot(out) == before and leftovers(tmp_path) == []
     assert time.monotonic() - t0 < 60
+
+
+def test_a_set_never_replaces_the_current_folder(
+    hdr: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Swapping the folder a shell stands in would strand it in a deleted folder: refused.
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "notes.txt").write_text("mine")
+    monkeypatch.chdir(work)
+    assert _main(["bake", str(hdr), "-o", ".", *BAKE]) == 2
+    line = one_error_line((2, capsys.readouterr().err))
+    assert "is the current folder" in line
+    assert sorted(p.name for p in work.iterdir()) == ["notes.txt"] and leftovers(tmp_path) == []
+
+
+def test_a_manifest_not_ours_is_left_alone(
+    hdr: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "bake"
+    out.mkdir()
+    for doc in ({"name": "my web app", "files": []}, {"generator": "envshade demo", "files": []}):
+        (out / "manifest.json").write_text(json.dumps(doc))
+        before = snapshot(out)
+        assert _main(["bake", str(hdr), "-o", str(out), *BAKE]) == 2
+        line = one_error_line((2, capsys.readouterr().err))
+        assert "not written by envshade bake" in line
+        assert snapshot(out) == before and leftovers(tmp_path) == []

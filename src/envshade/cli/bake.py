@@ -83,6 +83,9 @@ def register(app: typer.Typer) -> None:
             raise EnvshadeError(str(exc)) from None
         if out.exists() and not out.is_dir():
             raise EnvshadeError(f"{out}: exists and is not a folder")
+        from ..io.atomic import check_set_folder
+
+        check_set_folder(out, "envshade bake")  # before the work: a folder it may replace
         t0 = time.perf_counter()
         env = load_env(source, layout=input_layout)
         from ._progress import progress_bar

@@ -47,6 +47,7 @@ __all__ = [
     "atomic_path",
     "atomic_paths",
     "atomic_dir",
+    "check_set_folder",
     "write_bytes",
     "write_text",
     "write_error",
@@ -327,12 +328,12 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(err, os.strerror(err), str(b))
 
 
-def _set_names(folder: Path, manifest: str) -> set[str]:
-    """Names of the set in ``folder``: its manifest and the files it lists (an envshade one:
-    ``"generator": "envshade ..."``; any other manifest.json is the user's file)."""
+def _set_names(folder: Path, manifest: str, generator: str = "envshade") -> set[str]:
+    """Names of the set in ``folder``: its manifest and the files it lists, if the manifest's
+    ``"generator"`` starts with ``generator`` (any other manifest is the user's file)."""
     try:
         doc = json.loads((folder / manifest).read_text())
-        ours = isinstance(doc, dict) and str(doc.get("generator", "")).startswith("envshade")
+        ours = isinstance(doc, dict) and str(doc.get("generator", "")).startswith(generator)
         files = doc.get("files", []) if ours else []
         listed = {str(f.get("path", "")) if isinstance(f, dict) else str(f) for f in files}
     except (OSError, ValueError, AttributeError):
@@ -385,20 +386,39 @@ def _swap_in(stage: Path, target: Path, manifest: str) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
-@contextlib.contextmanager
-def atomic_dir(path: str | os.PathLike[str], manifest: str = "manifest.json") -> Iterator[Path]:
-    """Yield a staging folder; on success it replaces the folder ``path`` in one step.
-
-    Write the set's files into the staging folder (with the writers of this package) and
-    the ``manifest`` (a JSON object whose ``files`` list ``{"path": NAME}``) last. Errors
-    name ``path``, not the staging folder. See the module docstring for the guarantees.
-    """
+def check_set_folder(
+    path: str | os.PathLike[str], generator: str, manifest: str = "manifest.json"
+) -> Path:
+    """Refuse a folder :func:`atomic_dir` may not replace (call it before long work);
+    returns the real path of the folder (symlinks resolved)."""
     shown = Path(path)
     target = Path(os.path.realpath(shown))  # a symlinked folder: replace what it points to
     if target.exists() and not target.is_dir():
         raise EnvshadeError(f"{shown}: exists and is not a folder")
     if Path.cwd().resolve().is_relative_to(target):
         raise EnvshadeError(f"{shown}: is the current folder (or holds it); write into a new one")
+    if (target / manifest).exists() and not _set_names(target, manifest, generator):
+        raise EnvshadeError(
+            f"{shown / manifest}: exists and was not written by {generator}; "
+            "write into another folder"
+        )
+    return target
+
+
+@contextlib.contextmanager
+def atomic_dir(
+    path: str | os.PathLike[str], generator: str, manifest: str = "manifest.json"
+) -> Iterator[Path]:
+    """Yield a staging folder; on success it replaces the folder ``path`` in one step.
+
+    Write the set's files into the staging folder (with the writers of this package) and
+    the ``manifest`` (a JSON object with ``"generator": generator`` and ``files``, a list of
+    ``{"path": NAME}``) last. A folder whose manifest another program (or another envshade
+    command) wrote is refused. Errors name ``path``, not the staging folder. See the module
+    docstring for the guarantees.
+    """
+    shown = Path(path)
+    target = check_set_folder(shown, generator, manifest)
     stage: Path | None = None
     try:
         with _failures_name(shown):

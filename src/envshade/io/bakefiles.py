@@ -112,7 +112,7 @@ def write_bake(
     if final.exists() and not final.is_dir():
         raise EnvshadeError(f"{final}: exists and is not a folder")
     report_png = report_image(result, env) if result.options.report and env is not None else None
-    with atomic_dir(final) as stage:
+    with atomic_dir(final, "envshade bake") as stage:
         files = _write_set(result, stage, layout, fmt, source, irradiance_latlong, report_png)
     return [final / str(f["path"]) for f in files] + [final / "manifest.json"]
 
