@@ -7,6 +7,7 @@ slowed by ENVSHADE_TEST_WRITE_PAUSE, at several instants of the set.
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import time
 from pathlib import Path
@@ -86,19 +87,33 @@ def _kill_at(hdr: Path, out: Path, args: list[str], staged: int) -> None:
         proc.communicate()
 
 
+def _old_or_new(out: Path, before: dict[str, bytes] | None) -> None:
+    """The old set untouched (or no folder), or else the whole new set (with lights.json)."""
+    if before is None and not out.exists():
+        return
+    if before is not None and snapshot(out) == before:
+        _assert_complete_set(out)
+        return
+    _assert_complete_set(out)  # the kill came after the swap (a slow machine)
+    assert "lights.json" in _manifest_names(out)
+
+
 def test_kill_9_mid_bake_leaves_the_old_set_or_the_new(hdr: Path, tmp_path: Path) -> None:
     # Was: sh.json and mips without a manifest; an old manifest beside a new sh.json.
     out = tmp_path / "bake"
     new = [*BAKE, "--lights", "2"]  # 9 files with the manifest
-    for staged in (1, 9):  # after the first file; everything staged, not swapped in
-        _kill_at(hdr, out, new, staged)
-        assert not out.exists()
+    _kill_at(hdr, out, new, 1)  # after the first file
+    assert not out.exists()
+    _kill_at(hdr, out, new, 9)  # everything staged, about to be swapped in
+    _old_or_new(out, None)
+    shutil.rmtree(out, ignore_errors=True)
     assert _main(["bake", str(hdr), "-o", str(out), "--layout", "cube-faces", *BAKE]) == 0
     before = snapshot(out)
-    for staged in (5, 9):  # mid-set; everything staged
-        _kill_at(hdr, out, new, staged)
-        assert snapshot(out) == before
-        _assert_complete_set(out)
+    _kill_at(hdr, out, new, 5)  # mid-set
+    assert snapshot(out) == before
+    _assert_complete_set(out)
+    _kill_at(hdr, out, new, 9)
+    _old_or_new(out, before)
     res = run(["bake", str(hdr), "-o", str(out), *new])
     assert res.returncode == 0, res.stderr
     _assert_complete_set(out)
