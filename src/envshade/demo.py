@@ -2,17 +2,22 @@
 
 The teapot under the embedded studio with every shader (``teapot_<shader>.png``), a dynamic
 cube-map scene, an off-line (supersampled, CPU-shaded) toon still, one labelled contact sheet
-``gallery.png`` and a turntable GIF of the toon teapot.
+``gallery.png``, a turntable GIF of the toon teapot and ``manifest.json`` listing them. The set
+is all or nothing (:func:`envshade.io.atomic.atomic_dir`): staged beside ``out_dir`` and swapped
+in, so an error or a kill leaves the previous gallery whole.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
 from .geom import teapot, uv_sphere
-from .io import atomic_path, load_env, to_uint8, tonemap, write_image
+from .io import load_env, to_uint8, tonemap, write_image
+from .io.atomic import atomic_dir, write_bytes, write_text
+from .io.images import pil_bytes
 from .render import SHADERS, Scene, get_renderer, orbit_camera, transform_matrix
 
 __all__ = ["render_demo", "DEMO_CAMERA", "EXPOSURE"]
@@ -71,8 +76,17 @@ def _dynamic_scene(mesh: object, env: object) -> Scene:
 def render_demo(
     out_dir: str | Path = "out", size: tuple[int, int] = (1024, 768), turntable: int = 36
 ) -> list[Path]:
-    """Render the gallery into ``out_dir``; returns the paths written."""
-    out = Path(out_dir)
+    """Render the gallery into ``out_dir`` (replacing a previous one); returns the paths."""
+    final = Path(out_dir)
+    with atomic_dir(final, "envshade demo") as stage:
+        names = [p.name for p in _render_into(stage, size, turntable)]
+        doc = {"generator": "envshade demo", "files": [{"path": n} for n in names]}
+        write_text(stage / "manifest.json", json.dumps(doc, indent=1) + "\n")
+    return [final / n for n in names] + [final / "manifest.json"]
+
+
+def _render_into(out: Path, size: tuple[int, int], turntable: int) -> list[Path]:
+    """Render and write every file of the gallery into ``out``; returns the paths."""
     env = load_env()
     mesh = teapot(24)
     r = get_renderer(size, 4)
@@ -105,12 +119,7 @@ def render_demo(
         small = tile[: th * 2, : tw * 2].reshape(th, 2, tw, 2, 3).mean(axis=(1, 3))
         q, p = divmod(k, cols)
         sheet[q * th : (q + 1) * th, p * tw : (p + 1) * tw] = _label(small.astype(np.uint8), name)
-    from PIL import Image
-
-    gallery = out / "gallery.png"
-    with atomic_path(gallery) as tmp:
-        Image.fromarray(sheet).save(tmp, format="PNG")
-    paths.append(gallery)
+    paths.append(write_bytes(out / "gallery.png", pil_bytes([sheet], "PNG")))
     if turntable:
         rs = get_renderer((400, 300), 4)
         frames = []
@@ -121,17 +130,8 @@ def render_demo(
                 8.8,
                 target=(0.25, 1.5, 0.0),
             )
-            frames.append(
-                Image.fromarray(
-                    to_uint8(
-                        tonemap(rs.render(mesh, env, cam, "toon", params=GALLERY_PARAMS["toon"]))
-                    )
-                )
-            )
-        gif = out / "teapot_toon_turntable.gif"
-        with atomic_path(gif) as tmp:
-            frames[0].save(
-                tmp, format="GIF", save_all=True, append_images=frames[1:], duration=60, loop=0
-            )
-        paths.append(gif)
+            img = rs.render(mesh, env, cam, "toon", params=GALLERY_PARAMS["toon"])
+            frames.append(to_uint8(tonemap(img)))
+        gif = pil_bytes(frames, "GIF", duration=60, loop=0)
+        paths.append(write_bytes(out / "teapot_toon_turntable.gif", gif))
     return paths

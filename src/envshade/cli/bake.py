@@ -52,8 +52,7 @@ def register(app: typer.Typer) -> None:
         ] = False,
     ) -> None:
         """Bake the lighting data an engine needs from one environment map."""
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
         from ..errors import EnvshadeError
         from ..io import load_env
@@ -95,16 +94,18 @@ def register(app: typer.Typer) -> None:
             raise EnvshadeError(str(exc)) from None
         if out.exists() and not out.is_dir():
             raise EnvshadeError(f"{out}: exists and is not a folder")
+        from ..io.atomic import check_set_folder
+
+        check_set_folder(out, "envshade bake")  # before the work: a folder it may replace
         t0 = time.perf_counter()
         env = load_env(source, layout=layout, option="--layout")
-        console = Console(stderr=True)
-        with Progress(
+        from ._progress import progress_bar
+
+        with progress_bar(
             TextColumn("{task.description:<28}"),
             BarColumn(),
             TextColumn("{task.percentage:>3.0f}%"),
             TimeElapsedColumn(),
-            console=console,
-            transient=False,
         ) as bar:
             tasks: dict[str, int] = {}
 

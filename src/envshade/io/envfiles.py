@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import functools
 import os
-from contextlib import ExitStack
 from importlib import resources
 from pathlib import Path
 
@@ -34,7 +33,7 @@ from ..envmap import (
     pack_cube,
 )
 from ..errors import EnvshadeError
-from .atomic import atomic_path
+from .atomic import atomic_paths
 from .images import IMAGE_EXTENSIONS, read_image, read_layout, write_image
 
 __all__ = [
@@ -282,8 +281,7 @@ def save_env(
         ext = p.suffix if p.suffix.lower() in IMAGE_EXTENSIONS else ".hdr"
         stem = p.with_suffix("") if p.suffix.lower() in IMAGE_EXTENSIONS else p
         paths = face_paths(stem, ext)
-        with ExitStack() as stack:
-            tmps = [stack.enter_context(atomic_path(q)) for q in paths]
+        with atomic_paths(paths) as tmps:  # all six written before the first is renamed
             for tmp, face in zip(tmps, out.data, strict=True):
                 write_image(tmp, face, layout="faces")
         return paths
