@@ -1,0 +1,136 @@
+"""``envshade view``: the interactive WebGL2 viewer in the browser (served on 127.0.0.1)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from ..errors import EnvshadeError
+from .envmaps import LAYOUT_HINT_HELP
+from .render import _floats, _size
+
+
+def _state(
+    model: str,
+    env: str,
+    layout: str,
+    shader: str,
+    scene: Path | None,
+    param: list[str],
+    detail: int,
+    options: dict[str, Any],
+) -> Any:
+    """The viewer's state for these options, loaded and checked as ``envshade render`` does."""
+    from ..render import SHADERS
+    from ..render.params import parse_param_args
+    from ..render.scene import Scene, load_model, load_scene
+    from ..render.web import build_state, env_entries
+
+    if scene is not None:
+        if param:
+            raise EnvshadeError("--param applies to --model; put parameters in the scene file")
+        sc = load_scene(scene, detail)
+        use_scene_env = env == "studio" and layout == "auto"
+        envs = env_entries(sc.env if use_scene_env else env, layout)
+    else:
+        if shader not in SHADERS:
+            raise EnvshadeError(f"unknown shader {shader!r}: use one of {', '.join(SHADERS)}")
+        params = parse_param_args(param)
+        mesh = load_model(model, detail)
+        envs = env_entries(env, layout)
+        sc = Scene(env=envs[0].env)
+        sc.add(mesh, shader, params, name=model)
+    command = {
+        "model": model,
+        "env": envs[0].spec,
+        "layout": layout,
+        "scene": str(scene) if scene is not None else None,
+        "detail": detail,
+    }
+    return build_state(sc, envs, command=command, **options)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command()
+    def view(
+        model: Annotated[
+            str, typer.Option(help="teapot, sphere, torus or a .obj .ply .gltf .glb file")
+        ] = "teapot",
+        env: Annotated[
+            str, typer.Option(help="Environment: a file, a folder of maps, 'studio' or 'sky'")
+        ] = "studio",
+        layout: Annotated[str, typer.Option("--layout", help=LAYOUT_HINT_HELP)] = "auto",
+        shader: Annotated[
+            str, typer.Option(help="mirror glass diffuse sh lights pbr toon")
+        ] = "mirror",
+        scene: Annotated[
+            Path | None, typer.Option(help="Scene TOML file (overrides --model/--shader)")
+        ] = None,
+        size: Annotated[str, typer.Option(help="Canvas size WxH")] = "1024x768",
+        camera: Annotated[
+            str | None,
+            typer.Option(help="AZ,EL[,DIST]: degrees around the target; default frames it"),
+        ] = None,
+        target: Annotated[
+            str | None, typer.Option(help="X,Y,Z the camera orbits (default: scene centre)")
+        ] = None,
+        fov: Annotated[float, typer.Option(help="Vertical field of view, degrees")] = 40.0,
+        exposure: Annotated[float, typer.Option(help="Exposure in stops")] = 0.0,
+        tonemap: Annotated[str, typer.Option(help="aces, reinhard or clamp")] = "aces",
+        msaa: Annotated[int, typer.Option(help="MSAA samples (0: off)")] = 4,
+        background: Annotated[
+            str, typer.Option(help="'env' or a colour (#rrggbb, r,g,b, a name)")
+        ] = "env",
+        param: Annotated[
+            list[str] | None, typer.Option("--param", help="Shader parameter name=value")
+        ] = None,
+        detail: Annotated[int, typer.Option(help="Tessellation of the built-in models")] = 16,
+        host: Annotated[str, typer.Option(help="Address to listen on")] = "127.0.0.1",
+        port: Annotated[int, typer.Option(help="Port (0: a free one)")] = 0,
+        no_browser: Annotated[
+            bool, typer.Option("--no-browser", help="Only print the URL; open no browser")
+        ] = False,
+    ) -> None:
+        """Serve the interactive WebGL2 viewer; the first line printed is its URL."""
+        import sys
+
+        from .._imaging import TONEMAPS
+        from ..render.params import parse_color
+        from ..render.web.server import Server
+
+        if tonemap not in TONEMAPS:
+            raise EnvshadeError(f"--tonemap {tonemap!r}: use one of {', '.join(TONEMAPS)}")
+        if not 0 < fov < 179:
+            raise EnvshadeError(f"--fov {fov}: must lie in (0, 179) degrees")
+        if not 0 <= msaa <= 64:
+            raise EnvshadeError("--msaa must lie in 0..64")
+        if not 0 <= port <= 65535:
+            raise EnvshadeError(f"--port {port}: must lie in 0..65535")
+        w, h = _size(size)
+        bg: Any = "env"
+        if background.strip().lower() != "env":
+            bg = parse_color(background, "--background")
+        cam = None
+        if camera is not None:
+            cam = tuple(_floats(camera, (2, 3), "--camera"))
+            if len(cam) == 3 and cam[2] <= 0:
+                raise EnvshadeError(f"--camera {camera!r}: the distance must be positive")
+        tgt = tuple(_floats(target, (3,), "--target")) if target else None
+        options = dict(
+            size=(w, h), camera=cam, target=tgt, fov=fov, exposure=exposure,
+            tonemap=tonemap, msaa=msaa, background=bg,
+        )  # fmt: skip
+        state = _state(model, env, layout, shader, scene, list(param or []), detail, options)
+        server = Server(state, host, port)
+        print(server.url, flush=True)
+        if not no_browser:
+            import webbrowser
+
+            webbrowser.open(server.url)
+        print("press Ctrl+C to stop", file=sys.stderr, flush=True)
+        try:
+            server.run()
+        except KeyboardInterrupt:
+            pass

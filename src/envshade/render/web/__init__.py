@@ -1,0 +1,152 @@
+"""The interactive browser viewer (``envshade view``, ``envshade.view`` in Jupyter).
+
+A Starlette + uvicorn server (:mod:`.server`) hands a WebGL2 page (``static/``) the scene, the
+environments as half-float cube textures and the very ``.glsl`` sources of the moderngl
+renderer; the page adds a ``#version 300 es`` / precision shim and draws with them, then tone
+maps with ``display.frag.glsl`` (the twin of :func:`envshade.io.tonemap`). Its first frame is
+the image ``envshade render`` writes for the same options.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...errors import EnvshadeError
+from ..camera import Camera
+from ..scene import Scene
+
+__all__ = ["build_state", "view", "orbit_of", "env_entries"]
+
+
+def orbit_of(camera: Camera) -> dict[str, Any]:
+    """The orbit (azimuth_deg, elevation_deg, distance, target) that places ``camera``."""
+    d = np.asarray(camera.eye, float) - np.asarray(camera.target, float)
+    dist = float(np.linalg.norm(d))
+    el = math.degrees(math.asin(max(-1.0, min(1.0, d[1] / dist))))
+    az = math.degrees(math.atan2(d[0], d[2]))
+    return {
+        "azimuth": az,
+        "elevation": el,
+        "distance": dist,
+        "target": [float(x) for x in camera.target],
+        "fov": math.degrees(camera.fov_y),
+    }
+
+
+def env_entries(env: Any, layout: str = "auto") -> list[Any]:
+    """The picker's environments for ``--env``: the map itself (or the files of a folder,
+    sorted, regular files only), then the embedded studio map."""
+    from ...envmap import EnvMap
+    from ..scene import load_environment
+    from .state import ENV_EXTENSIONS, EnvEntry
+
+    if isinstance(env, EnvMap):
+        return [EnvEntry("environment", env=env, spec="environment"), EnvEntry("studio")]
+    spec = "studio" if env is None else str(env)
+    p = Path(spec)
+    if spec not in ("studio", "sky") and p.is_dir():
+        files = sorted(
+            f
+            for f in p.iterdir()
+            if f.suffix.lower() in ENV_EXTENSIONS and f.is_file() and not f.is_symlink()
+        )
+        if not files:
+            raise EnvshadeError(f"{p}: no environment files ({' '.join(ENV_EXTENSIONS)}) in it")
+        entries = [EnvEntry(f.name, f, layout, spec=str(f)) for f in files]
+        entries[0].load()  # the first map is shown: unreadable is an error now
+    else:
+        e = EnvEntry(p.name if spec not in ("studio", "sky") else spec, spec=spec)
+        e.env = load_environment(spec, layout, option="--layout")
+        entries = [e]
+    if not any(e.spec == "studio" for e in entries):
+        entries.append(EnvEntry("studio", spec="studio"))
+    return entries
+
+
+def build_state(
+    scene: Scene,
+    envs: list[Any],
+    size: tuple[int, int] = (1024, 768),
+    camera: tuple[float, ...] | None = None,
+    target: tuple[float, float, float] | None = None,
+    fov: float = 40.0,
+    exposure: float = 0.0,
+    tonemap: str = "aces",
+    msaa: int = 4,
+    background: Any = "env",
+    command: dict[str, Any] | None = None,
+) -> Any:
+    """A :class:`~.state.ViewerState` whose camera is ``envshade render``'s for these options.
+
+    camera : (azimuth_deg, elevation_deg[, distance]) or None (the scene file's camera, else
+    the framing one at 25, 18 degrees).
+    """
+    from .state import ViewerState
+
+    w, h = size
+    if camera is None and scene.camera is not None:
+        cam = scene.camera
+    else:
+        az, el = (25.0, 18.0) if camera is None else (camera[0], camera[1])
+        dist = camera[2] if camera is not None and len(camera) == 3 else None
+        cam = scene.framing_camera(
+            np.radians(az), np.radians(el), dist, np.radians(fov), target, aspect=w / h
+        )
+    return ViewerState(
+        scene,
+        envs,
+        cam,
+        orbit_of(cam),
+        (w, h),
+        exposure,
+        tonemap,
+        msaa,
+        background,
+        dict(command or {}),
+    )
+
+
+def view(
+    mesh: Any = None,
+    env: Any = None,
+    shader: str = "mirror",
+    params: dict[str, Any] | None = None,
+    size: tuple[int, int] = (640, 480),
+    camera: tuple[float, ...] | None = None,
+    exposure: float = 0.0,
+    ui: bool = True,
+) -> Any:
+    """Show the viewer inline in Jupyter: a background server and an IFrame onto it.
+
+    mesh : a Mesh, a Scene, a model name or file (default teapot); env : an EnvMap, a file,
+    a folder of maps, "studio" or "sky". Returns an ``IPython.display.IFrame`` (its ``src`` is
+    the page's address; the server lives as long as the kernel).
+    """
+    from ..scene import load_model
+    from .server import Server
+
+    if isinstance(mesh, Scene):
+        sc = mesh
+        envs = env_entries(env if env is not None else sc.env)
+    else:
+        sc = Scene()
+        sc.add(load_model("teapot" if mesh is None else mesh), shader, params)
+        envs = env_entries(env)
+    sc.env = envs[0].load()
+    state = build_state(sc, envs, size, camera, exposure=exposure)
+    srv = Server(state).start()
+    _SERVERS.append(srv)
+    url = srv.url + ("" if ui else "?ui=0")
+    try:
+        from IPython.display import IFrame
+    except ImportError:
+        return url
+    w, h = size
+    return IFrame(url, width=w + (0 if not ui else 300), height=h + 20)
+
+
+_SERVERS: list[Any] = []

@@ -1,0 +1,72 @@
+// The renderer's own .glsl files, fetched from the server, with #include lines expanded
+// (as envshade.render.gl.context.load_shader does) and the desktop "#version 330 core" line
+// replaced by the WebGL2 header: "#version 300 es" and default precisions.
+
+const SHIM = [
+  '#version 300 es',
+  'precision highp float;',
+  'precision highp int;',
+  'precision highp sampler2D;',
+  'precision highp samplerCube;',
+].join('\n');
+const INCLUDE = /^\s*#include\s+"([^"]+)"\s*$/gm;
+const cache = new Map();
+
+async function raw(name) {
+  if (!cache.has(name)) {
+    cache.set(name, fetch(`shaders/${name}`).then((r) => {
+      if (!r.ok) throw new Error(`shader ${name}: HTTP ${r.status}`);
+      return r.text();
+    }));
+  }
+  return cache.get(name);
+}
+
+async function expand(name) {
+  const src = await raw(name);
+  const names = [...src.matchAll(INCLUDE)].map((m) => m[1]);
+  const parts = await Promise.all(names.map(expand));
+  let k = 0;
+  return src.replace(INCLUDE, () => parts[k++]);
+}
+
+// The WebGL2 source of render/gl/shaders/NAME.
+export async function source(name) {
+  const src = await expand(name);
+  const lines = src.split('\n');
+  if (!/^#version\s+330/.test(lines[0])) throw new Error(`${name}: expected #version 330 first`);
+  lines[0] = SHIM;
+  return lines.join('\n');
+}
+
+function compile(gl, type, src, name) {
+  const s = gl.createShader(type);
+  gl.shaderSource(s, src);
+  gl.compileShader(s);
+  if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) {
+    throw new Error(`${name}: ${gl.getShaderInfoLog(s)}`);
+  }
+  return s;
+}
+
+// A linked program of VERT.vert.glsl + FRAG.frag.glsl with in_position at 0, in_normal at 1.
+export async function program(gl, vert, frag) {
+  const [vs, fs] = await Promise.all([source(`${vert}.vert.glsl`), source(`${frag}.frag.glsl`)]);
+  const p = gl.createProgram();
+  gl.attachShader(p, compile(gl, gl.VERTEX_SHADER, vs, vert));
+  gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, fs, frag));
+  gl.bindAttribLocation(p, 0, 'in_position');
+  gl.bindAttribLocation(p, 1, 'in_normal');
+  gl.linkProgram(p);
+  if (!gl.getProgramParameter(p, gl.LINK_STATUS)) {
+    throw new Error(`${vert}+${frag}: ${gl.getProgramInfoLog(p)}`);
+  }
+  const uniforms = new Map();
+  const n = gl.getProgramParameter(p, gl.ACTIVE_UNIFORMS);
+  for (let i = 0; i < n; i++) {
+    const info = gl.getActiveUniform(p, i);
+    const base = info.name.replace(/\[0\]$/, '');
+    uniforms.set(base, gl.getUniformLocation(p, info.name));
+  }
+  return { program: p, uniforms };
+}

@@ -1,0 +1,265 @@
+// The viewer page: loads the scene and the environments from the server, keeps the camera,
+// the materials and the view options, and redraws on change. window.envshade is its handle
+// (frames drawn, the camera, the "copy command" line, a PNG of the canvas) for tests.
+
+import { Orbit, lookAt, mul, perspective, rotationY, transformDir } from './camera.js';
+import { Renderer } from './renderer.js';
+import { buildPanel } from './ui.js';
+import { attachControls } from './controls.js';
+
+async function getJSON(url, init) {
+  const r = await fetch(url, init);
+  const doc = await r.json();
+  if (!r.ok) throw new Error(doc.error || `${url}: HTTP ${r.status}`);
+  return doc;
+}
+
+async function getHalves(url) {
+  const r = await fetch(url);
+  if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`);
+  return { data: new Uint16Array(await r.arrayBuffer()), headers: r.headers };
+}
+
+function quote(s) {
+  return /^[\w@%+=:,./#-]+$/.test(s) ? s : `'${String(s).replace(/'/g, `'"'"'`)}'`;
+}
+
+function num(x) { return String(Number(x.toPrecision(10))); }
+
+export class Viewer {
+  constructor(doc, canvas) {
+    this.doc = doc;
+    this.canvas = canvas;
+    this.renderer = new Renderer(canvas);
+    this.renderer.setSize(doc.size[0], doc.size[1], doc.msaa);
+    this.orbit = new Orbit(doc.orbit);
+    this.exposure = doc.exposure;
+    this.tonemap = doc.tonemap;
+    this.background = doc.background;
+    this.envRotation = 0;
+    this.envId = 0;
+    this.envList = [...doc.envs];
+    this.envCache = new Map();
+    this.frames = 0;
+    this.frameMs = 0;
+    this.listeners = [];
+    this.status = () => {};
+  }
+
+  async load() {
+    this.objects = await Promise.all(this.doc.objects.map(async (o) => {
+      const [v, i] = await Promise.all([
+        fetch(`api/mesh/${o.mesh}/vertices`).then((r) => r.arrayBuffer()),
+        fetch(`api/mesh/${o.mesh}/indices`).then((r) => r.arrayBuffer()),
+      ]);
+      const mesh = this.renderer.mesh(new Float32Array(v), new Uint32Array(i));
+      return { ...o, mesh, model: o.transform, given: { ...o.params }, inputs: {} };
+    }));
+    await Promise.all(this.objects.map((o) => this.resolve(o)));
+    await this.redraw();
+  }
+
+  // Environment textures, fetched once each: the cube always, the rest when a shader asks.
+  async env(id, needs) {
+    if (!this.envCache.has(id)) this.envCache.set(id, {});
+    const e = this.envCache.get(id);
+    const r = this.renderer;
+    const cube = async (kind) => {
+      const { data, headers } = await getHalves(`api/env/${id}/${kind}`);
+      return { sizes: headers.get('x-sizes').split(',').map(Number), data };
+    };
+    const jobs = [];
+    if (!e.cube) jobs.push(cube('cube').then(({ sizes, data }) => { e.cube = r.cube(sizes, data); }));
+    if (needs.has('irradiance') && !e.irradiance) {
+      jobs.push(cube('irradiance').then(({ sizes, data }) => { e.irradiance = r.cube(sizes, data); }));
+    }
+    if (needs.has('specular') && !e.specular) {
+      jobs.push(cube('specular').then(({ sizes, data }) => {
+        let off = 0;
+        e.specular = sizes.map((n) => {
+          const t = r.cube([n], data.subarray(off, off + 6 * n * n * 3));
+          off += 6 * n * n * 3;
+          return t;
+        });
+      }));
+      jobs.push(getHalves(`api/env/${id}/lut`).then(({ data, headers }) => {
+        const [w, h] = headers.get('x-size').split('x').map(Number);
+        e.lut = r.table(w, h, 2, data, 'linear');
+      }));
+    }
+    await Promise.all(jobs);
+    return e;
+  }
+
+  needs() {
+    const n = new Set();
+    for (const o of this.objects) {
+      if (o.shader === 'diffuse') n.add('irradiance');
+      if (o.shader === 'pbr') { n.add('irradiance'); n.add('specular'); }
+    }
+    return n;
+  }
+
+  // Resolve an object's parameters on the server (the renderer's own checks and ramps).
+  async resolve(o) {
+    const doc = await getJSON('api/material', {
+      method: 'POST',
+      headers: { 'content-type': 'application/json' },
+      body: JSON.stringify({ shader: o.shader, params: o.given, env: this.envId }),
+    });
+    o.params = doc.params;
+    o.inputs = { sh: doc.sh, lights: doc.lights, ramps: doc.ramps, lightDir: doc.light_dir };
+    if (doc.ramps) {
+      o.inputs.rampTextures = {};
+      for (const [name, rows] of Object.entries(doc.ramps)) {
+        o.inputs.rampTextures[name] = this.renderer.ramp(rows, doc.params.ramp_filter);
+      }
+    }
+  }
+
+  async update(fn) {
+    try {
+      await fn();
+      this.status('');
+      await this.redraw();
+    } catch (err) {
+      this.status(String(err.message || err));
+      throw err;
+    }
+  }
+
+  setParam(k, name, value) {
+    return this.update(async () => {
+      const o = this.objects[k];
+      const given = { ...o.given, [name]: value };
+      const prev = o.given;
+      o.given = given;
+      try { await this.resolve(o); } catch (err) { o.given = prev; throw err; }
+    });
+  }
+
+  setShader(k, shader) {
+    return this.update(async () => {
+      const o = this.objects[k];
+      const prev = [o.shader, o.given];
+      o.shader = shader;
+      o.given = {};
+      try { await this.resolve(o); } catch (err) { [o.shader, o.given] = prev; throw err; }
+    });
+  }
+
+  setEnv(id) {
+    return this.update(async () => {
+      this.envId = id;
+      await Promise.all(this.objects.map((o) => this.resolve(o)));
+    });
+  }
+
+  async upload(file) {
+    const doc = await getJSON('api/upload', {
+      method: 'POST', headers: { 'x-filename': file.name }, body: file,
+    });
+    this.envList.push(doc);
+    this.listeners.forEach((f) => f('envs'));
+    await this.setEnv(doc.id);
+  }
+
+  // The frame's matrices. A turned environment is drawn by turning the world the other way
+  // (objects, eye and explicit light directions by R^-1, the view by R): the same pixels as
+  // looking up L(R^-1 d), with no change to the shaders.
+  frameDesc(env) {
+    const [w, h] = this.renderer.size;
+    const o = this.orbit;
+    const rInv = rotationY(-this.envRotation), r = rotationY(this.envRotation);
+    const eye = transformDir(rInv, o.eye());
+    const view = mul(lookAt(o.eye(), o.target), r);
+    const proj = perspective((o.fov * Math.PI) / 180, w / h, o.near(), o.far());
+    const objects = this.objects.map((x) => {
+      const turned = { ...x, model: mul(rInv, x.model) };
+      if (x.shader === 'toon' && x.params.light !== 'env') {
+        turned.inputs = { ...x.inputs, lightDir: transformDir(rInv, x.inputs.lightDir) };
+      }
+      return turned;
+    });
+    return { objects, env, eye, view, proj, background: this.background,
+      exposure: this.exposure, tonemap: this.tonemap };
+  }
+
+  async redraw() {
+    if (this.drawing) { this.again = true; return this.drawing; }
+    this.drawing = (async () => {
+      do {
+        this.again = false;
+        const env = await this.env(this.envId, this.needs());
+        const t0 = performance.now();
+        await this.renderer.draw(this.frameDesc(env));
+        const gl = this.renderer.gl;
+        gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4)); // wait for it
+        this.frameMs = performance.now() - t0;
+        this.frames += 1;
+        this.listeners.forEach((f) => f('frame'));
+      } while (this.again);
+    })();
+    try { await this.drawing; } finally { this.drawing = null; }
+  }
+
+  // The `envshade render` line that draws the current view.
+  command() {
+    const c = this.doc.command, o = this.orbit, [w, h] = this.renderer.size;
+    const args = ['envshade', 'render'];
+    if (c.scene) args.push('--scene', c.scene);
+    else args.push('--model', c.model);
+    const env = this.envList.find((e) => e.id === this.envId);
+    if (env) args.push('--env', env.spec);
+    if (c.layout && c.layout !== 'auto' && this.envId === 0) args.push('--layout', c.layout);
+    if (!c.scene) {
+      const obj = this.objects[0];
+      args.push('--shader', obj.shader);
+      for (const [k, v] of Object.entries(obj.given)) {
+        const text = Array.isArray(v) ? v.map((x) => (Array.isArray(x) ? x.join(' ') : x)).join(',') : v;
+        args.push('--param', `${k}=${text}`);
+      }
+    }
+    if (c.detail !== 16) args.push('--detail', String(c.detail));
+    args.push('--camera', [o.azimuth, o.elevation, o.distance].map(num).join(','));
+    args.push('--target', o.target.map(num).join(','));
+    args.push('--fov', num(o.fov), '--size', `${w}x${h}`);
+    if (this.exposure) args.push('--exposure', num(this.exposure));
+    if (this.tonemap !== 'aces') args.push('--tonemap', this.tonemap);
+    if (this.doc.msaa !== 4) args.push('--msaa', String(this.doc.msaa));
+    if (this.background !== 'env') args.push('--background', this.background.map(num).join(','));
+    if (this.envRotation) args.push('--env-rotate', `${num(this.envRotation)},0,0`);
+    args.push('-o', 'view.png');
+    return args.map(quote).join(' ');
+  }
+
+  png() { return this.canvas.toDataURL('image/png'); }
+}
+
+async function main() {
+  const ui = new URLSearchParams(location.search).get('ui') !== '0';
+  document.body.classList.toggle('bare', !ui);
+  const canvas = document.getElementById('view');
+  const api = { frames: 0, error: null };
+  window.envshade = api;
+  try {
+    const doc = await getJSON('api/state');
+    const viewer = new Viewer(doc, canvas);
+    api.viewer = viewer;
+    api.camera = () => viewer.orbit.get();
+    api.command = () => viewer.command();
+    api.png = () => viewer.png();
+    viewer.listeners.push(() => { api.frames = viewer.frames; });
+    attachControls(viewer, canvas);
+    if (ui) buildPanel(viewer, document.getElementById('panel'));
+    await viewer.load();
+  } catch (err) {
+    api.error = String(err.message || err);
+    const box = document.getElementById('status');
+    box.textContent = api.error;
+    box.classList.add('error');
+    console.error(err);
+  }
+}
+
+main();
