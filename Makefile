@@ -7,10 +7,12 @@ CORE := src/envshade/conventions.py src/envshade/limits.py src/envshade/checks.p
 # Debian/Ubuntu packages that give headless OpenGL through EGL (Mesa's llvmpipe on CPU-only machines).
 GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri
 LDCONFIG := $(shell command -v ldconfig 2>/dev/null || echo /sbin/ldconfig)
+# Debian packages of the headless browser that `envshade view`'s tests drive (Selenium).
+BROWSER_PACKAGES := chromium chromium-driver
 
-.PHONY: demo test lint typecheck pytest gl-libs setup bench clean
+.PHONY: demo test lint typecheck pytest gl-libs browser setup bench clean
 
-setup: $(VENV)/.installed gl-libs
+setup: $(VENV)/.installed gl-libs browser
 
 $(VENV)/.installed: pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,6 +30,18 @@ gl-libs:
 	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(GL_PACKAGES) >/dev/null; \
 	else \
 	    echo "envshade needs headless OpenGL; run: sudo apt-get install -y $(GL_PACKAGES)"; exit 1; \
+	fi
+
+browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing the headless browser for the viewer's tests: $(BROWSER_PACKAGES)"; \
+	    DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(BROWSER_PACKAGES) >/dev/null; \
+	else \
+	    echo "the viewer's browser tests need Chromium; run: sudo apt-get install -y $(BROWSER_PACKAGES)"; \
+	    echo "(or skip them with ENVSHADE_SKIP_BROWSER=1)"; \
+	    [ "$$ENVSHADE_SKIP_BROWSER" = 1 ] || exit 1; \
 	fi
 
 demo: setup

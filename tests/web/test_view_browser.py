@@ -1,0 +1,215 @@
+"""The viewer in a real headless Chromium (Selenium): its frames are `envshade render`'s.
+
+Skipped only with ENVSHADE_SKIP_BROWSER=1 (and ENVSHADE_SKIP_GL=1, as the oracle renders
+with moderngl). Chromium draws with SwiftShader on CPU-only machines: images stay small.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from ..conftest import requires_gl
+
+pytestmark = [
+    requires_gl,
+    pytest.mark.skipif(
+        os.environ.get("ENVSHADE_SKIP_BROWSER") == "1", reason="ENVSHADE_SKIP_BROWSER=1"
+    ),
+]
+
+SIZE = "320x240"
+ENVSHADE = str(Path(sys.executable).with_name("envshade"))
+CHROME_FLAGS = [
+    "--headless=new",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--window-size=1000,800",
+]
+
+
+def _chrome(tmp: Path):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    binary = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver = shutil.which("chromedriver")
+    assert binary and driver, "needs Debian's chromium and chromium-driver (make browser)"
+    opts = webdriver.ChromeOptions()
+    for flag in [*CHROME_FLAGS, f"--user-data-dir={tmp}"]:
+        opts.add_argument(flag)
+    opts.binary_location = binary
+    return webdriver.Chrome(options=opts, service=Service(driver))
+
+
+@pytest.fixture(scope="module")
+def browser():
+    tmp = Path(tempfile.mkdtemp(prefix="envshade-chrome-"))
+    d = _chrome(tmp)
+    yield d
+    d.quit()
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def viewer():
+    """`envshade view --no-browser` of the default teapot at 320x240; its URL."""
+    p = subprocess.Popen(
+        [ENVSHADE, "view", "--no-browser", "--size", SIZE],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert p.stdout is not None
+    url = p.stdout.readline().strip()
+    assert url.startswith("http://127.0.0.1:"), url
+    yield url
+    p.terminate()
+    p.wait(10)
+
+
+def _wait(d, script: str, timeout: float = 120.0):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        v = d.execute_script(script)
+        if v:
+            return v
+        err = d.execute_script("return window.envshade && window.envshade.error")
+        assert not err, err
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for: {script}")
+
+
+def _settled(d, after: int) -> None:
+    """Wait until a frame later than ``after`` has been drawn and none is pending."""
+    _wait(d, f"const v = window.envshade.viewer; return v && v.frames > {after} && !v.drawing")
+
+
+def _canvas(d) -> np.ndarray:
+    url = d.execute_script("return window.envshade.png()")
+    data = base64.b64decode(url.split(",", 1)[1])
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), np.float64)
+
+
+def _render(command: str, tmp: Path) -> np.ndarray:
+    """Run the page's "copy command" line (its -o replaced); the image it writes."""
+    args = shlex.split(command)
+    assert args[:2] == ["envshade", "render"]
+    k = args.index("-o")
+    out = tmp / "render.png"
+    args[k + 1] = str(out)
+    subprocess.run([ENVSHADE, *args[1:]], check=True, capture_output=True, text=True)
+    return np.asarray(Image.open(out).convert("RGB"), np.float64)
+
+
+def _mad(a: np.ndarray, b: np.ndarray) -> float:
+    assert a.shape == b.shape
+    return float(np.abs(a - b).mean())
+
+
+def test_first_frame_is_envshade_render(browser, viewer, tmp_path: Path) -> None:
+    browser.get(viewer)
+    _settled(browser, 0)
+    shot = _canvas(browser)
+    assert shot.shape == (240, 320, 3)
+    ref = subprocess.run(
+        [ENVSHADE, "render", "--size", SIZE, "-o", str(tmp_path / "ref.png")], check=True
+    )
+    assert ref.returncode == 0
+    want = np.asarray(Image.open(tmp_path / "ref.png").convert("RGB"), np.float64)
+    assert _mad(shot, want) <= 3.0
+    assert shot.std() > 20  # a teapot in a studio, not a blank canvas
+    # The panel is there, and ?ui=0 hides it: the canvas alone, at the requested size.
+    assert browser.find_element("id", "shader").is_displayed()
+    browser.get(viewer + "?ui=0")
+    _settled(browser, 0)
+    assert not browser.find_element("id", "panel").is_displayed()
+    rect = browser.find_element("id", "view").rect
+    assert (rect["x"], rect["y"], rect["width"], rect["height"]) == (0, 0, 320, 240)
+    assert _mad(_canvas(browser), want) <= 3.0
+
+
+def test_drag_orbits_as_the_camera_says(browser, viewer, tmp_path: Path) -> None:
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    browser.get(viewer)
+    _settled(browser, 0)
+    before = browser.execute_script("return window.envshade.camera()")
+    first = _canvas(browser)
+    n = browser.execute_script("return window.envshade.frames")
+    canvas = browser.find_element("id", "view")
+    ActionChains(browser).click_and_hold(canvas).move_by_offset(60, 0).move_by_offset(
+        40, -25
+    ).release().perform()
+    _settled(browser, n)
+    after = browser.execute_script("return window.envshade.camera()")
+    # 0.4 degrees per pixel: 100 px right turns the camera 40 degrees the other way round,
+    # 25 px up lowers it by 10 degrees; distance and target stay.
+    assert after["azimuth"] == pytest.approx(before["azimuth"] - 40.0, abs=1e-6)
+    assert after["elevation"] == pytest.approx(before["elevation"] - 10.0, abs=1e-6)
+    assert after["distance"] == pytest.approx(before["distance"])
+    shot = _canvas(browser)
+    assert _mad(shot, first) > 5.0  # the view moved
+    command = browser.execute_script("return window.envshade.command()")
+    assert "--camera -15," in command
+    assert _mad(shot, _render(command, tmp_path)) <= 3.0
+
+
+def test_panel_shader_and_ramp_stop(browser, viewer, tmp_path: Path) -> None:
+    from selenium.webdriver.support.select import Select
+
+    browser.get(viewer)
+    _settled(browser, 0)
+    _wait(browser, "return document.querySelectorAll('#params .row').length > 0")
+    n = browser.execute_script("return window.envshade.frames")
+    Select(browser.find_element("id", "shader")).select_by_value("toon")
+    _wait(browser, "return document.querySelector('.ramp[data-param=diffuse_ramp]') !== null")
+    _settled(browser, n)
+    toon = _canvas(browser)
+    command = browser.execute_script("return window.envshade.command()")
+    assert "--shader toon" in command
+    assert _mad(toon, _render(command, tmp_path)) <= 3.0
+    # The middle band of the diffuse ramp turns green: the command carries the new ramp and the
+    # frame is its render.
+    n = browser.execute_script("return window.envshade.frames")
+    browser.execute_script(
+        "const c = document.querySelector('.ramp[data-param=diffuse_ramp] [data-stop=\"1\"]');"
+        "c.value = '#00ff00'; c.dispatchEvent(new Event('input'));"
+    )
+    _wait(browser, "return window.envshade.command().includes('diffuse_ramp=')")
+    _settled(browser, n)
+    green = _canvas(browser)
+    command = browser.execute_script("return window.envshade.command()")
+    assert "#00ff00" in command
+    changed = np.abs(green - toon).max(-1) > 30
+    assert changed.mean() > 0.02
+    assert (green[changed][:, 1] > green[changed][:, 0]).mean() > 0.9  # turned green
+    assert _mad(green, _render(command, tmp_path)) <= 3.0
+
+
+def test_browser_cannot_fetch_forbidden_paths(browser, viewer) -> None:
+    browser.get(viewer)
+    codes = browser.execute_async_script(
+        "const done = arguments[0];"
+        "Promise.all(['static/..%2F..%2Fscene.py', 'shaders/%2e%2e%2fcontext.py',"
+        " 'static/%2Fetc%2Fpasswd', 'api/env/7/cube', 'static/main.js']"
+        ".map((p) => fetch(p).then((r) => r.status))).then(done);"
+    )
+    assert codes == [404, 404, 404, 404, 200]
