@@ -211,6 +211,14 @@ class Server:
         config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="off")
         self.server = uvicorn.Server(config)
         self.thread: threading.Thread | None = None
+        threading.Thread(target=self._warm, args=(state,), daemon=True).start()
+
+    @staticmethod
+    def _warm(state: ViewerState) -> None:
+        try:
+            state.warm()
+        except EnvshadeError:  # the page will ask again and show the message
+            pass
 
     def run(self) -> None:
         self.server.run(sockets=[self.sock])

@@ -110,7 +110,10 @@ class ViewerState:
     msaa: int = 4
     background: Any = "env"
     command: dict[str, Any] = field(default_factory=dict)
-    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    _lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
+    _payloads: dict[tuple[int, str], tuple[bytes, dict[str, str]]] = field(
+        default_factory=dict, repr=False
+    )
 
     # -- JSON descriptions ---------------------------------------------------------------
     def description(self) -> dict[str, Any]:
@@ -196,6 +199,17 @@ class ViewerState:
         ``irradiance`` (32^3 x 6, no mips), ``specular`` (the prefiltered levels one after
         another), ``lut`` (the split-sum table (S, S, 2) as half floats).
         """
+        key = (k, kind)
+        with self._lock:
+            if key not in self._payloads:
+                self._payloads[key] = self._payload(k, kind)
+            return self._payloads[key]
+
+    def warm(self) -> None:
+        """Build the first environment's cube bytes now (the page asks for them first)."""
+        self.env_payload(0, "cube")
+
+    def _payload(self, k: int, kind: str) -> tuple[bytes, dict[str, str]]:
         env = self.env(k)
         with self._lock:
             if kind == "cube":

@@ -47,48 +47,54 @@ export class Viewer {
   }
 
   async load() {
-    this.objects = await Promise.all(this.doc.objects.map(async (o) => {
-      const [v, i] = await Promise.all([
-        fetch(`api/mesh/${o.mesh}/vertices`).then((r) => r.arrayBuffer()),
-        fetch(`api/mesh/${o.mesh}/indices`).then((r) => r.arrayBuffer()),
-      ]);
-      const mesh = this.renderer.mesh(new Float32Array(v), new Uint32Array(i));
-      return { ...o, mesh, model: o.transform, given: { ...o.params }, inputs: {} };
+    // Everything the first frame needs, requested at once: meshes, materials, the
+    // environment's textures and the programs (compiled while the rest downloads).
+    const r = this.renderer;
+    this.objects = this.doc.objects.map((o) => ({
+      ...o, model: o.transform, given: { ...o.params }, inputs: {},
     }));
-    await Promise.all(this.objects.map((o) => this.resolve(o)));
+    const jobs = this.objects.map(async (o) => {
+      const [v, i] = await Promise.all([
+        fetch(`api/mesh/${o.mesh}/vertices`).then((x) => x.arrayBuffer()),
+        fetch(`api/mesh/${o.mesh}/indices`).then((x) => x.arrayBuffer()),
+      ]);
+      o.mesh = r.mesh(new Float32Array(v), new Uint32Array(i));
+    });
+    jobs.push(...this.objects.map((o) => this.resolve(o)), this.env(this.envId, this.needs()));
+    jobs.push(...[...new Set(this.objects.map((o) => o.shader))].map((s) => r.prog('mesh', s)));
+    jobs.push(r.prog('fullscreen', 'display'), r.prog('fullscreen', 'skybox'));
+    await Promise.all(jobs);
     await this.redraw();
   }
 
   // Environment textures, fetched once each: the cube always, the rest when a shader asks.
-  async env(id, needs) {
-    if (!this.envCache.has(id)) this.envCache.set(id, {});
-    const e = this.envCache.get(id);
-    const r = this.renderer;
-    const cube = async (kind) => {
-      const { data, headers } = await getHalves(`api/env/${id}/${kind}`);
-      return { sizes: headers.get('x-sizes').split(',').map(Number), data };
-    };
-    const jobs = [];
-    if (!e.cube) jobs.push(cube('cube').then(({ sizes, data }) => { e.cube = r.cube(sizes, data); }));
-    if (needs.has('irradiance') && !e.irradiance) {
-      jobs.push(cube('irradiance').then(({ sizes, data }) => { e.irradiance = r.cube(sizes, data); }));
+  env(id, needs) {
+    if (!this.envCache.has(id)) this.envCache.set(id, { jobs: {} });
+    const e = this.envCache.get(id), r = this.renderer;
+    const once = (kind, fn) => { if (!e.jobs[kind]) e.jobs[kind] = fn(); return e.jobs[kind]; };
+    const cube = (kind) => getHalves(`api/env/${id}/${kind}`).then(({ data, headers }) => (
+      { sizes: headers.get('x-sizes').split(',').map(Number), data }));
+    const jobs = [once('cube', () => cube('cube').then(({ sizes, data }) => { e.cube = r.cube(sizes, data); }))];
+    if (needs.has('irradiance')) {
+      jobs.push(once('irradiance', () => cube('irradiance').then(({ sizes, data }) => {
+        e.irradiance = r.cube(sizes, data);
+      })));
     }
-    if (needs.has('specular') && !e.specular) {
-      jobs.push(cube('specular').then(({ sizes, data }) => {
+    if (needs.has('specular')) {
+      jobs.push(once('specular', () => cube('specular').then(({ sizes, data }) => {
         let off = 0;
         e.specular = sizes.map((n) => {
           const t = r.cube([n], data.subarray(off, off + 6 * n * n * 3));
           off += 6 * n * n * 3;
           return t;
         });
-      }));
-      jobs.push(getHalves(`api/env/${id}/lut`).then(({ data, headers }) => {
+      })));
+      jobs.push(once('lut', () => getHalves(`api/env/${id}/lut`).then(({ data, headers }) => {
         const [w, h] = headers.get('x-size').split('x').map(Number);
         e.lut = r.table(w, h, 2, data, 'linear');
-      }));
+      })));
     }
-    await Promise.all(jobs);
-    return e;
+    return Promise.all(jobs).then(() => e);
   }
 
   needs() {

@@ -231,15 +231,18 @@ export class Renderer {
   // exposure, tonemap}; every object {mesh, model, shader, params, inputs}.
   async draw(frame) {
     const gl = this.gl, [w, h] = this.size;
-    const progs = {};
-    for (const o of frame.objects) progs[o.shader] = await this.prog('mesh', o.shader);
-    const hullP = await this.prog('outline', 'outline');
-    const skyP = await this.prog('fullscreen', 'skybox');
-    const edgeBufP = await this.prog('mesh', 'edgebuf');
-    const edgesP = await this.prog('fullscreen', 'edges');
-    const displayP = await this.prog('fullscreen', 'display');
-    const vp = M.mul(frame.proj, frame.view);
     const edgeObj = frame.objects.find((o) => o.params.edges > 0);
+    const hull = frame.objects.filter((o) => o.params.outline > 0);
+    const progs = {};
+    const [, hullP, skyP, edgeBufP, edgesP, displayP] = await Promise.all([
+      Promise.all(frame.objects.map(async (o) => { progs[o.shader] = await this.prog('mesh', o.shader); })),
+      hull.length ? this.prog('outline', 'outline') : null,
+      frame.background === 'env' ? this.prog('fullscreen', 'skybox') : null,
+      edgeObj ? this.prog('mesh', 'edgebuf') : null,
+      edgeObj ? this.prog('fullscreen', 'edges') : null,
+      this.prog('fullscreen', 'display'),
+    ]);
+    const vp = M.mul(frame.proj, frame.view);
     gl.viewport(0, 0, w, h);
     gl.frontFace(gl.CCW);
     if (edgeObj) this.drawEdgeBuffer(edgeBufP, frame, vp);
@@ -259,7 +262,6 @@ export class Renderer {
       gl.bindVertexArray(o.mesh.vao);
       gl.drawElements(gl.TRIANGLES, o.mesh.count, gl.UNSIGNED_INT, 0);
     }
-    const hull = frame.objects.filter((o) => o.params.outline > 0);
     if (hull.length) {
       gl.useProgram(hullP.program);
       gl.enable(gl.CULL_FACE);
