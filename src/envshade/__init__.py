@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     from . import render  # a callable module: envshade.render(mesh, ...) renders
     from .geom import Mesh, teapot, teapot_patches
     from .io import load_env, read_image, read_mesh, save_env, write_image, write_mesh
+    from .render.web import view
 
 #: Public name -> the submodule that defines it ("" for the submodule of that name).
 _LAZY = {
@@ -31,6 +32,7 @@ _LAZY = {
     "write_image": ".io",
     "write_mesh": ".io",
     "render": "",
+    "view": ".render.web",
 }
 
 __all__ = [
@@ -44,6 +46,7 @@ __all__ = [
     "save_env",
     "teapot",
     "teapot_patches",
+    "view",
     "write_image",
     "write_mesh",
 ]

@@ -199,3 +199,28 @@ def test_binds_loopback_by_default(served) -> None:
     srv, _, _ = served
     assert srv.url.startswith("http://127.0.0.1:")
     assert struct.unpack("!I", socket.inet_aton(srv.sock.getsockname()[0]))[0] >> 24 == 127
+
+
+def test_jupyter_view_serves_the_mesh_and_map_it_was_given() -> None:
+    import envshade
+    from envshade.envmap import CubeMap
+    from envshade.geom import uv_sphere
+
+    mesh = uv_sphere(1.0, 6, 12)
+    env = CubeMap(np.full((6, 4, 4, 3), 0.5, np.float32))
+    v = envshade.view(mesh, env, shader="diffuse", size=(200, 100))
+    try:
+        html = v._repr_html_()
+        assert html.startswith("<iframe") and v.url in html and v.url.startswith("http://127.0.0.1:")
+        status, body, _ = _get(v.url, "/api/state")
+        doc = json.loads(body)
+        assert doc["size"] == [200, 100] and doc["objects"][0]["shader"] == "diffuse"
+        assert [e["name"] for e in doc["envs"]] == ["environment", "studio"]
+        status, vb, _ = _get(v.url, "/api/mesh/0/vertices")
+        verts = np.frombuffer(vb, "<f4").reshape(-1, 6)
+        assert np.allclose(np.linalg.norm(verts[:, :3], axis=1), 1.0, atol=1e-6)  # the sphere
+        status, cube, headers = _get(v.url, "/api/env/0/cube")
+        assert headers["x-sizes"] == "4,2,1"
+        assert np.all(np.frombuffer(cube, np.float16) == np.float16(0.5))
+    finally:
+        v.stop()

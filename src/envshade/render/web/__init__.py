@@ -19,7 +19,7 @@ from ...errors import EnvshadeError
 from ..camera import Camera
 from ..scene import Scene
 
-__all__ = ["build_state", "view", "orbit_of", "env_entries"]
+__all__ = ["InlineViewer", "build_state", "view", "orbit_of", "env_entries"]
 
 
 def orbit_of(camera: Camera) -> dict[str, Any]:
@@ -110,6 +110,34 @@ def build_state(
     )
 
 
+class InlineViewer:
+    """A running viewer: Jupyter shows it as an iframe onto its page (``_repr_html_``).
+
+    url : the page's address; server : the background :class:`~.server.Server`;
+    :meth:`stop` ends it (otherwise it lives as long as the kernel).
+    """
+
+    def __init__(self, server: Any, size: tuple[int, int], ui: bool) -> None:
+        self.server = server
+        self.url = server.url + ("" if ui else "?ui=0")
+        self.width = size[0] + (316 if ui else 0) + 20
+        self.height = max(size[1] + 20, 560 if ui else 0)
+
+    def _repr_html_(self) -> str:
+        import html
+
+        return (
+            f'<iframe src="{html.escape(self.url)}" width="{self.width}" '
+            f'height="{self.height}" style="border:0" allow="clipboard-write"></iframe>'
+        )
+
+    def __repr__(self) -> str:
+        return f"<envshade viewer at {self.url}>"
+
+    def stop(self) -> None:
+        self.server.stop()
+
+
 def view(
     mesh: Any = None,
     env: Any = None,
@@ -119,12 +147,13 @@ def view(
     camera: tuple[float, ...] | None = None,
     exposure: float = 0.0,
     ui: bool = True,
-) -> Any:
-    """Show the viewer inline in Jupyter: a background server and an IFrame onto it.
+    port: int = 0,
+) -> InlineViewer:
+    """Show the viewer inline in Jupyter: a background server on 127.0.0.1 and an iframe.
 
     mesh : a Mesh, a Scene, a model name or file (default teapot); env : an EnvMap, a file,
-    a folder of maps, "studio" or "sky". Returns an ``IPython.display.IFrame`` (its ``src`` is
-    the page's address; the server lives as long as the kernel).
+    a folder of maps, "studio" or "sky"; shader/params : as for :func:`envshade.render`;
+    size : canvas (width, height); camera : (azimuth_deg, elevation_deg[, distance]).
     """
     from ..scene import load_model
     from .server import Server
@@ -138,15 +167,4 @@ def view(
         envs = env_entries(env)
     sc.env = envs[0].load()
     state = build_state(sc, envs, size, camera, exposure=exposure)
-    srv = Server(state).start()
-    _SERVERS.append(srv)
-    url = srv.url + ("" if ui else "?ui=0")
-    try:
-        from IPython.display import IFrame
-    except ImportError:
-        return url
-    w, h = size
-    return IFrame(url, width=w + (0 if not ui else 300), height=h + 20)
-
-
-_SERVERS: list[Any] = []
+    return InlineViewer(Server(state, "127.0.0.1", port).start(), size, ui)

@@ -165,6 +165,7 @@ export function buildPanel(viewer, panel) {
   const cmd = el('textarea', { id: 'command', readonly: '', rows: 4 });
   viewer.listeners.push((what) => {
     if (what === 'envs') fillEnvs();
+    if (envSel.value !== String(viewer.envId)) envSel.value = String(viewer.envId);
     timing.textContent = `${viewer.frameMs.toFixed(1)} ms/frame (${viewer.frames} frames)`;
     cmd.value = viewer.command();
   });
