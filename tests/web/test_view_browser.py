@@ -21,6 +21,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from envshade.cli.main import main
+
 from ..conftest import requires_gl
 
 pytestmark = [
@@ -60,29 +62,37 @@ def _chrome(tmp: Path):
 
 
 @pytest.fixture(scope="module")
-def browser():
-    tmp = Path(tempfile.mkdtemp(prefix="envshade-chrome-"))
-    d = _chrome(tmp)
-    yield d
-    d.quit()
-    shutil.rmtree(tmp, ignore_errors=True)
-
-
-@pytest.fixture(scope="module")
-def viewer():
-    """`envshade view --no-browser` of the default teapot at 320x240; its URL."""
+def session():
+    """(driver, URL): `envshade view --no-browser` of the default teapot at 320x240, started
+    while Chromium starts."""
     p = subprocess.Popen(
         [ENVSHADE, "view", "--no-browser", "--size", SIZE],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    assert p.stdout is not None
-    url = p.stdout.readline().strip()
-    assert url.startswith("http://127.0.0.1:"), url
-    yield url
-    p.terminate()
-    p.wait(10)
+    tmp = Path(tempfile.mkdtemp(prefix="envshade-chrome-"))
+    try:
+        d = _chrome(tmp)
+        assert p.stdout is not None
+        url = p.stdout.readline().strip()
+        assert url.startswith("http://127.0.0.1:"), url
+        yield d, url
+        d.quit()
+    finally:
+        p.terminate()
+        p.wait(10)
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+@pytest.fixture
+def browser(session):
+    return session[0]
+
+
+@pytest.fixture
+def viewer(session):
+    return session[1]
 
 
 def _wait(d, script: str, timeout: float = 120.0):
@@ -115,7 +125,7 @@ def _render(command: str, tmp: Path) -> np.ndarray:
     k = args.index("-o")
     out = tmp / "render.png"
     args[k + 1] = str(out)
-    subprocess.run([ENVSHADE, *args[1:]], check=True, capture_output=True, text=True)
+    main(args[1:])  # in this process: the GL context is made once
     return np.asarray(Image.open(out).convert("RGB"), np.float64)
 
 
@@ -129,11 +139,7 @@ def test_first_frame_is_envshade_render(browser, viewer, tmp_path: Path) -> None
     _settled(browser, 0)
     shot = _canvas(browser)
     assert shot.shape == (240, 320, 3)
-    ref = subprocess.run(
-        [ENVSHADE, "render", "--size", SIZE, "-o", str(tmp_path / "ref.png")], check=True
-    )
-    assert ref.returncode == 0
-    want = np.asarray(Image.open(tmp_path / "ref.png").convert("RGB"), np.float64)
+    want = _render(f"envshade render --size {SIZE} -o ref.png", tmp_path)
     assert _mad(shot, want) <= 3.0
     assert shot.std() > 20  # a teapot in a studio, not a blank canvas
     # The panel is there, and ?ui=0 hides it: the canvas alone, at the requested size.
@@ -170,6 +176,43 @@ def test_drag_orbits_as_the_camera_says(browser, viewer, tmp_path: Path) -> None
     command = browser.execute_script("return window.envshade.command()")
     assert "--camera -15," in command
     assert _mad(shot, _render(command, tmp_path)) <= 3.0
+    # Keys: an arrow turns by 5 degrees, + comes 1.1 times closer.
+    n = browser.execute_script("return window.envshade.frames")
+    canvas.send_keys("+")
+    _settled(browser, n)
+    keyed = browser.execute_script("return window.envshade.camera()")
+    assert keyed["distance"] == pytest.approx(after["distance"] / 1.1)
+    assert keyed["azimuth"] == pytest.approx(after["azimuth"])
+
+
+def test_dropped_map_is_drawn(browser, viewer, tmp_path: Path) -> None:
+    """A file dropped on the page becomes the environment: a uniform map of radiance 0.5
+    makes the mirror and the sky one colour, ACES(0.5) sRGB-encoded."""
+    from envshade._imaging import to_uint8, tonemap
+    from envshade.envmap import LatLongMap
+    from envshade.io import save_env
+
+    path = tmp_path / "grey.hdr"
+    save_env(LatLongMap(np.full((16, 32, 3), 0.5, np.float32)), path)
+    data = base64.b64encode(path.read_bytes()).decode()
+    browser.get(viewer)
+    _settled(browser, 0)
+    n = browser.execute_script("return window.envshade.frames")
+    browser.execute_script(
+        "const bytes = Uint8Array.from(atob(arguments[0]), (c) => c.charCodeAt(0));"
+        "const dt = new DataTransfer();"
+        "dt.items.add(new File([bytes], 'grey.hdr'));"
+        "window.dispatchEvent(new DragEvent('drop', {dataTransfer: dt}));",
+        data,
+    )
+    _wait(browser, "return window.envshade.viewer.envId === 1")
+    _settled(browser, n)
+    shot = _canvas(browser)
+    want = to_uint8(tonemap(np.full(3, 0.5, np.float32), 0.0, "aces")).astype(np.float64)
+    assert np.abs(shot - want).max() <= 1.0
+    names = browser.execute_script("return window.envshade.viewer.envList.map((e) => e.name)")
+    assert names == ["studio", "grey.hdr"]
+    assert "--env grey.hdr" in browser.execute_script("return window.envshade.command()")
 
 
 def test_panel_shader_and_ramp_stop(browser, viewer, tmp_path: Path) -> None:

@@ -211,7 +211,9 @@ def test_jupyter_view_serves_the_mesh_and_map_it_was_given() -> None:
     v = envshade.view(mesh, env, shader="diffuse", size=(200, 100))
     try:
         html = v._repr_html_()
-        assert html.startswith("<iframe") and v.url in html and v.url.startswith("http://127.0.0.1:")
+        assert (
+            html.startswith("<iframe") and v.url in html and v.url.startswith("http://127.0.0.1:")
+        )
         status, body, _ = _get(v.url, "/api/state")
         doc = json.loads(body)
         assert doc["size"] == [200, 100] and doc["objects"][0]["shader"] == "diffuse"

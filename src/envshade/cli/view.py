@@ -34,6 +34,8 @@ def _state(
         sc = load_scene(scene, detail)
         use_scene_env = env == "studio" and layout == "auto"
         envs = env_entries(sc.env if use_scene_env else env, layout)
+        if use_scene_env:  # `envshade render --scene FILE` uses the scene's map by itself
+            envs[0].name, envs[0].spec = "scene map", ""
     else:
         if shader not in SHADERS:
             raise EnvshadeError(f"unknown shader {shader!r}: use one of {', '.join(SHADERS)}")

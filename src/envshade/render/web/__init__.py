@@ -45,7 +45,8 @@ def env_entries(env: Any, layout: str = "auto") -> list[Any]:
     from .state import ENV_EXTENSIONS, EnvEntry
 
     if isinstance(env, EnvMap):
-        return [EnvEntry("environment", env=env, spec="environment"), EnvEntry("studio")]
+        # An in-memory map has no file to name: the copied command shows a placeholder.
+        return [EnvEntry("environment", env=env, spec="<map>"), EnvEntry("studio")]
     spec = "studio" if env is None else str(env)
     p = Path(spec)
     if spec not in ("studio", "sky") and p.is_dir():

@@ -216,7 +216,7 @@ export class Viewer {
     if (c.scene) args.push('--scene', c.scene);
     else args.push('--model', c.model);
     const env = this.envList.find((e) => e.id === this.envId);
-    if (env) args.push('--env', env.spec);
+    if (env && env.spec) args.push('--env', env.spec);
     if (c.layout && c.layout !== 'auto' && this.envId === 0) args.push('--layout', c.layout);
     if (!c.scene) {
       const obj = this.objects[0];
