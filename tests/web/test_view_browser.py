@@ -256,3 +256,30 @@ def test_browser_cannot_fetch_forbidden_paths(browser, viewer) -> None:
         ".map((p) => fetch(p).then((r) => r.status))).then(done);"
     )
     assert codes == [404, 404, 404, 404, 200]
+
+
+def test_env_rotation_is_convert_rotate(browser, viewer, tmp_path: Path) -> None:
+    """The panel's env rotation draws what the map turned by `envshade convert --rotate`
+    draws (the same convention as render's --env-rotate)."""
+
+    studio = Path(__file__).parents[2] / "src/envshade/data/studio.hdr"
+    turned = tmp_path / "turned.hdr"
+    main(["convert", str(studio), str(turned), "--to", "latlong", "--rotate", "90,0,0", "-q"])
+    browser.get(viewer)
+    _settled(browser, 0)
+    plain = _canvas(browser)
+    n = browser.execute_script("return window.envshade.frames")
+    browser.execute_script(
+        "const r = document.getElementById('env-rotation');"
+        "r.value = '90'; r.dispatchEvent(new Event('input'));"
+    )
+    _settled(browser, n)
+    shot = _canvas(browser)
+    command = browser.execute_script("return window.envshade.command()")
+    assert "--env-rotate 90,0,0" in command
+    args = shlex.split(command)
+    k = args.index("--env-rotate")
+    del args[k : k + 2]
+    args[args.index("--env") + 1] = str(turned)
+    assert _mad(shot, plain) > 5.0
+    assert _mad(shot, _render(shlex.join(args), tmp_path)) <= 3.0

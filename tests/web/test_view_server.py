@@ -152,8 +152,23 @@ def test_material_errors_and_upload(served) -> None:
     doc = json.dumps({"shader": "toon", "params": {"diffuse_ramp": "#000000,#ffffff"}}).encode()
     status, body, _ = _get(srv.url, "/api/material", "POST", doc)
     out = json.loads(body)
-    assert status == 200 and np.allclose(out["ramps"]["diffuse_ramp"], [[0, 0, 0], [1, 1, 1]])
-    assert abs(np.linalg.norm(out["light_dir"]) - 1) < 1e-6
+    assert status == 200 and np.allclose(out["ramp_tables"]["diffuse_ramp"], [[0, 0, 0], [1, 1, 1]])
+    # The recorded binding: three ramp textures by handle, the brightest direction, shininess.
+    ops = {o["name"]: o for o in out["ops"]}
+    assert [ops[f"u_{k}_ramp"]["tex"] for k in ("diffuse", "specular", "edge")] == [
+        "ramp:0",
+        "ramp:1",
+        "ramp:2",
+    ]
+    assert np.allclose(out["ramps"][0]["rows"], [[0, 0, 0], [1, 1, 1]])
+    assert abs(np.linalg.norm(ops["u_light_dir"]["value"]) - 1) < 1e-6
+    assert ops["u_shininess"]["value"] == 40.0 and out["world_dirs"] == []
+    doc = json.dumps({"shader": "pbr", "params": {"roughness": 0.5}}).encode()
+    out = json.loads(_get(srv.url, "/api/material", "POST", doc)[1])
+    ops = {o["name"]: o for o in out["ops"]}
+    assert out["needs"] == ["irradiance", "specular"]  # 6 levels: 0.5 lies between 2 and 3
+    assert (ops["u_spec0"]["tex"], ops["u_spec1"]["tex"]) == ("env:specular:2", "env:specular:3")
+    assert ops["u_spec_mix"]["value"] == pytest.approx(0.5)
     # A dropped file: garbage is refused with one message; a real map is added.
     status, body, _ = _get(srv.url, "/api/upload", "POST", b"garbage", {"x-filename": "x.hdr"})
     assert status == 400 and "x.hdr" in json.loads(body)["error"]

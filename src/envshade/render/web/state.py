@@ -227,13 +227,11 @@ class ViewerState:
         return b"".join(half_bytes(a) for a in levels), {"x-sizes": sizes}
 
     def material(self, shader: str, params: dict[str, Any], env_id: int) -> dict[str, Any]:
-        """Resolved parameters of ``shader`` for the page, with the inputs GLSL takes.
-
-        Returns {"params": resolved values, "ramps": {name: (W, 3) table} (toon),
-        "light_dir": (3,) (toon), "lights": {"dirs", "colors"} (lights), "sh": (9, 3) (sh)}.
-        Bad names or values raise EnvshadeError (the page shows the message).
-        """
-        from ..gl.renderer import toon_ramps
+        """Resolved parameters of ``shader`` and its recorded binding under environment
+        ``env_id`` (:func:`.binding.bind_ops`): {"params", "ops", "ramps", "needs",
+        "world_dirs", "ramp_tables"} where ramp_tables are the ramp parameters' tables (the
+        panel edits them as colour stops). Bad names or values raise EnvshadeError."""
+        from .binding import bind_ops
 
         p = resolve_params(shader, params)
         out: dict[str, Any] = {
@@ -241,16 +239,11 @@ class ViewerState:
         }
         env = self.env(env_id)
         with self._lock:
-            if shader == "toon":
-                out["ramps"] = {k: v.tolist() for k, v in toon_ramps(p).items()}
-                light = p["light"]
-                d = ibl.brightest_direction(env) if light == "env" else np.asarray(light, float)
-                out["light_dir"] = np.asarray(d, float).tolist()
-            elif shader == "lights":
-                d, i = ibl.directional_lights(env, int(p["lights"]))
-                out["lights"] = {"dirs": d[:256].tolist(), "colors": i[:256].tolist()}
-            elif shader == "sh":
-                out["sh"] = np.asarray(ibl.sh9_irradiance(env), float).tolist()
+            out.update(bind_ops(shader, p, env))
+        if shader == "toon":
+            from ..gl.renderer import toon_ramps
+
+            out["ramp_tables"] = {k: v.tolist() for k, v in toon_ramps(p).items()}
         return out
 
 

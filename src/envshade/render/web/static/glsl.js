@@ -61,12 +61,23 @@ export async function program(gl, vert, frag) {
   if (!gl.getProgramParameter(p, gl.LINK_STATUS)) {
     throw new Error(`${vert}+${frag}: ${gl.getProgramInfoLog(p)}`);
   }
-  const uniforms = new Map();
+  // Active uniforms: name -> {loc, type}; every sampler gets its own texture unit (as the
+  // renderer's sampler_units), set once here.
+  const uniforms = new Map(), units = new Map();
+  const samplers = new Set([gl.SAMPLER_2D, gl.SAMPLER_CUBE, gl.SAMPLER_3D, gl.SAMPLER_2D_ARRAY]);
   const n = gl.getProgramParameter(p, gl.ACTIVE_UNIFORMS);
+  gl.useProgram(p);
   for (let i = 0; i < n; i++) {
     const info = gl.getActiveUniform(p, i);
+    const loc = gl.getUniformLocation(p, info.name);
+    if (loc === null) continue; // a member of a uniform block
     const base = info.name.replace(/\[0\]$/, '');
-    uniforms.set(base, gl.getUniformLocation(p, info.name));
+    uniforms.set(base, { loc, type: info.type });
+    if (samplers.has(info.type)) {
+      units.set(base, { unit: units.size, target: info.type === gl.SAMPLER_CUBE ? gl.TEXTURE_CUBE_MAP : gl.TEXTURE_2D });
+      gl.uniform1i(loc, units.get(base).unit);
+    }
   }
-  return { program: p, uniforms };
+  gl.useProgram(null);
+  return { program: p, uniforms, units };
 }

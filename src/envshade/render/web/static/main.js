@@ -51,7 +51,7 @@ export class Viewer {
     // environment's textures and the programs (compiled while the rest downloads).
     const r = this.renderer;
     this.objects = this.doc.objects.map((o) => ({
-      ...o, model: o.transform, given: { ...o.params }, inputs: {},
+      ...o, model: o.transform, given: { ...o.params },
     }));
     const jobs = this.objects.map(async (o) => {
       const [v, i] = await Promise.all([
@@ -60,7 +60,8 @@ export class Viewer {
       ]);
       o.mesh = r.mesh(new Float32Array(v), new Uint32Array(i));
     });
-    jobs.push(...this.objects.map((o) => this.resolve(o)), this.env(this.envId, this.needs()));
+    const resolved = Promise.all(this.objects.map((o) => this.resolve(o)));
+    jobs.push(this.env(this.envId, new Set()), resolved.then(() => this.env(this.envId, this.needs())));
     jobs.push(...[...new Set(this.objects.map((o) => o.shader))].map((s) => r.prog('mesh', s)));
     jobs.push(r.prog('fullscreen', 'display'), r.prog('fullscreen', 'skybox'));
     await Promise.all(jobs);
@@ -97,16 +98,13 @@ export class Viewer {
     return Promise.all(jobs).then(() => e);
   }
 
+  // The environment inputs the objects' bindings use (the cube is always loaded).
   needs() {
-    const n = new Set();
-    for (const o of this.objects) {
-      if (o.shader === 'diffuse') n.add('irradiance');
-      if (o.shader === 'pbr') { n.add('irradiance'); n.add('specular'); }
-    }
-    return n;
+    return new Set(this.objects.flatMap((o) => (o.binding ? o.binding.needs : [])));
   }
 
-  // Resolve an object's parameters on the server (the renderer's own checks and ramps).
+  // Resolve an object's parameters and record its binding on the server (the renderer's
+  // own checks, ramps and environment inputs).
   async resolve(o) {
     const doc = await getJSON('api/material', {
       method: 'POST',
@@ -114,13 +112,10 @@ export class Viewer {
       body: JSON.stringify({ shader: o.shader, params: o.given, env: this.envId }),
     });
     o.params = doc.params;
-    o.inputs = { sh: doc.sh, lights: doc.lights, ramps: doc.ramps, lightDir: doc.light_dir };
-    if (doc.ramps) {
-      o.inputs.rampTextures = {};
-      for (const [name, rows] of Object.entries(doc.ramps)) {
-        o.inputs.rampTextures[name] = this.renderer.ramp(rows, doc.params.ramp_filter);
-      }
-    }
+    o.binding = doc;
+    o.rampTables = doc.ramp_tables || {};
+    (o.rampTextures || []).forEach((t) => this.renderer.gl.deleteTexture(t));
+    o.rampTextures = doc.ramps.map((r) => this.renderer.ramp(r.rows, r.filter));
   }
 
   async update(fn) {
@@ -181,11 +176,11 @@ export class Viewer {
     const view = mul(lookAt(o.eye(), o.target), r);
     const proj = perspective((o.fov * Math.PI) / 180, w / h, o.near(), o.far());
     const objects = this.objects.map((x) => {
-      const turned = { ...x, model: mul(rInv, x.model) };
-      if (x.shader === 'toon' && x.params.light !== 'env') {
-        turned.inputs = { ...x.inputs, lightDir: transformDir(rInv, x.inputs.lightDir) };
+      const turned = {};
+      for (const op of x.binding.ops) {
+        if (x.binding.world_dirs.includes(op.name)) turned[op.name] = transformDir(rInv, op.value);
       }
-      return turned;
+      return { ...x, model: mul(rInv, x.model), turned };
     });
     return { objects, env, eye, view, proj, background: this.background,
       exposure: this.exposure, tonemap: this.tonemap };

@@ -5,7 +5,13 @@
 import * as M from './camera.js';
 import { program } from './glsl.js';
 
-const UNITS = { env: 0, irradiance: 1, spec0: 2, spec1: 3, lut: 4, ramp: 5, gnormal: 8, frame: 9 };
+function resolveTex(handle, env, obj) {
+  const [kind, what, k] = handle.split(':');
+  if (kind === 'ramp') return obj.rampTextures[Number(what)];
+  if (kind === 'lut') return env.lut;
+  if (what === 'specular') return env.specular[Number(k)];
+  return env[what]; // env:cube, env:irradiance
+}
 const TONEMAPS = { clamp: 0, reinhard: 1, aces: 2 };
 
 export class Renderer {
@@ -154,77 +160,56 @@ export class Renderer {
     gl.bindTexture(target, tex);
   }
 
-  // Set uniform NAME of program P when the compiler kept it (the renderer's _set).
-  set(p, name, kind, value) {
-    const loc = p.uniforms.get(name);
-    if (loc === undefined || loc === null) return;
-    const gl = this.gl;
-    if (kind === 'i') gl.uniform1i(loc, value);
-    else if (kind === 'f') gl.uniform1f(loc, value);
-    else if (kind === 'v2') gl.uniform2fv(loc, value);
-    else if (kind === 'v3') gl.uniform3fv(loc, value);
-    else if (kind === 'm3') gl.uniformMatrix3fv(loc, true, value);
-    else if (kind === 'm4') gl.uniformMatrix4fv(loc, true, value);
+  // Set uniform NAME of program P when the compiler kept it (the renderer's set_uniform);
+  // the GLSL type picks the call, so recorded bindings need no type tags.
+  set(p, name, value) {
+    const u = p.uniforms.get(name);
+    if (!u) return;
+    const gl = this.gl, v = typeof value === 'number' ? [value] : value;
+    switch (u.type) {
+      case gl.FLOAT: gl.uniform1fv(u.loc, v); break;
+      case gl.FLOAT_VEC2: gl.uniform2fv(u.loc, v); break;
+      case gl.FLOAT_VEC3: gl.uniform3fv(u.loc, v); break;
+      case gl.FLOAT_VEC4: gl.uniform4fv(u.loc, v); break;
+      case gl.FLOAT_MAT3: gl.uniformMatrix3fv(u.loc, true, v); break;
+      case gl.FLOAT_MAT4: gl.uniformMatrix4fv(u.loc, true, v); break;
+      default: gl.uniform1iv(u.loc, v.map(Math.round)); // int, bool, samplers
+    }
   }
 
+  // A texture to sampler NAME's own unit.
+  texture(p, name, tex) {
+    const s = p.units.get(name);
+    if (!s || !tex) return;
+    this.bindTex(s.unit, s.target, tex);
+  }
+
+  // Replay an object's recorded binding (envshade.render.web.binding) on program P.
   bindMaterial(p, obj, env) {
-    const gl = this.gl, prm = obj.params, s = obj.shader, CUBE = gl.TEXTURE_CUBE_MAP;
-    if (s === 'mirror' || s === 'glass') {
-      this.bindTex(UNITS.env, CUBE, env.cube);
-      this.set(p, 'u_env', 'i', UNITS.env);
-      this.set(p, 'u_tint', 'v3', prm.tint);
-      this.set(p, 'u_fresnel', 'f', prm.fresnel ?? 0);
-      this.set(p, 'u_f0', 'f', prm.f0 ?? 0);
-      this.set(p, 'u_ior', 'f', prm.ior ?? 1);
-      this.set(p, 'u_dispersion', 'f', prm.dispersion ?? 0);
-    } else if (s === 'diffuse') {
-      this.bindTex(UNITS.irradiance, CUBE, env.irradiance);
-      this.set(p, 'u_irradiance', 'i', UNITS.irradiance);
-      this.set(p, 'u_albedo', 'v3', prm.albedo);
-    } else if (s === 'sh') {
-      this.set(p, 'u_sh', 'v3', obj.inputs.sh.flat());
-      this.set(p, 'u_albedo', 'v3', prm.albedo);
-    } else if (s === 'lights') {
-      const { dirs, colors } = obj.inputs.lights;
-      const block = new Float32Array(2 * 256 * 4);
-      dirs.forEach((d, j) => block.set(d, 4 * j));
-      colors.forEach((c, j) => block.set(c, 4 * (256 + j)));
-      gl.bindBuffer(gl.UNIFORM_BUFFER, this.lightsUbo);
-      gl.bufferSubData(gl.UNIFORM_BUFFER, 0, block);
-      gl.bindBufferBase(gl.UNIFORM_BUFFER, 0, this.lightsUbo);
-      gl.uniformBlockBinding(p.program, gl.getUniformBlockIndex(p.program, 'Lights'), 0);
-      this.set(p, 'u_n_lights', 'i', dirs.length);
-      this.set(p, 'u_albedo', 'v3', prm.albedo);
-    } else if (s === 'pbr') {
-      const spec = env.specular;
-      const lod = prm.roughness * (spec.length - 1);
-      const l0 = Math.floor(lod), l1 = Math.min(l0 + 1, spec.length - 1);
-      this.bindTex(UNITS.irradiance, CUBE, env.irradiance);
-      this.bindTex(UNITS.spec0, CUBE, spec[l0]);
-      this.bindTex(UNITS.spec1, CUBE, spec[l1]);
-      this.bindTex(UNITS.lut, gl.TEXTURE_2D, env.lut);
-      this.set(p, 'u_irradiance', 'i', UNITS.irradiance);
-      this.set(p, 'u_spec0', 'i', UNITS.spec0);
-      this.set(p, 'u_spec1', 'i', UNITS.spec1);
-      this.set(p, 'u_spec_mix', 'f', lod - l0);
-      this.set(p, 'u_lut', 'i', UNITS.lut);
-      this.set(p, 'u_albedo', 'v3', prm.albedo);
-      this.set(p, 'u_roughness', 'f', prm.roughness);
-      this.set(p, 'u_metalness', 'f', prm.metalness);
-    } else if (s === 'toon') {
-      ['diffuse_ramp', 'specular_ramp', 'edge_ramp'].forEach((name, k) => {
-        this.bindTex(UNITS.ramp + k, gl.TEXTURE_2D, obj.inputs.rampTextures[name]);
-        this.set(p, `u_${name}`, 'i', UNITS.ramp + k);
-      });
-      this.set(p, 'u_light_dir', 'v3', obj.inputs.lightDir);
-      this.set(p, 'u_shininess', 'f', prm.shininess);
+    const gl = this.gl;
+    // The environment's frame and gain of the renderer's newer shaders, where present.
+    this.set(p, 'u_env_rotation', [1, 0, 0, 0, 1, 0, 0, 0, 1]);
+    this.set(p, 'u_env_intensity', 1);
+    for (const op of obj.binding.ops) {
+      if (op.op === 'set') this.set(p, op.name, obj.turned[op.name] || op.value);
+      else if (op.op === 'texture') this.texture(p, op.name, resolveTex(op.tex, env, obj));
+      else if (op.op === 'block') {
+        const block = new Float32Array(2 * 256 * 4);
+        op.dirs.forEach((d, j) => block.set(d, 4 * j));
+        op.colors.forEach((c, j) => block.set(c, 4 * (256 + j)));
+        gl.bindBuffer(gl.UNIFORM_BUFFER, this.lightsUbo);
+        gl.bufferSubData(gl.UNIFORM_BUFFER, 0, block);
+        gl.bindBufferBase(gl.UNIFORM_BUFFER, 0, this.lightsUbo);
+        const index = gl.getUniformBlockIndex(p.program, op.name);
+        if (index !== gl.INVALID_INDEX) gl.uniformBlockBinding(p.program, index, 0);
+      }
     }
   }
 
   setTransform(p, model, vp) {
-    this.set(p, 'u_model', 'm4', model);
-    this.set(p, 'u_normal_matrix', 'm3', M.normalMatrix(model));
-    this.set(p, 'u_view_proj', 'm4', vp);
+    this.set(p, 'u_model', model);
+    this.set(p, 'u_normal_matrix', M.normalMatrix(model));
+    this.set(p, 'u_view_proj', vp);
   }
 
   // One frame. frame: {objects, env, eye, view, proj, background: 'env' | [r,g,b],
@@ -257,7 +242,7 @@ export class Renderer {
       const p = progs[o.shader];
       gl.useProgram(p.program);
       this.setTransform(p, o.model, vp);
-      this.set(p, 'u_camera_pos', 'v3', frame.eye);
+      this.set(p, 'u_camera_pos', frame.eye);
       this.bindMaterial(p, o, frame.env);
       gl.bindVertexArray(o.mesh.vao);
       gl.drawElements(gl.TRIANGLES, o.mesh.count, gl.UNSIGNED_INT, 0);
@@ -268,9 +253,9 @@ export class Renderer {
       gl.cullFace(gl.FRONT);
       for (const o of hull) {
         this.setTransform(hullP, o.model, vp);
-        this.set(hullP, 'u_viewport', 'v2', [w, h]);
-        this.set(hullP, 'u_width', 'f', o.params.outline);
-        this.set(hullP, 'u_color', 'v3', o.params.outline_color);
+        this.set(hullP, 'u_viewport', [w, h]);
+        this.set(hullP, 'u_width', o.params.outline);
+        this.set(hullP, 'u_color', o.params.outline_color);
         gl.bindVertexArray(o.mesh.vao);
         gl.drawElements(gl.TRIANGLES, o.mesh.count, gl.UNSIGNED_INT, 0);
       }
@@ -285,10 +270,9 @@ export class Renderer {
     gl.blitFramebuffer(0, 0, w, h, 0, 0, w, h, gl.COLOR_BUFFER_BIT, gl.NEAREST);
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     gl.useProgram(displayP.program);
-    this.bindTex(UNITS.frame, gl.TEXTURE_2D, this.resolved);
-    this.set(displayP, 'u_frame', 'i', UNITS.frame);
-    this.set(displayP, 'u_exposure', 'f', frame.exposure);
-    this.set(displayP, 'u_operator', 'i', TONEMAPS[frame.tonemap] ?? 2);
+    this.texture(displayP, 'u_frame', this.resolved);
+    this.set(displayP, 'u_exposure', frame.exposure);
+    this.set(displayP, 'u_operator', TONEMAPS[frame.tonemap] ?? 2);
     gl.bindVertexArray(this.empty);
     gl.drawArrays(gl.TRIANGLES, 0, 3);
     gl.bindVertexArray(null);
@@ -299,9 +283,10 @@ export class Renderer {
     const rot = [...frame.view];
     rot[3] = rot[7] = rot[11] = 0;
     gl.useProgram(p.program);
-    this.bindTex(UNITS.env, gl.TEXTURE_CUBE_MAP, frame.env.cube);
-    this.set(p, 'u_inv_view_proj_rot', 'm4', M.invert(M.mul(frame.proj, rot)));
-    this.set(p, 'u_env', 'i', UNITS.env);
+    this.texture(p, 'u_env', frame.env.cube);
+    this.set(p, 'u_inv_view_proj_rot', M.invert(M.mul(frame.proj, rot)));
+    this.set(p, 'u_env_rotation', [1, 0, 0, 0, 1, 0, 0, 0, 1]);
+    this.set(p, 'u_env_intensity', 1);
     gl.depthFunc(gl.LEQUAL);
     gl.bindVertexArray(this.empty);
     gl.drawArrays(gl.TRIANGLES, 0, 3);
@@ -315,8 +300,8 @@ export class Renderer {
     gl.clearDepth(1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     gl.useProgram(p.program);
-    this.set(p, 'u_camera_pos', 'v3', frame.eye);
-    this.set(p, 'u_forward', 'v3', [-frame.view[8], -frame.view[9], -frame.view[10]]);
+    this.set(p, 'u_camera_pos', frame.eye);
+    this.set(p, 'u_forward', [-frame.view[8], -frame.view[9], -frame.view[10]]);
     gl.enable(gl.DEPTH_TEST);
     for (const o of frame.objects) {
       this.setTransform(p, o.model, vp);
@@ -329,12 +314,11 @@ export class Renderer {
   drawEdges(p, prm) {
     const gl = this.gl;
     gl.useProgram(p.program);
-    this.bindTex(UNITS.gnormal, gl.TEXTURE_2D, this.edgeTex);
-    this.set(p, 'u_gnormal', 'i', UNITS.gnormal);
-    this.set(p, 'u_width', 'i', Math.round(prm.edges));
-    this.set(p, 'u_depth_threshold', 'f', prm.edge_depth);
-    this.set(p, 'u_normal_threshold', 'f', prm.edge_normal);
-    this.set(p, 'u_color', 'v3', prm.edge_color);
+    this.texture(p, 'u_gnormal', this.edgeTex);
+    this.set(p, 'u_width', Math.round(prm.edges));
+    this.set(p, 'u_depth_threshold', prm.edge_depth);
+    this.set(p, 'u_normal_threshold', prm.edge_normal);
+    this.set(p, 'u_color', prm.edge_color);
     gl.bindVertexArray(this.empty);
     gl.drawArrays(gl.TRIANGLES, 0, 3);
   }

@@ -104,7 +104,7 @@ function paramWidget(viewer, k, name, spec) {
   }
   if (kind === 'ramp') {
     return el('div', { class: 'row ramprow', title: spec.help }, el('span', { text: name }),
-      rampEditor(name, o.inputs.ramps[name], set));
+      rampEditor(name, o.rampTables[name], set));
   }
   if (kind.startsWith('choice:')) {
     const s = el('select', { name }, ...kind.slice(7).split('/').map((c) => el('option', { value: c, text: c })));
