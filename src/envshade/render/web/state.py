@@ -156,7 +156,13 @@ class ViewerState:
         out: dict[str, Any] = {}
         for s in SHADERS:
             out[s] = {
-                k: {"kind": p.kind, "default": _json_value(p.default), "help": p.help}
+                k: {
+                    "kind": p.kind,
+                    "default": _json_value(p.default),
+                    "help": p.help,
+                    "lo": getattr(p, "lo", None),  # bounds, where the schema has them
+                    "hi": getattr(p, "hi", None),
+                }
                 for k, p in SHADER_PARAMS[s].items()
                 if k not in BROWSER_SKIPS
             }

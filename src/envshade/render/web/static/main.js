@@ -3,6 +3,7 @@
 // (frames drawn, the camera, the "copy command" line, a PNG of the canvas) for tests.
 
 import { Orbit, lookAt, mul, perspective, rotationY, transformDir } from './camera.js';
+import { source } from './glsl.js';
 import { Renderer } from './renderer.js';
 import { buildPanel } from './ui.js';
 import { attachControls } from './controls.js';
@@ -14,10 +15,34 @@ async function getJSON(url, init) {
   return doc;
 }
 
+// Binary downloads, each requested once: the first frame's are started before the GL
+// context exists (creating it takes a while under SwiftShader).
+const downloads = new Map();
+function download(url) {
+  if (!downloads.has(url)) {
+    downloads.set(url, fetch(url).then(async (r) => {
+      if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`);
+      return { buffer: await r.arrayBuffer(), headers: r.headers };
+    }));
+  }
+  return downloads.get(url);
+}
+
 async function getHalves(url) {
-  const r = await fetch(url);
-  if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`);
-  return { data: new Uint16Array(await r.arrayBuffer()), headers: r.headers };
+  const { buffer, headers } = await download(url);
+  downloads.delete(url); // uploaded once; do not keep the bytes
+  return { data: new Uint16Array(buffer), headers };
+}
+
+function prefetch(doc) {
+  for (const o of doc.objects) {
+    download(`api/mesh/${o.mesh}/vertices`);
+    download(`api/mesh/${o.mesh}/indices`);
+  }
+  download('api/env/0/cube');
+  const names = ['mesh.vert', 'fullscreen.vert', 'display.frag', 'skybox.frag', 'outline.vert',
+    'outline.frag', ...doc.objects.map((o) => `${o.shader}.frag`)];
+  names.forEach((n) => source(`${n}.glsl`).catch(() => {}));
 }
 
 function quote(s) {
@@ -54,10 +79,12 @@ export class Viewer {
       ...o, model: o.transform, given: { ...o.params },
     }));
     const jobs = this.objects.map(async (o) => {
-      const [v, i] = await Promise.all([
-        fetch(`api/mesh/${o.mesh}/vertices`).then((x) => x.arrayBuffer()),
-        fetch(`api/mesh/${o.mesh}/indices`).then((x) => x.arrayBuffer()),
-      ]);
+      const [v, i] = await Promise.all(['vertices', 'indices'].map(async (part) => {
+        const url = `api/mesh/${o.mesh}/${part}`;
+        const { buffer } = await download(url);
+        downloads.delete(url);
+        return buffer;
+      }));
       o.mesh = r.mesh(new Float32Array(v), new Uint32Array(i));
     });
     const resolved = Promise.all(this.objects.map((o) => this.resolve(o)));
@@ -245,6 +272,7 @@ async function main() {
   window.envshade = api;
   try {
     const doc = await getJSON('api/state');
+    prefetch(doc);
     const viewer = new Viewer(doc, canvas);
     api.viewer = viewer;
     api.camera = () => viewer.orbit.get();

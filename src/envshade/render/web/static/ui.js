@@ -3,7 +3,7 @@
 // edited as colour stops. Values go to the server, which checks them as `envshade render`
 // does; its message is shown when one is refused.
 
-// Slider ranges (the schema gives kinds and defaults, not ranges).
+// Slider ranges where the schema gives no bounds (or only one).
 const RANGES = {
   roughness: [0, 1], metalness: [0, 1], fresnel: [0, 1], f0: [0, 1], ior: [1, 2.5],
   dispersion: [0, 0.1], outline: [0, 8], edges: [0, 6], edge_depth: [0, 0.5],
@@ -34,8 +34,10 @@ function row(label, help, ...inputs) {
   return el('label', { class: 'row', title: help || '' }, el('span', { text: label }), ...inputs);
 }
 
-function numberInput(name, value, kind, onset) {
-  const [lo, hi] = RANGES[name] || [0, Math.max(1, 2 * Math.abs(value))];
+function numberInput(name, value, kind, onset, spec = {}) {
+  const guess = RANGES[name] || [0, Math.max(1, 2 * Math.abs(value))];
+  const lo = spec.lo ?? guess[0];
+  const hi = spec.hi !== null && spec.hi !== undefined && spec.hi - lo <= 1000 ? spec.hi : guess[1];
   const step = kind === 'int' ? 1 : (hi - lo) / 200;
   const box = el('input', { type: 'number', step: String(step), value: String(value), name });
   const slider = el('input', { type: 'range', min: lo, max: hi, step, value: String(value) });
@@ -96,7 +98,7 @@ function paramWidget(viewer, k, name, spec) {
   const value = o.params[name];
   const set = (v) => viewer.setParam(k, name, v).catch(() => {});
   const kind = spec.kind;
-  if (kind === 'float' || kind === 'int') return row(name, spec.help, ...numberInput(name, value, kind, set));
+  if (kind === 'float' || kind === 'int') return row(name, spec.help, ...numberInput(name, value, kind, set, spec));
   if (kind === 'color') {
     const c = el('input', { type: 'color', value: hex(value), name });
     c.addEventListener('input', () => set(c.value));
