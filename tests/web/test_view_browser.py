@@ -185,6 +185,42 @@ def test_drag_orbits_as_the_camera_says(browser, viewer, tmp_path: Path) -> None
     assert keyed["azimuth"] == pytest.approx(after["azimuth"])
 
 
+def test_touch_orbits_and_pinch_zooms(browser, viewer) -> None:
+    from selenium.webdriver.common.actions import interaction
+    from selenium.webdriver.common.actions.action_builder import ActionBuilder
+
+    browser.get(viewer)
+    _settled(browser, 0)
+    before = browser.execute_script("return window.envshade.camera()")
+    # Two fingers spread from 100 px apart to 200 px: the camera comes twice as close.
+    ab = ActionBuilder(browser)
+    f1 = ab.add_pointer_input(interaction.POINTER_TOUCH, "f1")
+    f2 = ab.add_pointer_input(interaction.POINTER_TOUCH, "f2")
+    f1.create_pointer_move(x=110, y=120)
+    f2.create_pointer_move(x=210, y=120)
+    f1.create_pointer_down()
+    f2.create_pointer_down()
+    for k in range(1, 6):
+        f1.create_pointer_move(x=110 - 10 * k, y=120, duration=20)
+        f2.create_pointer_move(x=210 + 10 * k, y=120, duration=20)
+    f1.create_pointer_up(0)
+    f2.create_pointer_up(0)
+    # Then one finger drags 50 px to the right: 20 degrees round.
+    f1.create_pointer_move(x=100, y=100)
+    f1.create_pointer_down()
+    f1.create_pointer_move(x=150, y=100, duration=50)
+    f1.create_pointer_up(0)
+    ab.perform()
+    after = _wait(
+        browser,
+        "const c = window.envshade.camera();"
+        f"return Math.abs(c.azimuth - {before['azimuth'] - 20.0!r}) < 1e-6 && c",
+    )
+    assert after["distance"] == pytest.approx(before["distance"] / 2)
+    assert after["azimuth"] == pytest.approx(before["azimuth"] - 20.0)
+    assert after["elevation"] == pytest.approx(before["elevation"])
+
+
 def test_dropped_map_is_drawn(browser, viewer, tmp_path: Path) -> None:
     """A file dropped on the page becomes the environment: a uniform map of radiance 0.5
     makes the mirror and the sky one colour, ACES(0.5) sRGB-encoded."""

@@ -10,15 +10,20 @@ export function attachControls(viewer, canvas) {
   const pointers = new Map();
   let last = null;
   const redraw = () => viewer.redraw();
+  // Midpoint and spread of two touches.
+  const pinch = () => {
+    const [a, b] = [...pointers.values()];
+    return { mid: [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2], span: Math.hypot(a[0] - b[0], a[1] - b[1]) };
+  };
 
   canvas.addEventListener('contextmenu', (e) => e.preventDefault());
   canvas.addEventListener('pointerdown', (e) => {
     canvas.setPointerCapture(e.pointerId);
     canvas.focus();
     pointers.set(e.pointerId, [e.clientX, e.clientY]);
-    last = null;
+    last = pointers.size === 2 ? pinch() : null;
   });
-  const up = (e) => { pointers.delete(e.pointerId); last = null; };
+  const up = (e) => { pointers.delete(e.pointerId); last = pointers.size === 2 ? pinch() : null; };
   canvas.addEventListener('pointerup', up);
   canvas.addEventListener('pointercancel', up);
   canvas.addEventListener('pointermove', (e) => {
@@ -31,14 +36,12 @@ export function attachControls(viewer, canvas) {
       if (e.buttons & 2 || e.buttons & 4 || e.shiftKey) o.pan(dx / h, dy / h);
       else o.rotate(-dx * ORBIT_DEG_PER_PX, dy * ORBIT_DEG_PER_PX);
     } else if (pointers.size === 2) {
-      const [a, b] = [...pointers.values()];
-      const mid = [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2];
-      const span = Math.hypot(a[0] - b[0], a[1] - b[1]);
+      const now = pinch();
       if (last) {
-        o.pan((mid[0] - last.mid[0]) / h, (mid[1] - last.mid[1]) / h);
-        if (span > 0 && last.span > 0) o.zoom(last.span / span);
+        o.pan((now.mid[0] - last.mid[0]) / h, (now.mid[1] - last.mid[1]) / h);
+        if (now.span > 0 && last.span > 0) o.zoom(last.span / now.span);
       }
-      last = { mid, span };
+      last = now;
     }
     redraw();
   });
