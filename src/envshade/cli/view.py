@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -54,6 +55,41 @@ def _state(
     return build_state(sc, envs, command=command, **options)
 
 
+def _view_options(
+    size: str,
+    camera: str | None,
+    target: str | None,
+    fov: float,
+    exposure: float,
+    tonemap: str,
+    msaa: int,
+    background: str,
+) -> dict[str, Any]:
+    """The view options checked and parsed as ``envshade render`` does."""
+    from .._imaging import TONEMAPS
+    from ..render.params import parse_color
+
+    if tonemap not in TONEMAPS:
+        raise EnvshadeError(f"--tonemap {tonemap!r}: use one of {', '.join(TONEMAPS)}")
+    if not 0 < fov < 179:
+        raise EnvshadeError(f"--fov {fov}: must lie in (0, 179) degrees")
+    if not 0 <= msaa <= 64:
+        raise EnvshadeError("--msaa must lie in 0..64")
+    bg: Any = "env"
+    if background.strip().lower() != "env":
+        bg = parse_color(background, "--background")
+    cam = None
+    if camera is not None:
+        cam = tuple(_floats(camera, (2, 3), "--camera"))
+        if len(cam) == 3 and cam[2] <= 0:
+            raise EnvshadeError(f"--camera {camera!r}: the distance must be positive")
+    tgt = tuple(_floats(target, (3,), "--target")) if target else None
+    return dict(
+        size=_size(size), camera=cam, target=tgt, fov=fov, exposure=exposure,
+        tonemap=tonemap, msaa=msaa, background=bg,
+    )  # fmt: skip
+
+
 def register(app: typer.Typer) -> None:
     @app.command()
     def view(
@@ -96,34 +132,11 @@ def register(app: typer.Typer) -> None:
         ] = False,
     ) -> None:
         """Serve the interactive WebGL2 viewer; the first line printed is its URL."""
-        import sys
-
-        from .._imaging import TONEMAPS
-        from ..render.params import parse_color
         from ..render.web.server import Server
 
-        if tonemap not in TONEMAPS:
-            raise EnvshadeError(f"--tonemap {tonemap!r}: use one of {', '.join(TONEMAPS)}")
-        if not 0 < fov < 179:
-            raise EnvshadeError(f"--fov {fov}: must lie in (0, 179) degrees")
-        if not 0 <= msaa <= 64:
-            raise EnvshadeError("--msaa must lie in 0..64")
         if not 0 <= port <= 65535:
             raise EnvshadeError(f"--port {port}: must lie in 0..65535")
-        w, h = _size(size)
-        bg: Any = "env"
-        if background.strip().lower() != "env":
-            bg = parse_color(background, "--background")
-        cam = None
-        if camera is not None:
-            cam = tuple(_floats(camera, (2, 3), "--camera"))
-            if len(cam) == 3 and cam[2] <= 0:
-                raise EnvshadeError(f"--camera {camera!r}: the distance must be positive")
-        tgt = tuple(_floats(target, (3,), "--target")) if target else None
-        options = dict(
-            size=(w, h), camera=cam, target=tgt, fov=fov, exposure=exposure,
-            tonemap=tonemap, msaa=msaa, background=bg,
-        )  # fmt: skip
+        options = _view_options(size, camera, target, fov, exposure, tonemap, msaa, background)
         state = _state(model, env, layout, shader, scene, list(param or []), detail, options)
         server = Server(state, host, port)
         print(server.url, flush=True)
@@ -131,7 +144,7 @@ def register(app: typer.Typer) -> None:
             import webbrowser
 
             webbrowser.open(server.url)
-        print("press Ctrl+C to stop", file=sys.stderr, flush=True)
+        print("press Ctrl+C to stop", file=sys.stderr, flush=True)  # stdout: the URL alone
         try:
             server.run()
         except KeyboardInterrupt:

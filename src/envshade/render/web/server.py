@@ -51,106 +51,123 @@ def _int(request: Any, name: str) -> int:
         raise KeyError(name) from None
 
 
-def make_app(state: ViewerState, allowed_hosts: list[str] | None = None) -> Any:
-    """The Starlette application serving ``state``."""
-    from starlette.applications import Starlette
-    from starlette.middleware import Middleware
-    from starlette.middleware.trustedhost import TrustedHostMiddleware
-    from starlette.requests import Request
-    from starlette.responses import JSONResponse, PlainTextResponse, Response
-    from starlette.routing import Route
+class _Api:
+    """The endpoints (Starlette request -> response) over one :class:`ViewerState`."""
 
-    assets, shaders = asset_files()
-    headers = {"X-Content-Type-Options": "nosniff", "Cache-Control": "no-store"}
+    def __init__(self, state: ViewerState) -> None:
+        self.state = state
+        self.assets, self.shaders = asset_files()
+        self.headers = {"X-Content-Type-Options": "nosniff", "Cache-Control": "no-store"}
 
-    def not_found() -> Response:
-        return PlainTextResponse("not found", 404, headers=headers)
+    def _json(self, doc: Any, status: int = 200) -> Any:
+        from starlette.responses import JSONResponse
 
-    def file_response(table: dict[str, Any], name: str) -> Response:
+        return JSONResponse(doc, status, headers=self.headers)
+
+    def _bytes(self, body: bytes, media: str, extra: dict[str, str] | None = None) -> Any:
+        from starlette.responses import Response
+
+        return Response(body, media_type=media, headers={**self.headers, **(extra or {})})
+
+    def not_found(self) -> Any:
+        from starlette.responses import PlainTextResponse
+
+        return PlainTextResponse("not found", 404, headers=self.headers)
+
+    def _file(self, table: dict[str, Any], name: str) -> Any:
         f = table.get(name)
         if f is None:
-            return not_found()
-        return Response(f.read_bytes(), media_type=_TYPES[Path(name).suffix], headers=headers)
+            return self.not_found()
+        return self._bytes(f.read_bytes(), _TYPES[Path(name).suffix])
 
-    def index(request: Request) -> Response:
-        return file_response(assets, "index.html")
+    def index(self, request: Any) -> Any:
+        return self._file(self.assets, "index.html")
 
-    def static(request: Request) -> Response:
-        return file_response(assets, request.path_params["name"])
+    def static(self, request: Any) -> Any:
+        return self._file(self.assets, request.path_params["name"])
 
-    def shader(request: Request) -> Response:
-        return file_response(shaders, request.path_params["name"])
+    def shader(self, request: Any) -> Any:
+        return self._file(self.shaders, request.path_params["name"])
 
-    def api_state(request: Request) -> Response:
-        return JSONResponse(state.description(), headers=headers)
+    def description(self, request: Any) -> Any:
+        return self._json(self.state.description())
 
-    def mesh(request: Request) -> Response:
-        try:
-            vb, ib = state.mesh_bytes(_int(request, "k"))
-        except KeyError:
-            return not_found()
+    def mesh(self, request: Any) -> Any:
         part = request.path_params["part"]
+        try:
+            vb, ib = self.state.mesh_bytes(_int(request, "k"))
+        except KeyError:
+            return self.not_found()
         if part not in ("vertices", "indices"):
-            return not_found()
-        body = vb if part == "vertices" else ib
-        return Response(body, media_type="application/octet-stream", headers=headers)
+            return self.not_found()
+        return self._bytes(vb if part == "vertices" else ib, "application/octet-stream")
 
-    def env_info(request: Request) -> Response:
+    def env_info(self, request: Any) -> Any:
         try:
-            return JSONResponse(state.env_info(_int(request, "k")), headers=headers)
+            return self._json(self.state.env_info(_int(request, "k")))
         except KeyError:
-            return not_found()
+            return self.not_found()
         except EnvshadeError as exc:
-            return JSONResponse({"error": str(exc)}, 400, headers=headers)
+            return self._json({"error": str(exc)}, 400)
 
-    def env_data(request: Request) -> Response:
+    def env_data(self, request: Any) -> Any:
         try:
-            body, extra = state.env_payload(_int(request, "k"), request.path_params["kind"])
+            body, extra = self.state.env_payload(_int(request, "k"), request.path_params["kind"])
         except KeyError:
-            return not_found()
+            return self.not_found()
         except EnvshadeError as exc:
-            return JSONResponse({"error": str(exc)}, 400, headers=headers)
-        return Response(body, media_type="application/octet-stream", headers={**headers, **extra})
+            return self._json({"error": str(exc)}, 400)
+        return self._bytes(body, "application/octet-stream", extra)
 
-    async def material(request: Request) -> Response:
+    async def material(self, request: Any) -> Any:
         from starlette.concurrency import run_in_threadpool
 
         try:
             doc = json.loads(await request.body())
             args = (str(doc["shader"]), dict(doc.get("params") or {}), int(doc.get("env", 0)))
-            out = await run_in_threadpool(state.material, *args)
+            out = await run_in_threadpool(self.state.material, *args)
         except EnvshadeError as exc:
-            return JSONResponse({"error": str(exc)}, 400, headers=headers)
+            return self._json({"error": str(exc)}, 400)
         except (KeyError, ValueError, TypeError) as exc:
-            return JSONResponse({"error": f"bad request ({exc})"}, 400, headers=headers)
-        return JSONResponse(out, headers=headers)
+            return self._json({"error": f"bad request ({exc})"}, 400)
+        return self._json(out)
 
-    async def upload(request: Request) -> Response:
+    async def upload(self, request: Any) -> Any:
         from starlette.concurrency import run_in_threadpool
 
         name = Path(request.headers.get("x-filename", "dropped.hdr")).name
         if Path(name).suffix.lower() not in ENV_EXTENSIONS:
             msg = f"{name}: not an environment file ({' '.join(ENV_EXTENSIONS)})"
-            return JSONResponse({"error": msg}, 400, headers=headers)
+            return self._json({"error": msg}, 400)
         body = await request.body()
         if len(body) > MAX_UPLOAD:
-            return JSONResponse({"error": f"{name}: larger than 512 MiB"}, 413, headers=headers)
+            return self._json({"error": f"{name}: larger than 512 MiB"}, 413)
         try:
-            k = await run_in_threadpool(_load_upload, state, name, body)
+            k = await run_in_threadpool(_load_upload, self.state, name, body)
         except EnvshadeError as exc:
-            return JSONResponse({"error": str(exc)}, 400, headers=headers)
-        return JSONResponse({"id": k, "name": name, "spec": name}, headers=headers)
+            return self._json({"error": str(exc)}, 400)
+        return self._json({"id": k, "name": name, "spec": name})
 
+
+def make_app(state: ViewerState, allowed_hosts: list[str] | None = None) -> Any:
+    """The Starlette application serving ``state``; with ``allowed_hosts``, requests naming
+    another Host are refused."""
+    from starlette.applications import Starlette
+    from starlette.middleware import Middleware
+    from starlette.middleware.trustedhost import TrustedHostMiddleware
+    from starlette.routing import Route
+
+    api = _Api(state)
     routes = [
-        Route("/", index),
-        Route("/static/{name}", static),
-        Route("/shaders/{name}", shader),
-        Route("/api/state", api_state),
-        Route("/api/mesh/{k}/{part}", mesh),
-        Route("/api/env/{k}", env_info),
-        Route("/api/env/{k}/{kind}", env_data),
-        Route("/api/material", material, methods=["POST"]),
-        Route("/api/upload", upload, methods=["POST"]),
+        Route("/", api.index),
+        Route("/static/{name}", api.static),
+        Route("/shaders/{name}", api.shader),
+        Route("/api/state", api.description),
+        Route("/api/mesh/{k}/{part}", api.mesh),
+        Route("/api/env/{k}", api.env_info),
+        Route("/api/env/{k}/{kind}", api.env_data),
+        Route("/api/material", api.material, methods=["POST"]),
+        Route("/api/upload", api.upload, methods=["POST"]),
     ]
     middleware = []
     if allowed_hosts:

@@ -119,6 +119,35 @@ function paramWidget(viewer, k, name, spec) {
   return row(name, spec.help, t);
 }
 
+// Environment rotation, exposure, tone map and background: view options, no round trip.
+function viewRows(viewer) {
+  const redraw = () => viewer.redraw();
+  const rot = el('input', { type: 'range', id: 'env-rotation', min: -180, max: 180, step: 1, value: 0 });
+  rot.addEventListener('input', () => { viewer.envRotation = Number(rot.value); redraw(); });
+  const [expSlider, expBox] = numberInput('exposure', viewer.exposure, 'float', (v) => { viewer.exposure = v; redraw(); });
+  expSlider.min = -8; expSlider.max = 8; expSlider.step = 0.05;
+  const tm = el('select', { id: 'tonemap' }, ...['aces', 'reinhard', 'clamp'].map((t) => el('option', { value: t, text: t })));
+  tm.value = viewer.tonemap;
+  tm.addEventListener('change', () => { viewer.tonemap = tm.value; redraw(); });
+  const bgColor = el('input', { type: 'color', value: viewer.background === 'env' ? '#000000' : hex(viewer.background) });
+  const bgEnv = el('input', { type: 'checkbox', id: 'bg-env' });
+  bgEnv.checked = viewer.background === 'env';
+  const setBg = () => {
+    const h = bgColor.value;
+    const lin = [1, 3, 5].map((i) => { const c = parseInt(h.slice(i, i + 2), 16) / 255; return c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4; });
+    viewer.background = bgEnv.checked ? 'env' : lin;
+    redraw();
+  };
+  bgEnv.addEventListener('change', setBg);
+  bgColor.addEventListener('input', () => { bgEnv.checked = false; setBg(); });
+  return [
+    row('env rotation', 'turn the environment about +Y (degrees)', rot),
+    row('exposure', 'stops', expSlider, expBox),
+    row('tone map', '', tm),
+    row('background', 'environment, or a colour', bgEnv, bgColor),
+  ];
+}
+
 export function buildPanel(viewer, panel) {
   const schema = viewer.doc.schema;
   const params = el('div', { id: 'params' });
@@ -139,24 +168,6 @@ export function buildPanel(viewer, panel) {
   };
   envSel.addEventListener('change', () => viewer.setEnv(Number(envSel.value)).then(fillParams, () => {}));
   const redraw = () => viewer.redraw();
-  const rot = el('input', { type: 'range', id: 'env-rotation', min: -180, max: 180, step: 1, value: 0 });
-  rot.addEventListener('input', () => { viewer.envRotation = Number(rot.value); redraw(); });
-  const [expSlider, expBox] = numberInput('exposure', viewer.exposure, 'float', (v) => { viewer.exposure = v; redraw(); });
-  expSlider.min = -8; expSlider.max = 8; expSlider.step = 0.05;
-  const tm = el('select', { id: 'tonemap' }, ...['aces', 'reinhard', 'clamp'].map((t) => el('option', { value: t, text: t })));
-  tm.value = viewer.tonemap;
-  tm.addEventListener('change', () => { viewer.tonemap = tm.value; redraw(); });
-  const bgColor = el('input', { type: 'color', value: viewer.background === 'env' ? '#000000' : hex(viewer.background) });
-  const bgEnv = el('input', { type: 'checkbox', id: 'bg-env' });
-  bgEnv.checked = viewer.background === 'env';
-  const setBg = () => {
-    const h = bgColor.value;
-    const lin = [1, 3, 5].map((i) => { const c = parseInt(h.slice(i, i + 2), 16) / 255; return c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4; });
-    viewer.background = bgEnv.checked ? 'env' : lin;
-    redraw();
-  };
-  bgEnv.addEventListener('change', setBg);
-  bgColor.addEventListener('input', () => { bgEnv.checked = false; setBg(); });
   const toggle = (id, name, on) => {
     const box = el('input', { type: 'checkbox', id });
     box.addEventListener('change', () => viewer.setParam(current, name, box.checked ? on : 0).then(fillParams, () => {}));
@@ -187,10 +198,7 @@ export function buildPanel(viewer, panel) {
     ...(viewer.doc.objects.length > 1 ? [row('object', '', objSel)] : []),
     row('shader', 'the GLSL program of the object', shaderSel),
     row('environment', 'drop a .hdr/.exr file on the page to add one', envSel),
-    row('env rotation', 'turn the environment about +Y (degrees)', rot),
-    row('exposure', 'stops', expSlider, expBox),
-    row('tone map', '', tm),
-    row('background', 'environment, or a colour', bgEnv, bgColor),
+    ...viewRows(viewer),
     row('outlines', 'inverted-hull outlines', toggle('outlines', 'outline', 2)),
     row('edges', 'screen-space edges', toggle('edges', 'edges', 1)),
     el('h3', { text: 'parameters' }), params,
