@@ -93,6 +93,9 @@ export class Viewer {
     jobs.push(r.prog('fullscreen', 'display'), r.prog('fullscreen', 'skybox'));
     await Promise.all(jobs);
     await this.redraw();
+    if (this.objects.some((o) => o.params.dynamic > 0)) {
+      this.status('dynamic reflections (dynamic=1) are drawn by envshade render only: here the mirror sees the environment');
+    }
   }
 
   // Environment textures, fetched once each: the cube always, the rest when a shader asks.
