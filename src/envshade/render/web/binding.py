@@ -5,7 +5,8 @@ values, textures by name, the environment's inputs) but records them as JSON-abl
 instead of calling GL; the page replays them on its own program (``renderer.js``), so it
 needs no per-shader code. Textures are handles the page resolves: ``env:cube``,
 ``env:irradiance``, ``env:specular:K``, ``lut`` and ``ramp:K`` (tables sent along).
-:func:`bind_ops` drives it with the binding of :meth:`envshade.render.gl.Renderer._bind_material`
+:func:`bind_ops` drives it with each shader's own ``bind`` where the render package has a
+shader registry, else with the binding of :meth:`envshade.render.gl.Renderer._bind_material`
 (one function per shader below, in the order and with the names the renderer uses).
 """
 
@@ -139,7 +140,7 @@ def _pbr(b: RecordingBinder, p: dict[str, Any]) -> None:
 
 
 def _toon(b: RecordingBinder, p: dict[str, Any]) -> None:
-    from ..gl.renderer import toon_ramps
+    from ..gl import toon_ramps
 
     ramps = toon_ramps(p)
     for name in ("diffuse_ramp", "specular_ramp", "edge_ramp"):
@@ -159,6 +160,19 @@ _BIND = {
 }
 
 
+def _binding(shader: str) -> Any:
+    """The shader's own ``bind`` where the render package has a shader registry
+    (``envshade.render.shaders.get_shader``, one home per shader), else the table above."""
+    import importlib
+
+    try:
+        registry = importlib.import_module("envshade.render.shaders")
+    except ImportError:
+        return _BIND[shader]
+    get = getattr(registry, "get_shader", None)
+    return get(shader).bind if get is not None else _BIND[shader]
+
+
 def bind_ops(shader: str, p: dict[str, Any], env: EnvMap) -> dict[str, Any]:
     """The recorded binding of ``shader`` with resolved parameters ``p`` under ``env``.
 
@@ -167,6 +181,6 @@ def bind_ops(shader: str, p: dict[str, Any], env: EnvMap) -> dict[str, Any]:
     those with the world when it turns the environment).
     """
     b = RecordingBinder(env)
-    _BIND[shader](b, p)
+    _binding(shader)(b, p)
     world = ["u_light_dir"] if shader == "toon" and p["light"] != "env" else []
     return {"ops": b.ops, "ramps": b.ramps, "needs": sorted(b.needs), "world_dirs": world}

@@ -247,7 +247,7 @@ class ViewerState:
         with self._lock:
             out.update(bind_ops(shader, p, env))
         if shader == "toon":
-            from ..gl.renderer import toon_ramps
+            from ..gl import toon_ramps
 
             out["ramp_tables"] = {k: v.tolist() for k, v in toon_ramps(p).items()}
         return out
