@@ -1,0 +1,83 @@
+// The renderer's own .glsl files, fetched from the server, with #include lines expanded
+// (as envshade.render.gl.context.load_shader does) and the desktop "#version 330 core" line
+// replaced by the WebGL2 header: "#version 300 es" and default precisions.
+
+const SHIM = [
+  '#version 300 es',
+  'precision highp float;',
+  'precision highp int;',
+  'precision highp sampler2D;',
+  'precision highp samplerCube;',
+].join('\n');
+const INCLUDE = /^\s*#include\s+"([^"]+)"\s*$/gm;
+const cache = new Map();
+
+async function raw(name) {
+  if (!cache.has(name)) {
+    cache.set(name, fetch(`shaders/${name}`).then((r) => {
+      if (!r.ok) throw new Error(`shader ${name}: HTTP ${r.status}`);
+      return r.text();
+    }));
+  }
+  return cache.get(name);
+}
+
+async function expand(name) {
+  const src = await raw(name);
+  const names = [...src.matchAll(INCLUDE)].map((m) => m[1]);
+  const parts = await Promise.all(names.map(expand));
+  let k = 0;
+  return src.replace(INCLUDE, () => parts[k++]);
+}
+
+// The WebGL2 source of render/gl/shaders/NAME.
+export async function source(name) {
+  const src = await expand(name);
+  const lines = src.split('\n');
+  if (!/^#version\s+330/.test(lines[0])) throw new Error(`${name}: expected #version 330 first`);
+  lines[0] = SHIM;
+  return lines.join('\n');
+}
+
+function compile(gl, type, src, name) {
+  const s = gl.createShader(type);
+  gl.shaderSource(s, src);
+  gl.compileShader(s);
+  if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) {
+    throw new Error(`${name}: ${gl.getShaderInfoLog(s)}`);
+  }
+  return s;
+}
+
+// A linked program of VERT.vert.glsl + FRAG.frag.glsl with in_position at 0, in_normal at 1.
+export async function program(gl, vert, frag) {
+  const [vs, fs] = await Promise.all([source(`${vert}.vert.glsl`), source(`${frag}.frag.glsl`)]);
+  const p = gl.createProgram();
+  gl.attachShader(p, compile(gl, gl.VERTEX_SHADER, vs, vert));
+  gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, fs, frag));
+  gl.bindAttribLocation(p, 0, 'in_position');
+  gl.bindAttribLocation(p, 1, 'in_normal');
+  gl.linkProgram(p);
+  if (!gl.getProgramParameter(p, gl.LINK_STATUS)) {
+    throw new Error(`${vert}+${frag}: ${gl.getProgramInfoLog(p)}`);
+  }
+  // Active uniforms: name -> {loc, type}; every sampler gets its own texture unit (as the
+  // renderer's sampler_units), set once here.
+  const uniforms = new Map(), units = new Map();
+  const samplers = new Set([gl.SAMPLER_2D, gl.SAMPLER_CUBE, gl.SAMPLER_3D, gl.SAMPLER_2D_ARRAY]);
+  const n = gl.getProgramParameter(p, gl.ACTIVE_UNIFORMS);
+  gl.useProgram(p);
+  for (let i = 0; i < n; i++) {
+    const info = gl.getActiveUniform(p, i);
+    const loc = gl.getUniformLocation(p, info.name);
+    if (loc === null) continue; // a member of a uniform block
+    const base = info.name.replace(/\[0\]$/, '');
+    uniforms.set(base, { loc, type: info.type });
+    if (samplers.has(info.type)) {
+      units.set(base, { unit: units.size, target: info.type === gl.SAMPLER_CUBE ? gl.TEXTURE_CUBE_MAP : gl.TEXTURE_2D });
+      gl.uniform1i(loc, units.get(base).unit);
+    }
+  }
+  gl.useProgram(null);
+  return { program: p, uniforms, units };
+}

@@ -1,0 +1,297 @@
+// The viewer page: loads the scene and the environments from the server, keeps the camera,
+// the materials and the view options, and redraws on change. window.envshade is its handle
+// (frames drawn, the camera, the "copy command" line, a PNG of the canvas) for tests.
+
+import { Orbit, lookAt, mul, perspective, rotationY, transformDir } from './camera.js';
+import { source } from './glsl.js';
+import { Renderer } from './renderer.js';
+import { buildPanel } from './ui.js';
+import { attachControls } from './controls.js';
+
+async function getJSON(url, init) {
+  const r = await fetch(url, init);
+  const doc = await r.json();
+  if (!r.ok) throw new Error(doc.error || `${url}: HTTP ${r.status}`);
+  return doc;
+}
+
+// Binary downloads, each requested once: the first frame's are started before the GL
+// context exists (creating it takes a while under SwiftShader).
+const downloads = new Map();
+function download(url) {
+  if (!downloads.has(url)) {
+    downloads.set(url, fetch(url).then(async (r) => {
+      if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`);
+      return { buffer: await r.arrayBuffer(), headers: r.headers };
+    }));
+  }
+  return downloads.get(url);
+}
+
+async function getHalves(url) {
+  const { buffer, headers } = await download(url);
+  downloads.delete(url); // uploaded once; do not keep the bytes
+  return { data: new Uint16Array(buffer), headers };
+}
+
+function prefetch(doc) {
+  for (const o of doc.objects) {
+    download(`api/mesh/${o.mesh}/vertices`);
+    download(`api/mesh/${o.mesh}/indices`);
+  }
+  download('api/env/0/cube');
+  const names = ['mesh.vert', 'fullscreen.vert', 'display.frag', 'skybox.frag', 'outline.vert',
+    'outline.frag', ...doc.objects.map((o) => `${o.shader}.frag`)];
+  names.forEach((n) => source(`${n}.glsl`).catch(() => {}));
+}
+
+function quote(s) {
+  return /^[\w@%+=:,./#-]+$/.test(s) ? s : `'${String(s).replace(/'/g, `'"'"'`)}'`;
+}
+
+function num(x) { return String(Number(x.toPrecision(10))); }
+
+export class Viewer {
+  constructor(doc, canvas) {
+    this.doc = doc;
+    this.canvas = canvas;
+    this.renderer = new Renderer(canvas);
+    this.renderer.setSize(doc.size[0], doc.size[1], doc.msaa);
+    this.orbit = new Orbit(doc.orbit);
+    this.exposure = doc.exposure;
+    this.tonemap = doc.tonemap;
+    this.background = doc.background;
+    this.envRotation = 0;
+    this.envId = 0;
+    this.envList = [...doc.envs];
+    this.envCache = new Map();
+    this.frames = 0;
+    this.frameMs = 0;
+    this.listeners = [];
+    this.status = () => {};
+  }
+
+  async load() {
+    // Everything the first frame needs, requested at once: meshes, materials, the
+    // environment's textures and the programs (compiled while the rest downloads).
+    const r = this.renderer;
+    this.objects = this.doc.objects.map((o) => ({
+      ...o, model: o.transform, given: { ...o.params },
+    }));
+    const jobs = this.objects.map(async (o) => {
+      const [v, i] = await Promise.all(['vertices', 'indices'].map(async (part) => {
+        const url = `api/mesh/${o.mesh}/${part}`;
+        const { buffer } = await download(url);
+        downloads.delete(url);
+        return buffer;
+      }));
+      o.mesh = r.mesh(new Float32Array(v), new Uint32Array(i));
+    });
+    const resolved = Promise.all(this.objects.map((o) => this.resolve(o)));
+    jobs.push(this.env(this.envId, new Set()), resolved.then(() => this.env(this.envId, this.needs())));
+    jobs.push(...[...new Set(this.objects.map((o) => o.shader))].map((s) => r.prog('mesh', s)));
+    jobs.push(r.prog('fullscreen', 'display'), r.prog('fullscreen', 'skybox'));
+    await Promise.all(jobs);
+    await this.redraw();
+    if (this.objects.some((o) => o.params.dynamic > 0)) {
+      this.status('dynamic reflections (dynamic=1) are drawn by envshade render only: here the mirror sees the environment');
+    }
+  }
+
+  // Environment textures, fetched once each: the cube always, the rest when a shader asks.
+  env(id, needs) {
+    if (!this.envCache.has(id)) this.envCache.set(id, { jobs: {} });
+    const e = this.envCache.get(id), r = this.renderer;
+    const once = (kind, fn) => { if (!e.jobs[kind]) e.jobs[kind] = fn(); return e.jobs[kind]; };
+    const cube = (kind) => getHalves(`api/env/${id}/${kind}`).then(({ data, headers }) => (
+      { sizes: headers.get('x-sizes').split(',').map(Number), data }));
+    const jobs = [once('cube', () => cube('cube').then(({ sizes, data }) => { e.cube = r.cube(sizes, data); }))];
+    if (needs.has('irradiance')) {
+      jobs.push(once('irradiance', () => cube('irradiance').then(({ sizes, data }) => {
+        e.irradiance = r.cube(sizes, data);
+      })));
+    }
+    if (needs.has('specular')) {
+      jobs.push(once('specular', () => cube('specular').then(({ sizes, data }) => {
+        let off = 0;
+        e.specular = sizes.map((n) => {
+          const t = r.cube([n], data.subarray(off, off + 6 * n * n * 3));
+          off += 6 * n * n * 3;
+          return t;
+        });
+      })));
+      jobs.push(once('lut', () => getHalves(`api/env/${id}/lut`).then(({ data, headers }) => {
+        const [w, h] = headers.get('x-size').split('x').map(Number);
+        e.lut = r.table(w, h, 2, data, 'linear');
+      })));
+    }
+    return Promise.all(jobs).then(() => e);
+  }
+
+  // The environment inputs the objects' bindings use (the cube is always loaded).
+  needs() {
+    return new Set(this.objects.flatMap((o) => (o.binding ? o.binding.needs : [])));
+  }
+
+  // Resolve an object's parameters and record its binding on the server (the renderer's
+  // own checks, ramps and environment inputs).
+  async resolve(o) {
+    const doc = await getJSON('api/material', {
+      method: 'POST',
+      headers: { 'content-type': 'application/json' },
+      body: JSON.stringify({ shader: o.shader, params: o.given, env: this.envId }),
+    });
+    o.params = doc.params;
+    o.binding = doc;
+    o.rampTables = doc.ramp_tables || {};
+    (o.rampTextures || []).forEach((t) => this.renderer.gl.deleteTexture(t));
+    o.rampTextures = doc.ramps.map((r) => this.renderer.ramp(r.rows, r.filter));
+  }
+
+  async update(fn) {
+    try {
+      await fn();
+      this.status('');
+      await this.redraw();
+    } catch (err) {
+      this.status(String(err.message || err));
+      throw err;
+    }
+  }
+
+  setParam(k, name, value) {
+    return this.update(async () => {
+      const o = this.objects[k];
+      const given = { ...o.given, [name]: value };
+      const prev = o.given;
+      o.given = given;
+      try { await this.resolve(o); } catch (err) { o.given = prev; throw err; }
+    });
+  }
+
+  setShader(k, shader) {
+    return this.update(async () => {
+      const o = this.objects[k];
+      const prev = [o.shader, o.given];
+      o.shader = shader;
+      o.given = {};
+      try { await this.resolve(o); } catch (err) { [o.shader, o.given] = prev; throw err; }
+    });
+  }
+
+  setEnv(id) {
+    return this.update(async () => {
+      this.envId = id;
+      await Promise.all(this.objects.map((o) => this.resolve(o)));
+    });
+  }
+
+  async upload(file) {
+    const doc = await getJSON('api/upload', {
+      method: 'POST', headers: { 'x-filename': file.name }, body: file,
+    });
+    this.envList.push(doc);
+    this.listeners.forEach((f) => f('envs'));
+    await this.setEnv(doc.id);
+  }
+
+  // The frame's matrices. A turned environment is drawn by turning the world the other way
+  // (objects, eye and explicit light directions by R^-1, the view by R): the same pixels as
+  // looking up L(R^-1 d), with no change to the shaders.
+  frameDesc(env) {
+    const [w, h] = this.renderer.size;
+    const o = this.orbit;
+    const rInv = rotationY(-this.envRotation), r = rotationY(this.envRotation);
+    const eye = transformDir(rInv, o.eye());
+    const view = mul(lookAt(o.eye(), o.target), r);
+    const proj = perspective((o.fov * Math.PI) / 180, w / h, o.near(), o.far());
+    const objects = this.objects.map((x) => {
+      const turned = {};
+      for (const op of x.binding.ops) {
+        if (x.binding.world_dirs.includes(op.name)) turned[op.name] = transformDir(rInv, op.value);
+      }
+      return { ...x, model: mul(rInv, x.model), turned };
+    });
+    return { objects, env, eye, view, proj, background: this.background,
+      exposure: this.exposure, tonemap: this.tonemap };
+  }
+
+  async redraw() {
+    if (this.drawing) { this.again = true; return this.drawing; }
+    this.drawing = (async () => {
+      do {
+        this.again = false;
+        const env = await this.env(this.envId, this.needs());
+        const t0 = performance.now();
+        await this.renderer.draw(this.frameDesc(env));
+        const gl = this.renderer.gl;
+        gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4)); // wait for it
+        this.frameMs = performance.now() - t0;
+        this.frames += 1;
+        this.listeners.forEach((f) => f('frame'));
+      } while (this.again);
+    })();
+    try { await this.drawing; } finally { this.drawing = null; }
+  }
+
+  // The `envshade render` line that draws the current view.
+  command() {
+    const c = this.doc.command, o = this.orbit, [w, h] = this.renderer.size;
+    const args = ['envshade', 'render'];
+    if (c.scene) args.push('--scene', c.scene);
+    else args.push('--model', c.model);
+    const env = this.envList.find((e) => e.id === this.envId);
+    if (env && env.spec) args.push('--env', env.spec);
+    if (c.layout && c.layout !== 'auto' && this.envId === 0) args.push('--layout', c.layout);
+    if (!c.scene) {
+      const obj = this.objects[0];
+      args.push('--shader', obj.shader);
+      for (const [k, v] of Object.entries(obj.given)) {
+        const text = Array.isArray(v) ? v.map((x) => (Array.isArray(x) ? x.join(' ') : x)).join(',') : v;
+        args.push('--param', `${k}=${text}`);
+      }
+    }
+    if (c.detail !== 16) args.push('--detail', String(c.detail));
+    args.push('--camera', [o.azimuth, o.elevation, o.distance].map(num).join(','));
+    args.push('--target', o.target.map(num).join(','));
+    args.push('--fov', num(o.fov), '--size', `${w}x${h}`);
+    if (this.exposure) args.push('--exposure', num(this.exposure));
+    if (this.tonemap !== 'aces') args.push('--tonemap', this.tonemap);
+    if (this.doc.msaa !== 4) args.push('--msaa', String(this.doc.msaa));
+    if (this.background !== 'env') args.push('--background', this.background.map(num).join(','));
+    if (this.envRotation) args.push('--env-rotate', `${num(this.envRotation)},0,0`);
+    args.push('-o', 'view.png');
+    return args.map(quote).join(' ');
+  }
+
+  png() { return this.canvas.toDataURL('image/png'); }
+}
+
+async function main() {
+  const ui = new URLSearchParams(location.search).get('ui') !== '0';
+  document.body.classList.toggle('bare', !ui);
+  const canvas = document.getElementById('view');
+  const api = { frames: 0, error: null };
+  window.envshade = api;
+  try {
+    const doc = await getJSON('api/state');
+    prefetch(doc);
+    const viewer = new Viewer(doc, canvas);
+    api.viewer = viewer;
+    api.camera = () => viewer.orbit.get();
+    api.command = () => viewer.command();
+    api.png = () => viewer.png();
+    viewer.listeners.push(() => { api.frames = viewer.frames; });
+    attachControls(viewer, canvas);
+    if (ui) buildPanel(viewer, document.getElementById('panel'));
+    await viewer.load();
+  } catch (err) {
+    api.error = String(err.message || err);
+    const box = document.getElementById('status');
+    box.textContent = api.error;
+    box.classList.add('error');
+    console.error(err);
+  }
+}
+
+main();
