@@ -133,3 +133,52 @@ def as_array(
         if msg:
             raise EnvshadeError(msg)
     return out
+
+
+def as_instance(name: str, value: Any, cls: type, hint: str = "") -> Any:
+    """``value`` itself when it is a ``cls``; else a TypeError naming what was expected.
+
+    hint : how to get one ("load one with envshade.load_env(path)"), appended to the message.
+    """
+    if not isinstance(value, cls):
+        extra = f"; {hint}" if hint else ""
+        article = "an" if cls.__name__[:1] in "AEIOU" else "a"
+        got = type(value).__name__
+        raise TypeError(f"{name} must be {article} {cls.__name__}, not {got}{extra}")
+    return value
+
+
+def as_choice(name: str, value: Any, choices: Sequence[str]) -> str:
+    """One of the strings ``choices`` (a TypeError for a non-string)."""
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be one of {', '.join(choices)}, not {type(value).__name__}")
+    if value not in choices:
+        raise EnvshadeError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+    return value
+
+
+#: Attribute set on a checked environment map (its data is read-only, so it stays true).
+_FINITE_FLAG = "_envshade_finite"
+
+
+def finite_map(name: str, env: Any) -> Any:
+    """Refuse an environment map with NaN/Inf texels (count and first index); ``env`` back.
+
+    The answer is remembered on the map (its data is read-only), so a map is scanned once.
+    """
+    if getattr(env, _FINITE_FLAG, False):
+        return env
+    data = env.data
+    msg = nonfinite_message(f"{name} data", data)
+    if msg:
+        raise EnvshadeError(f"{msg}; replace them first (load_env(..., nonfinite='zero'))")
+    mark_finite(env)
+    return env
+
+
+def mark_finite(env: Any) -> None:
+    """Record that ``env``'s data is known to be finite (a loader that checked it)."""
+    try:
+        object.__setattr__(env, _FINITE_FLAG, True)
+    except AttributeError:  # a type with __slots__: checked again next time
+        pass

@@ -74,6 +74,37 @@ def format_bytes(n: float) -> str:
     return f"{n:.1f} TiB"  # pragma: no cover
 
 
+def largest_fitting(
+    estimate: Callable[[int], float], lo: int = 1, hi: int = 1 << 40, budget: float | None = None
+) -> int | None:
+    """The largest whole ``v`` in ``[lo, hi]`` with ``estimate(v) <= budget``, or None.
+
+    ``estimate`` must not decrease with ``v`` (bytes as a function of a size, level or order);
+    found by doubling and bisection, about 2 log2(v) calls.
+    """
+    limit = memory_budget() if budget is None else budget
+    if not estimate(lo) <= limit:
+        return None
+    good, bad = lo, None
+    step = 1
+    while bad is None:  # doubling: find a value that does not fit
+        probe = min(hi, good + step)
+        if estimate(probe) <= limit:
+            good = probe
+            if probe == hi:
+                return hi
+            step *= 2
+        else:
+            bad = probe
+    while bad - good > 1:
+        mid = (good + bad) // 2
+        if estimate(mid) <= limit:
+            good = mid
+        else:
+            bad = mid
+    return good
+
+
 def check_memory(
     estimate: float,
     what: str,
@@ -81,6 +112,8 @@ def check_memory(
     option: str | None = None,
     fits: Callable[[float], float] | None = None,
     largest: float | None = None,
+    estimate_of: Callable[[int], float] | None = None,
+    lo: int = 1,
 ) -> None:
     """Refuse work whose estimated memory exceeds the budget, before it starts.
 
@@ -97,16 +130,24 @@ def check_memory(
         named in the message.
     largest : float, optional
         The largest value that fits, when the caller already knows it (instead of ``fits``).
+    estimate_of : callable, optional
+        ``estimate_of(value) -> bytes`` for whole values of ``option`` (non-decreasing): the
+        largest value from ``lo`` up that fits is found by :func:`largest_fitting`.
     """
     budget = memory_budget()
-    if not math.isfinite(estimate) or estimate > budget:
-        hint = ""
-        if fits is not None:
-            largest = fits(budget)
-        if option and largest is not None:
-            shown = int(largest) if float(largest).is_integer() else f"{largest:.3g}"
-            hint = f"; {option} {shown} fits"
-        raise EnvshadeError(
-            f"{what} needs about {format_bytes(estimate)}, more than the memory budget of "
-            f"{format_bytes(budget)} (set ENVSHADE_MAX_MEMORY to change it){hint}"
-        )
+    if math.isfinite(estimate) and estimate <= budget:
+        return
+    hint = ""
+    if fits is not None:
+        largest = fits(budget)
+    elif estimate_of is not None:
+        largest = largest_fitting(estimate_of, lo, budget=budget)
+    if option and largest is not None:
+        shown = int(largest) if float(largest).is_integer() else f"{largest:.3g}"
+        hint = f"; {option} {shown} fits"
+    elif option and estimate_of is not None:
+        hint = f"; no value of {option} fits"
+    raise EnvshadeError(
+        f"{what} needs about {format_bytes(estimate)}, more than the memory budget of "
+        f"{format_bytes(budget)} (set ENVSHADE_MAX_MEMORY to change it){hint}"
+    )

@@ -101,7 +101,10 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_instance, finite_map
 from . import _parallel, _symmetry
+from ._budget import ENV_HINT as _ENV_HINT
+from ._budget import check_convert
 from .cubelayouts import CUBE_ARRANGEMENTS
 from .layouts import ALL_LAYOUTS, POLE_N, POLE_S, Layout, Shape, get_layout
 from .maps import MAP_TYPES, EnvMap
@@ -203,12 +206,11 @@ def convert(
     filter, antialias) on, a cached resampling plan is reused (see the module docstring and
     :func:`clear_plan_cache`).
     """
+    finite_map("env", as_instance("env", env, EnvMap, _ENV_HINT))
     name = _target(layout)
     if filter not in ("bilinear", "nearest"):
         raise ValueError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
-    size = default_size(env, name) if size is None else int(size)
-    if size < 1:
-        raise ValueError(f"size must be positive, got {size}")
+    size = check_convert(env, name, default_size(env, name) if size is None else size)
     geo = get_layout(name)
     dst_shape = geo.shape(size)
     rot = _check_rotation(rotation)

@@ -15,7 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import as_choice, as_int
 from ..envmap import CubeMap, EnvMap
+from ..errors import EnvshadeError
+from . import _budget
 from .irradiance import METHODS, SCALES, irradiance_map, relative_error
 from .median_cut import Lights, median_cut
 from .sh import sh_irradiance, sh_project
@@ -49,26 +52,36 @@ class BakeOptions:
     scale: str = "radiance"
     report: bool = False
 
-    def validate(self) -> None:
-        """Raise ValueError naming the first bad option."""
-        if self.sh_order < 0:
-            raise ValueError(f"--sh must be >= 0, got {self.sh_order}")
-        if self.irradiance < 0:
-            raise ValueError(f"--irradiance must be >= 0, got {self.irradiance}")
-        if self.method not in METHODS:
-            raise ValueError(f"--method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        if self.specular < 0 or (self.specular & (self.specular - 1)):
-            raise ValueError(f"--specular must be 0 or a power of two, got {self.specular}")
-        if self.mips is not None and self.mips < 1:
-            raise ValueError(f"--mips must be >= 1, got {self.mips}")
-        if self.model not in MODELS:
-            raise ValueError(f"--model must be one of {', '.join(MODELS)}, got {self.model!r}")
-        if self.lights < 0:
-            raise ValueError(f"--lights must be >= 0, got {self.lights}")
-        if self.lut < 0:
-            raise ValueError(f"--lut must be >= 0, got {self.lut}")
-        if self.scale not in SCALES:
-            raise ValueError(f"--scale must be one of {', '.join(SCALES)}, got {self.scale!r}")
+    def validate(self, env: EnvMap | None = None) -> None:
+        """Raise EnvshadeError (a ValueError) or TypeError naming the first bad option.
+
+        With ``env``, also refuse options whose work would not fit the memory budget
+        (:mod:`envshade.limits`), before any of it starts.
+        """
+        as_int("--sh", self.sh_order, lo=0, hi=_budget.MAX_SH_ORDER)
+        as_int("--irradiance", self.irradiance, lo=0)
+        as_choice("--method", self.method, METHODS)
+        spec = as_int("--specular", self.specular, lo=0)
+        if spec & (spec - 1):
+            raise EnvshadeError(f"--specular must be 0 or a power of two, got {spec}")
+        if self.mips is not None:
+            as_int("--mips", self.mips, lo=1, hi=max(1, spec.bit_length()))
+        as_choice("--model", self.model, MODELS)
+        as_int("--lights", self.lights, lo=0, hi=_budget.MAX_LIGHTS)
+        as_int("--lut", self.lut, lo=0, hi=_budget.MAX_LUT)
+        as_choice("--scale", self.scale, SCALES)
+        if env is None:
+            return
+        _budget.check_env(env)
+        _budget.check_sh(env, self.sh_order, "--sh")
+        if self.irradiance:
+            _budget.check_irradiance(env, self.irradiance, self.method, "cube", "--irradiance")
+        if self.report:
+            _budget.check_irradiance(env, self.irradiance or 32, "brute", "cube", "--irradiance")
+        if spec:
+            _budget.check_specular(env, spec, self.mip_count, None, ("--specular", "--mips"))
+        if self.lut:
+            _budget.check_lut(self.lut, 512, "--lut")
 
     @property
     def mip_count(self) -> int:
@@ -105,7 +118,7 @@ class Bake:
 
 def bake(env: EnvMap, options: BakeOptions, progress: Progress | None = None) -> Bake:
     """Run every step that ``options`` asks for; see :class:`BakeOptions`."""
-    options.validate()
+    options.validate(env)
 
     def step(name: str) -> Callable[[int, int], None]:
         def cb(done: int, total: int) -> None:

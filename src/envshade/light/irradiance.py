@@ -53,7 +53,10 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..envmap import CubeMap, EnvMap, LatLongMap, cube_lookup
+from ..checks import as_array, as_choice
+from ..envmap import IMAGE_LAYOUTS, CubeMap, EnvMap, LatLongMap, cube_lookup
+from ..errors import EnvshadeError
+from . import _budget
 from ._blas import single_blas
 from .sh import sh_irradiance, sh_project
 
@@ -80,6 +83,7 @@ _FAST_CELLS = 32  # cells per cube-face edge (fast)
 _FAST_BRIGHT = 1024  # texels summed exactly (fast)
 
 Progress = Callable[[int, int], None]
+_LAYOUTS = IMAGE_LAYOUTS
 
 
 def _luma(x: NDArray) -> NDArray:
@@ -310,7 +314,11 @@ def irradiance_at(
     ``method`` is ``fast``, ``sh`` (order 2) or ``brute``; see the module docstring.
     ``progress(done, total)`` is called as the brute-force sum advances.
     """
-    nr = np.asarray(normals, dtype=np.float64)
+    _budget.check_env(env)
+    nr = as_array("normals", normals)
+    if nr.ndim < 1 or nr.shape[-1] != 3:
+        raise EnvshadeError(f"normals must have shape (..., 3), got {nr.shape}")
+    _budget.check_memory(_budget.irradiance_bytes(env, nr.size // 3, method), "irradiance")
     shape = nr.shape[:-1]
     nr = nr.reshape(-1, 3)
     with single_blas():
@@ -371,11 +379,10 @@ def irradiance_map(
     scale : ``radiance`` stores E(n)/pi (albedo x lookup shades a Lambertian surface),
     ``irradiance`` stores E(n). A constant environment L gives L (resp. pi L) everywhere.
     """
-    if scale not in SCALES:
-        raise ValueError(f"unknown scale {scale!r}: use one of {', '.join(SCALES)}")
-    if size < 1:
-        raise ValueError(f"irradiance map size must be >= 1, got {size}")
-    tmpl = _out_map(int(size), layout)
+    _budget.check_env(env)
+    as_choice("scale", scale, SCALES)
+    size = _budget.check_irradiance(env, size, method, as_choice("layout", layout, _LAYOUTS))
+    tmpl = _out_map(size, layout)
     e = irradiance_at(env, tmpl.directions(), method, progress)
     if scale == "radiance":
         e = e / math.pi

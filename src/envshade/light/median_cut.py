@@ -18,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_int
 from ..conventions import latlong_dir_to_uv
 from ..envmap import EnvMap
+from . import _budget
 
 __all__ = ["Lights", "median_cut", "shade_lights"]
 
@@ -79,8 +81,8 @@ def median_cut(env: EnvMap, n: int) -> Lights:
     single texel are not cut, so fewer than n lights come back only for maps with fewer than
     n texels.
     """
-    if n < 1:
-        raise ValueError(f"need at least one light, got {n}")
+    _budget.check_env(env)
+    n = as_int("n", n, lo=1, hi=_budget.MAX_LIGHTS)
     d = env.directions().reshape(-1, 3)
     sa = env.solid_angles().reshape(-1)
     keep = sa > 0

@@ -21,7 +21,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_int
 from ..envmap import EnvMap, LatLongMap
+from . import _budget
 from ._blas import single_blas
 
 __all__ = [
@@ -49,9 +51,7 @@ def sh_count(order: int) -> int:
 
 
 def _check_order(order: int) -> int:
-    if int(order) != order or order < 0:
-        raise ValueError(f"SH order must be a non-negative integer, got {order!r}")
-    return int(order)
+    return as_int("SH order", order, lo=0)
 
 
 def sh_basis(dirs: ArrayLike, order: int) -> NDArray[np.float64]:
@@ -135,7 +135,7 @@ def sh_project(env: EnvMap, order: int = 2, window: str = "none") -> NDArray[np.
     solid angle, e.g. outside a mirror ball, do not count). Blocked over texels: the temporary
     basis is at most 65536 x (order+1)^2 float64. ``window`` as in :func:`sh_window`.
     """
-    order = _check_order(order)
+    order = _budget.check_sh(_budget.check_env(env), order)
     if isinstance(env, LatLongMap):
         out = _project_latlong(env, order)
         return sh_window(out, window) if window != "none" else out
@@ -146,9 +146,10 @@ def sh_project(env: EnvMap, order: int = 2, window: str = "none") -> NDArray[np.
     if not keep.all():
         d, w, data = d[keep], w[keep], data[keep]
     out = np.zeros((sh_count(order), env.channels), dtype=np.float64)
+    block = max(1, min(_BLOCK, (1 << 25) // sh_count(order)))  # basis block <= 256 MiB
     with single_blas():
-        for a in range(0, d.shape[0], _BLOCK):
-            b = slice(a, a + _BLOCK)
+        for a in range(0, d.shape[0], block):
+            b = slice(a, a + block)
             y = sh_basis(d[b], order)
             out += y.T @ (data[b] * w[b][:, None])
     return sh_window(out, window) if window != "none" else out

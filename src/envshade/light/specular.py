@@ -30,9 +30,11 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import as_choice
 from ..conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
 from ..envmap import CubeMap, EnvMap, LatLongMap, cube_direction
 from ..envmap.latlong import sample_latlong
+from . import _budget
 from ._blas import single_blas
 
 __all__ = [
@@ -242,12 +244,8 @@ def prefilter_specular(
     ``samples`` per texel (default 16 at mip 0, 32 at mip 1, x3 per mip up to 1024);
     ``progress(done, total)`` counts mips. See the module docstring for lobes and seams.
     """
-    if model not in MODELS:
-        raise ValueError(f"unknown specular model {model!r}: use one of {', '.join(MODELS)}")
-    if size < 1 or mips < 1:
-        raise ValueError(f"need size >= 1 and mips >= 1, got size={size}, mips={mips}")
-    if size & (size - 1):
-        raise ValueError(f"specular size must be a power of two, got {size}")
+    as_choice("model", model, MODELS)
+    size, mips, samples = _budget.check_specular(_budget.check_env(env), size, mips, samples)
     with single_blas():
         return _prefilter(env, size, mips, model, samples, progress)
 
@@ -414,6 +412,7 @@ def brdf_lut(size: int = 128, samples: int = 512) -> NDArray[np.float32]:
     Schlick-GGX form and k = alpha / 2 (alpha = roughness^2), Schlick Fresnel weight
     (1 - v.h)^5, ``samples`` Hammersley importance samples of the GGX normal distribution.
     """
+    size, samples = _budget.check_lut(size, samples)
     c = (np.arange(size) + 0.5) / size
     u = hammersley(samples)
     phi = 2.0 * np.pi * u[:, 1]
