@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
+from ..checks import as_float, as_int
 from ..errors import EnvshadeError
 
 STILL_EXTENSIONS = (".png", ".jpg", ".jpeg", ".exr", ".hdr", ".tif", ".tiff")
 MOVIE_EXTENSIONS = (".gif", ".mp4")
+
+
+#: Frames per second of a turntable (a GIF stores whole centiseconds per frame).
+FPS_RANGE = (0.1, 240.0)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -25,13 +31,30 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _floats(text: str, n: tuple[int, ...], what: str) -> list[float]:
+    """Comma-separated finite numbers (NaN and Inf are refused, naming the option)."""
     try:
         vals = [float(x) for x in text.split(",")]
     except ValueError:
         raise EnvshadeError(f"{what} {text!r}: expected comma-separated numbers") from None
     if len(vals) not in n:
         raise EnvshadeError(f"{what} {text!r}: expected {' or '.join(map(str, n))} numbers")
+    if not all(math.isfinite(v) for v in vals):
+        raise EnvshadeError(f"{what} {text!r}: every number must be finite (no nan or inf)")
     return vals
+
+
+def _check_options(
+    fov: float, exposure: float, fps: float, msaa: int, supersample: int, detail: int
+) -> None:
+    """The numeric options: finite and in range, whole numbers never truncated."""
+    from ..render.camera import MAX_STOPS
+
+    as_float("--fov", fov, lo=0.0, hi=179.0, lo_open=True, hi_open=True)
+    as_float("--exposure", exposure, lo=-MAX_STOPS, hi=MAX_STOPS)
+    as_float("--fps", fps, lo=FPS_RANGE[0], hi=FPS_RANGE[1])
+    as_int("--msaa", msaa, lo=0, hi=64)
+    as_int("--supersample", supersample, lo=0, hi=16)
+    as_int("--detail", detail, lo=1)
 
 
 def _write_movie(path: Path, frames: list[Any], fps: float) -> None:
@@ -127,7 +150,9 @@ def register(app: typer.Typer) -> None:
         from .._imaging import TONEMAPS
         from ..io import to_uint8, write_image
         from ..io import tonemap as tonemap_fn
-        from ..render import SHADERS, get_renderer
+        from ..limits import check_memory
+        from ..render import SHADERS, check_frame, check_orbit, get_renderer, render_bytes
+        from ..render.camera import MAX_EXTENT
         from ..render.params import parse_color, parse_param_args
         from ..render.scene import Scene, load_environment, load_model, load_scene
 
@@ -146,8 +171,8 @@ def register(app: typer.Typer) -> None:
             raise EnvshadeError(f"--turntable needs a .gif or .mp4 output, not {ext}")
         else:
             frames_n = 0
-        if not 0 <= frames_n <= 3600 or fps <= 0:
-            raise EnvshadeError("--turntable must lie in 0..3600 and --fps be positive")
+        as_int("--turntable", frames_n, lo=0, hi=3600)
+        _check_options(fov, exposure, fps, msaa, supersample, detail)
         if ext == ".mp4":
             try:
                 import imageio_ffmpeg  # noqa: F401
@@ -155,11 +180,18 @@ def register(app: typer.Typer) -> None:
                 raise EnvshadeError(
                     f"{out}: writing .mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg)"
                 ) from None
-        if not 0 < fov < 179:
-            raise EnvshadeError(f"--fov {fov}: must lie in (0, 179) degrees")
-        if msaa < 0 or msaa > 64 or supersample < 0 or supersample > 16:
-            raise EnvshadeError("--msaa must lie in 0..64 and --supersample in 0..16")
         w, h = _size(size)
+        try:
+            check_frame((w, h), msaa)
+        except EnvshadeError as exc:
+            raise EnvshadeError(f"--size/--msaa: {exc}") from None
+        if frames_n:
+            check_memory(
+                frames_n * w * h * 4.0 + render_bytes(w, h, msaa),
+                f"a turntable of {frames_n} {w}x{h} frames",
+                option="--turntable",
+                estimate_of=lambda k: k * w * h * 4.0 + render_bytes(w, h, msaa),
+            )
         bg: Any = "env"
         if background.strip().lower() != "env":
             bg = parse_color(background, "--background")
@@ -180,13 +212,15 @@ def register(app: typer.Typer) -> None:
         if supersample and any(o.material.shader != "toon" for o in sc.objects):
             raise EnvshadeError("--supersample (off-line rendering) is for the toon shader")
         tgt = _floats(target, (3,), "--target") if target else None
+        if tgt is not None and max(abs(v) for v in tgt) > MAX_EXTENT:
+            raise EnvshadeError(f"--target {target!r}: coordinates must lie within +-1e9")
         az, el, dist = 25.0, 18.0, None
         if camera is not None:
-            c = _floats(camera, (2, 3), "--camera")
-            az, el = c[0], c[1]
-            dist = c[2] if len(c) == 3 else None
-            if dist is not None and dist <= 0:
-                raise EnvshadeError(f"--camera {camera!r}: the distance must be positive")
+            vals = _floats(camera, (2, 3), "--camera")
+            try:
+                az, el, dist = check_orbit(*vals)
+            except EnvshadeError as exc:
+                raise EnvshadeError(f"--camera {camera!r}: {exc}") from None
 
         def cam_at(azimuth: float) -> Any:
             if camera is None and sc.camera is not None and frames_n == 0:

@@ -43,21 +43,28 @@ def register(app: typer.Typer) -> None:
         ] = "uniform",
     ) -> None:
         """Subdivide a mesh (Catmull-Clark or Loop, OpenSubdiv rules) and write it."""
+        from ..checks import as_float, as_int
         from ..io.meshes import ObjTags, read_mesh, read_obj_tags, write_mesh
-        from ..subdiv import build_stencils, build_topology, crease_angle_sharpness
+        from ..subdiv import (
+            build_stencils,
+            build_topology,
+            check_subdivision,
+            crease_angle_sharpness,
+        )
         from ..subdiv.limit import limit_normals, limit_stencils
+        from ..subdiv.stencils import MAX_LEVELS
 
-        if levels < 0 or levels > 8:
-            raise EnvshadeError(f"--levels must be in 0..8, got {levels}")
+        as_int("--levels", levels, lo=0, hi=MAX_LEVELS)
+        if crease_angle is not None:
+            as_float("--crease-angle", crease_angle, lo=0.0, hi=180.0)
         if out.suffix.lower() not in (".obj", ".ply"):
             raise EnvshadeError(f"{out}: unsupported mesh format; use .obj or .ply")
         mesh = read_mesh(input)
+        check_subdivision(mesh, scheme, levels, limit)
         tags = read_obj_tags(input) if input.suffix.lower() == ".obj" else ObjTags()
         bnd = boundary or tags.boundary or "edge-and-corner"
         es = None
         if crease_angle is not None:
-            if not 0.0 <= crease_angle <= 180.0:
-                raise EnvshadeError(f"--crease-angle must be in 0..180, got {crease_angle}")
             es = crease_angle_sharpness(
                 build_topology(mesh, name=str(input)), mesh.vertices, crease_angle
             )

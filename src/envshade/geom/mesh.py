@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_array
 from ..errors import EnvshadeError
 
 __all__ = ["Mesh", "triangulate_faces", "face_normals", "vertex_normals"]
@@ -27,18 +28,26 @@ def _readonly(a: NDArray[Any]) -> NDArray[Any]:
 
 
 def _pack_faces(faces: FaceInput) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Faces as (m, k) array or a sequence of index sequences -> (flat indices, offsets)."""
+    """Faces as (m, k) array or a sequence of index sequences -> (flat indices, offsets).
+
+    Indices must be whole numbers (1.5 is refused, never truncated); TypeError for non-numbers.
+    """
     if isinstance(faces, np.ndarray) and faces.ndim == 2:
-        arr = faces.astype(np.int64)
+        arr = as_array("mesh faces", faces, dtype=np.int64)
         m, k = arr.shape
         return arr.reshape(-1), np.arange(m + 1, dtype=np.int64) * k
+    if isinstance(faces, str | bytes) or not hasattr(faces, "__iter__"):
+        raise TypeError(f"mesh faces must be index sequences, not {type(faces).__name__}")
     seq: list[Any] = list(faces)  # type: ignore[arg-type]
     if not seq:
         return np.zeros(0, np.int64), np.zeros(1, np.int64)
-    sizes = np.fromiter((len(f) for f in seq), dtype=np.int64, count=len(seq))
+    try:
+        sizes = np.fromiter((len(f) for f in seq), dtype=np.int64, count=len(seq))
+    except TypeError:
+        raise TypeError("mesh faces must be a sequence of index sequences") from None
     if np.all(sizes == sizes[0]):
-        return _pack_faces(np.asarray(seq, dtype=np.int64))
-    flat = np.fromiter((i for f in seq for i in f), dtype=np.int64, count=int(sizes.sum()))
+        return _pack_faces(as_array("mesh faces", seq, dtype=np.int64))
+    flat = as_array("mesh faces", [i for f in seq for i in f], dtype=np.int64)
     return flat, np.concatenate([[0], np.cumsum(sizes)])
 
 
@@ -62,9 +71,7 @@ class Mesh:
         normals: ArrayLike | None = None,
         uvs: ArrayLike | None = None,
     ) -> None:
-        v = np.asarray(vertices, dtype=np.float64)
-        if v.ndim != 2 or v.shape[1] != 3:
-            raise EnvshadeError(f"mesh vertices must be (n, 3), got shape {v.shape}")
+        v = as_array("mesh vertices", vertices, shape=(None, 3))
         idx, off = _pack_faces(faces)
         sizes = np.diff(off)
         if sizes.size and sizes.min() < 3:
@@ -76,8 +83,8 @@ class Mesh:
         self._vertices = _readonly(v)
         self._indices = _readonly(idx)
         self._offsets = _readonly(off)
-        self._normals = None if normals is None else _readonly(np.asarray(normals, np.float64))
-        self._uvs = None if uvs is None else _readonly(np.asarray(uvs, np.float64))
+        self._normals = None if normals is None else _readonly(as_array("mesh normals", normals))
+        self._uvs = None if uvs is None else _readonly(as_array("mesh uvs", uvs))
         if self._normals is not None and self._normals.shape != v.shape:
             raise EnvshadeError(f"mesh normals must be {v.shape}, got {self._normals.shape}")
         if self._uvs is not None and self._uvs.shape != (len(v), 2):

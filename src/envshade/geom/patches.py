@@ -8,6 +8,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from ..checks import as_array, as_float, as_int
+from ..limits import check_memory
 from .bezier import bezier_patch_grid
 from .mesh import Mesh
 
@@ -74,6 +76,9 @@ def _grid_triangles(n_patches: int, n: int) -> NDArray[np.int64]:
     return np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]], axis=0)
 
 
+_BYTES_PER_TRIANGLE = 200
+
+
 def tessellate_patches(patches: ArrayLike, n: int = 16, weld_tol: float = 1e-7) -> Mesh:
     """Uniform n x n tessellation of Bézier patches into one welded triangle mesh.
 
@@ -81,7 +86,16 @@ def tessellate_patches(patches: ArrayLike, n: int = 16, weld_tol: float = 1e-7) 
     (averaged where patches meet) and per-vertex (u, v) of the patch that first produced the
     vertex. Triangles that collapse at degenerate patch edges are dropped.
     """
-    c = np.asarray(patches, dtype=np.float64)
+    c = as_array("patches", patches, shape=(None, None, None, 3))
+    n = as_int("n", n, lo=1)
+    weld_tol = as_float("weld_tol", weld_tol, lo=0.0)
+    # about 200 bytes per triangle (measured 160-165 for the teapot at n = 128 and 256)
+    check_memory(
+        _BYTES_PER_TRIANGLE * 2.0 * len(c) * n * n,
+        f"{len(c)} patches at {n} x {n}",
+        option="n",
+        estimate_of=lambda k: _BYTES_PER_TRIANGLE * 2.0 * len(c) * k * k,
+    )
     t = np.linspace(0.0, 1.0, n + 1)
     s, nrm = patch_grid_normals(c, t, t)
     pts = s.reshape(-1, 3)

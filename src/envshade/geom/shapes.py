@@ -4,9 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checks import as_float, as_int
+from ..limits import check_memory
 from .mesh import Mesh
 
 __all__ = ["uv_sphere", "torus"]
+
+#: Peak bytes per triangle of a built mesh (vertices, normals, uvs, faces, temporaries).
+_BYTES_PER_TRIANGLE = 200
+
+
+def _check(triangles: float, what: str) -> None:
+    check_memory(triangles * _BYTES_PER_TRIANGLE, f"{what} of {triangles:.0f} triangles")
 
 
 def uv_sphere(radius: float = 1.0, n_lat: int = 64, n_lon: int = 128) -> Mesh:
@@ -15,6 +24,10 @@ def uv_sphere(radius: float = 1.0, n_lat: int = 64, n_lon: int = 128) -> Mesh:
     Returns a triangle Mesh with (n_lat - 1) n_lon + 2 vertices; uvs follow the lat-long
     convention (u around from +Z, v from +Y down).
     """
+    radius = as_float("radius", radius, lo=0.0, lo_open=True)
+    n_lat = as_int("n_lat", n_lat, lo=2)
+    n_lon = as_int("n_lon", n_lon, lo=3)
+    _check(2.0 * n_lat * n_lon, "a UV sphere")
     v = np.arange(1, n_lat) / n_lat
     u = np.arange(n_lon) / n_lon
     from ..conventions import latlong_uv_to_dir
@@ -44,6 +57,11 @@ def torus(major: float = 1.0, minor: float = 0.35, n_major: int = 96, n_minor: i
     Returns a Mesh of n_major x n_minor vertices (vertex i * n_minor + j: i around the Y axis
     from +Z toward +X, j around the tube) and as many CCW quads, normals pointing outward.
     """
+    major = as_float("major", major, lo=0.0, lo_open=True)
+    minor = as_float("minor", minor, lo=0.0, lo_open=True)
+    n_major = as_int("n_major", n_major, lo=3)
+    n_minor = as_int("n_minor", n_minor, lo=3)
+    _check(2.0 * n_major * n_minor, "a torus")
     u = 2.0 * np.pi * np.arange(n_major) / n_major
     v = 2.0 * np.pi * np.arange(n_minor) / n_minor
     uu, vv = np.meshgrid(u, v, indexing="ij")

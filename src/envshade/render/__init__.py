@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .camera import Camera, look_at, orbit_camera, perspective
+from ..errors import EnvshadeError
+from ..limits import largest_fitting, memory_budget
+from .camera import MAX_STOPS, Camera, check_orbit, look_at, orbit_camera, perspective
 from .params import SHADER_PARAMS, SHADERS, resolve_params
 from .scene import (
     Material,
@@ -28,6 +30,9 @@ from .scene import (
 
 __all__ = [
     "Camera",
+    "check_frame",
+    "check_orbit",
+    "render_bytes",
     "Material",
     "RenderedImage",
     "SHADERS",
@@ -50,11 +55,46 @@ __all__ = [
 _RENDERERS: dict[tuple[int, int, int], Any] = {}
 
 
+#: Largest image edge (OpenGL implementations allow 16384 at least on current hardware).
+MAX_EDGE = 16384
+#: MSAA sample counts OpenGL accepts (0 and 1: off); more than the driver's maximum is clamped.
+MSAA_LEVELS = (0, 1, 2, 4, 8, 16, 32, 64)
+
+
+def render_bytes(width: int, height: int, msaa: int) -> float:
+    """Peak bytes of a frame: measured 91 and 166 bytes per pixel at 2048 x 2048 with MSAA
+    off and 4 (framebuffers, read-back, tone mapping), rounded up to 100 + 32 per sample."""
+    return float(width) * height * (100 + 32 * max(1, msaa))
+
+
+def check_frame(size: Any, msaa: Any) -> tuple[int, int, int]:
+    """(width, height, msaa) checked: whole numbers, edges in 1..MAX_EDGE, msaa one of
+    MSAA_LEVELS, and the frame within the memory budget (refused before any GL work)."""
+    from ..checks import as_int
+    from ..limits import check_memory
+
+    if isinstance(size, str | bytes) or not hasattr(size, "__len__") or len(size) != 2:
+        raise TypeError(f"size must be (width, height), not {size!r}")
+    w = as_int("width", size[0], lo=1, hi=MAX_EDGE)
+    h = as_int("height", size[1], lo=1, hi=MAX_EDGE)
+    m = as_int("msaa", msaa, lo=0)
+    if m not in MSAA_LEVELS:
+        raise EnvshadeError(f"msaa must be one of {', '.join(map(str, MSAA_LEVELS))}, got {m}")
+    fit = [k for k in MSAA_LEVELS if render_bytes(w, h, k) <= memory_budget()]
+    check_memory(
+        render_bytes(w, h, m),
+        f"a {w}x{h} frame with msaa {m}",
+        option="msaa" if fit else "width and height",
+        largest=max(fit) if fit else largest_fitting(lambda e: render_bytes(e, e, m)),
+    )
+    return w, h, m
+
+
 def get_renderer(size: tuple[int, int] = (1024, 768), msaa: int = 4) -> Any:
     """A cached :class:`~envshade.render.gl.Renderer` for this size and MSAA level."""
     from .gl import Renderer
 
-    key = (int(size[0]), int(size[1]), int(msaa))
+    key = check_frame(size, msaa)
     if key not in _RENDERERS:
         _RENDERERS[key] = Renderer((key[0], key[1]), key[2])
     return _RENDERERS[key]
@@ -74,15 +114,12 @@ class RenderedImage(np.ndarray):
 def _camera(camera: Any, scene: Scene, aspect: float) -> Camera | None:
     if camera is None or isinstance(camera, Camera):
         return camera
-    vals = [float(x) for x in camera]
-    if len(vals) not in (2, 3):
-        raise ValueError("camera must be a Camera or (azimuth_deg, elevation_deg[, distance])")
-    return scene.framing_camera(
-        np.radians(vals[0]),
-        np.radians(vals[1]),
-        vals[2] if len(vals) == 3 else None,
-        aspect=aspect,
-    )
+    if isinstance(camera, str | bytes) or not hasattr(camera, "__len__"):
+        raise TypeError("camera must be a Camera or (azimuth_deg, elevation_deg[, distance])")
+    if len(camera) not in (2, 3):
+        raise EnvshadeError("camera must be a Camera or (azimuth_deg, elevation_deg[, distance])")
+    az, el, dist = check_orbit(*camera)
+    return scene.framing_camera(np.radians(az), np.radians(el), dist, aspect=aspect)
 
 
 def render(
@@ -105,8 +142,11 @@ def render(
     radiance (H, W, 3) float32. Repeated calls with the same mesh, environment and size reuse
     the context, buffers and textures.
     """
+    from ..checks import as_float
     from .scene import load_environment
 
+    exposure = as_float("exposure", exposure, lo=-MAX_STOPS, hi=MAX_STOPS)
+    size = check_frame(size, msaa)[:2]
     r = get_renderer(size, msaa)
     sc = scene if isinstance(scene, Scene) else None
     env_map = load_environment(env if env is not None else (sc.env if sc else None))

@@ -3,11 +3,33 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_array, as_float
+from ..errors import EnvshadeError
+
 __all__ = ["look_at", "perspective", "Camera", "orbit_camera"]
+
+
+#: Exposure range in stops: 2^64 is far beyond any radiance, and 2^128 overflows float32.
+MAX_STOPS = 64.0
+#: Largest camera distance and target coordinate (world units).
+MAX_EXTENT = 1e9
+
+
+def check_orbit(
+    azimuth: Any, elevation: Any, distance: Any = None
+) -> tuple[float, float, float | None]:
+    """Orbit angles in degrees (finite; elevation in -90..90) and an optional distance
+    (finite, > 0), checked; a TypeError for non-numbers."""
+    az = as_float("camera azimuth", azimuth)
+    el = as_float("camera elevation", elevation, lo=-90.0, hi=90.0)
+    if distance is None:
+        return az, el, None
+    return az, el, as_float("camera distance", distance, lo=0.0, hi=MAX_EXTENT, lo_open=True)
 
 
 def look_at(
@@ -51,6 +73,21 @@ class Camera:
     fov_y: float = np.radians(40.0)
     near: float = 0.05
     far: float = 100.0
+
+    def __post_init__(self) -> None:
+        for name in ("eye", "target", "up"):
+            v = as_array(f"camera {name}", getattr(self, name), shape=(3,))
+            object.__setattr__(self, name, tuple(float(x) for x in v))
+        fov = as_float("camera fov_y", self.fov_y, lo=0.0, hi=np.pi, lo_open=True, hi_open=True)
+        object.__setattr__(self, "fov_y", fov)
+        near = as_float("camera near", self.near, lo=0.0, lo_open=True)
+        far = as_float("camera far", self.far, lo=near, lo_open=True)
+        object.__setattr__(self, "near", near)
+        object.__setattr__(self, "far", far)
+        if self.eye == self.target:
+            raise EnvshadeError("camera eye and target must differ")
+        if not any(self.up):
+            raise EnvshadeError("camera up must not be zero")
 
     def view(self) -> NDArray[np.float64]:
         return look_at(self.eye, self.target, self.up)

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import nonfinite_message
 from ..errors import EnvshadeError
 
 __all__ = ["SHADERS", "SHADER_PARAMS", "Param", "resolve_params", "parse_color", "parse_ramp"]
@@ -134,7 +135,11 @@ def parse_ramp(value: Any, what: str = "ramp") -> np.ndarray:
         from ..io import read_image
 
         img = read_image(value)
-        return np.ascontiguousarray(img[img.shape[0] // 2], dtype=np.float32)
+        row = np.ascontiguousarray(img[img.shape[0] // 2], dtype=np.float32)
+        bad = nonfinite_message(f"the middle row (row {img.shape[0] // 2}) of {value}", row)
+        if bad:
+            raise EnvshadeError(f"{what}: {bad}; a ramp needs finite colours")
+        return row
     if isinstance(value, str):
         items: list[Any] = []
         for tok in [t for t in value.split(",") if t.strip()]:
@@ -144,6 +149,8 @@ def parse_ramp(value: Any, what: str = "ramp") -> np.ndarray:
                     pos = float(p)
                 except ValueError:
                     raise EnvshadeError(f"{what}: bad stop position in {tok!r}") from None
+                if not 0.0 <= pos <= 1.0:
+                    raise EnvshadeError(f"{what}: stop positions lie in [0, 1], got {tok!r}")
                 items.append((pos, parse_color(c, what)))
             else:
                 items.append(parse_color(tok, what))
@@ -171,7 +178,11 @@ def _convert(shader: str, name: str, p: Param, value: Any) -> Any:
             raise EnvshadeError(f"{what}: expected a number, got {value!r}") from None
         if not np.isfinite(v):
             raise EnvshadeError(f"{what}: expected a finite number, got {value!r}")
-        return int(round(v)) if p.kind == "int" else v
+        if p.kind == "int" and not v.is_integer():
+            raise EnvshadeError(f"{what}: expected a whole number, got {value!r}")
+        if isinstance(value, bool):
+            raise EnvshadeError(f"{what}: expected a number, got {value!r}")
+        return int(v) if p.kind == "int" else v
     if p.kind == "color":
         return parse_color(value, what)
     if p.kind == "ramp":
@@ -207,6 +218,13 @@ def resolve_params(shader: str, params: dict[str, Any] | None = None) -> dict[st
                 f"unknown parameter {k!r} for shader {shader!r}: use one of {', '.join(spec)}"
             )
         out[k] = _convert(shader, k, spec[k], v)
+    if not 1 <= out["cube_size"] <= 4096:
+        raise EnvshadeError(
+            f"shader {shader!r} parameter 'cube_size': 1..4096, got {out['cube_size']}"
+        )
+    for k in ("outline", "edges"):
+        if not 0.0 <= out[k] <= 256.0:
+            raise EnvshadeError(f"shader {shader!r} parameter {k!r}: 0..256 pixels, got {out[k]}")
     if shader == "lights" and not 1 <= out["lights"] <= 256:
         raise EnvshadeError(f"shader 'lights' parameter 'lights': 1..256, got {out['lights']}")
     if shader == "pbr" and not (0.0 <= out["roughness"] <= 1.0 and 0 <= out["metalness"] <= 1):

@@ -32,9 +32,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_int
 from ..envmap import EnvMap
 from ..errors import EnvshadeError
 from ..geom import Mesh, teapot, torus, uv_sphere
+from ..limits import check_memory
 from .camera import Camera, orbit_camera
 from .params import SHADERS, resolve_params
 
@@ -151,6 +153,26 @@ def _builtin(name: str, detail: int) -> Mesh:
     return torus(1.0, 0.35, 6 * detail, 3 * detail)
 
 
+#: Triangles per detail^2 of the built-in models, and bytes per triangle built and drawn
+#: (about 200 to build, measured 160-165 for the teapot; the GL buffers about 130 more).
+_TRIANGLES = {"teapot": 64, "sphere": 64, "torus": 36}
+_DRAWN_BYTES = 350
+
+
+def check_detail(model: str, detail: Any) -> int:
+    """``detail`` of a built-in model: a whole number >= 1 whose mesh fits the memory budget."""
+    d = as_int("detail", detail, lo=1)
+    per = _TRIANGLES[model] * _DRAWN_BYTES
+
+    check_memory(
+        per * float(d) ** 2,
+        f"the {model} at detail {d} ({_TRIANGLES[model] * d * d} triangles)",
+        option="detail",
+        estimate_of=lambda k: per * float(k) ** 2,
+    )
+    return d
+
+
 def load_model(model: str | Path | Mesh, detail: int = 16) -> Mesh:
     """A Mesh: passed through, a built-in name (teapot, sphere, torus) or a mesh file.
 
@@ -160,7 +182,7 @@ def load_model(model: str | Path | Mesh, detail: int = 16) -> Mesh:
         return model
     s = str(model)
     if s in MODELS:
-        return _builtin(s, int(detail))
+        return _builtin(s, check_detail(s, detail))
     p = Path(s)
     ext = p.suffix.lower()
     if not p.exists():

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..geom.mesh import Mesh
 from .creases import INFINITE, crease_angle_sharpness
 from .limit import LimitStencils, limit_masks, limit_normals, limit_stencils
-from .stencils import SCHEMES, StencilTable, build_stencils
+from .stencils import SCHEMES, StencilTable, build_stencils, check_subdivision
 from .topology import Topology, build_topology
 
 __all__ = [
@@ -27,6 +27,7 @@ __all__ = [
     "Topology",
     "build_stencils",
     "build_topology",
+    "check_subdivision",
     "crease_angle_sharpness",
     "limit",
     "limit_masks",
@@ -61,6 +62,7 @@ def subdivide(
     Per-vertex uvs of ``mesh`` are refined with the same stencils. Returns a new Mesh
     (Catmull-Clark: quads; Loop: triangles).
     """
+    check_subdivision(mesh, scheme, levels, limit)
     table = build_stencils(
         mesh, scheme, levels, creases, corners, boundary, crease_rule, edge_sharpness
     )

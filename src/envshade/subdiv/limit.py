@@ -34,9 +34,10 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from ..limits import check_memory
 from .creases import CREASE, DART, SMOOTH, vertex_rules
 from .loop import loop_beta
-from .stencils import Level, StencilTable, extend, levels_to_resolve
+from .stencils import LIMIT_BYTES_PER_FACE, Level, StencilTable, extend, levels_to_resolve
 
 __all__ = ["LimitStencils", "limit_masks", "limit_stencils", "limit_normals"]
 
@@ -319,6 +320,11 @@ def limit_stencils(table: StencilTable) -> LimitStencils:
     """
     k = levels_to_resolve(table.final, table.scheme)
     n = table.n_refined
+    faces = (len(table.final.face_offsets) - 1) * 4**k
+    check_memory(
+        float(faces) * LIMIT_BYTES_PER_FACE,
+        f"limit stencils ({k} more levels to resolve the creases, {faces} faces)",
+    )
     if k == 0:
         return limit_masks(table.final, table.scheme)
     sub = StencilTable(table.scheme, [], [table.final], table.crease_rule, table.boundary)

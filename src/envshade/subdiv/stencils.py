@@ -15,8 +15,10 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_choice, as_instance, as_int
 from ..errors import EnvshadeError
 from ..geom.mesh import Mesh
+from ..limits import check_memory
 from .catmull_clark import Refinement, refine_catmark
 from .creases import (
     BOUNDARIES,
@@ -224,6 +226,42 @@ def refine(
     )
 
 
+#: Peak bytes per face of the finest level (measured 600 B for Catmull-Clark on 1600 quads at
+#: 3-5 levels, stencils and the refined mesh; limit stencils 2.45 KiB more), rounded up.
+BYTES_PER_FACE = 700
+LIMIT_BYTES_PER_FACE = 2000
+#: Most refinement levels asked for at once (each multiplies the faces by 4).
+MAX_LEVELS = 20
+
+
+def refined_faces(mesh: Mesh, scheme: str, levels: int) -> int:
+    """Faces after ``levels`` uniform steps: Catmull-Clark splits an n-gon into n quads, then
+    each quad into 4; Loop each triangle into 4."""
+    if levels == 0:
+        return mesh.n_faces
+    first = int(mesh.face_sizes.sum()) if scheme == "catmull-clark" else 4 * mesh.n_faces
+    return first * 4 ** (levels - 1)
+
+
+def check_subdivision(mesh: Mesh, scheme: str, levels: object, limit: bool = False) -> int:
+    """``levels`` as a whole number in 0..MAX_LEVELS whose refinement (and, with ``limit``,
+    limit stencils) fits the memory budget; refused before any work, naming a level that fits.
+    """
+    as_instance("mesh", mesh, Mesh, "build one with envshade.Mesh(vertices, faces)")
+    as_choice("scheme", scheme, SCHEMES)
+    n = as_int("levels", levels, lo=0, hi=MAX_LEVELS)
+    per = BYTES_PER_FACE + (LIMIT_BYTES_PER_FACE if limit else 0)
+
+    def est(k: int) -> float:
+        return float(refined_faces(mesh, scheme, k)) * per
+
+    faces = refined_faces(mesh, scheme, n)
+    check_memory(
+        est(n), f"{n} {scheme} levels ({faces} faces)", option="levels", estimate_of=est, lo=0
+    )
+    return n
+
+
 def build_stencils(
     mesh: Mesh,
     scheme: str = "catmull-clark",
@@ -237,8 +275,7 @@ def build_stencils(
 ) -> StencilTable:
     """Topology and tags -> :class:`StencilTable` for ``levels`` uniform refinement steps."""
     _check_options(scheme, boundary, crease_rule)
-    if levels < 0:
-        raise EnvshadeError(f"levels must be >= 0, got {levels}")
+    levels = check_subdivision(mesh, scheme, levels)
     lv = control_level(mesh, scheme, creases, corners, boundary, edge_sharpness, name)
     return extend(StencilTable(scheme, [], [lv], crease_rule, boundary), levels)
 
