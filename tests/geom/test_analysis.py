@@ -28,7 +28,7 @@ def test_open_grid_loop_length_and_components() -> None:
     assert not r.watertight
     assert len(r.boundary_loops) == 2 and len(r.components) == 2
     assert all(abs(b.length - 10.0) < 1e-12 and b.n_edges == 10 for b in r.boundary_loops)
-    assert r.euler == 2 and all(c.genus == 0 for c in r.components)
+    assert r.euler == 2 and all(c.genus is None and not c.closed for c in r.components)
 
 
 def test_intersections_agree_with_trimesh_and_depth() -> None:

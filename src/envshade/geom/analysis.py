@@ -56,16 +56,22 @@ class BoundaryLoop:
 
 @dataclass
 class Component:
-    """An edge- or vertex-connected set of faces."""
+    """An edge-connected set of faces.
+
+    ``closed``: no boundary edge; ``manifold``: no non-manifold edge and no vertex with more
+    than one fan of the component's faces. ``genus`` (2 - euler) / 2 is given only for closed
+    manifold components (None otherwise: it is not a genus there).
+    """
 
     n_faces: int
     n_vertices: int
     euler: int
     boundary_loops: int
-    genus: float
+    genus: float | None
     closed: bool
     bounds: list[list[float]]
     name: str = ""
+    manifold: bool = True
 
 
 @dataclass
@@ -83,7 +89,7 @@ class MeshReport:
     degenerate_faces: list[int]
     components: list[Component]
     euler: int
-    genus: float
+    genus: float | None  #: sum over the components when every one is closed and manifold
     self_intersections: list[list[int]]
     notes: dict[str, Any] = field(default_factory=dict)
 
@@ -95,14 +101,16 @@ class MeshReport:
         lines = [
             f"{self.n_vertices} vertices, {self.n_edges} edges, {self.n_faces} faces",
             f"watertight: {'yes' if self.watertight else 'no'}",
-            f"euler characteristic: {self.euler}, genus: {self.genus:g}",
+            f"euler characteristic: {self.euler}, genus: {_genus_text(self.genus)}"
+            + (" (given for closed manifold components only)" if self.genus is None else ""),
             f"components: {len(self.components)}",
         ]
         for i, c in enumerate(self.components):
             nm = f" ({c.name})" if c.name else ""
             lines.append(
                 f"  [{i}]{nm}: {c.n_faces} faces, {c.boundary_loops} boundary loops, "
-                f"euler {c.euler}, genus {c.genus:g}, {'closed' if c.closed else 'open'}"
+                f"euler {c.euler}, genus {_genus_text(c.genus)}, "
+                f"{'closed' if c.closed else 'open'}{'' if c.manifold else ', non-manifold'}"
             )
         lines.append(f"boundary loops: {len(self.boundary_loops)}")
         for i, b in enumerate(self.boundary_loops):
@@ -113,13 +121,19 @@ class MeshReport:
                 f"radius {b.radius:.4f}, component {b.component}"
             )
         lines.append(f"non-manifold edges: {len(self.nonmanifold_edges)}")
-        lines.append(f"non-manifold vertices: {len(self.nonmanifold_vertices)}")
+        nv = self.nonmanifold_vertices
+        shown = ", ".join(map(str, nv[:10])) + (", ..." if len(nv) > 10 else "")
+        lines.append(f"non-manifold vertices: {len(nv)}" + (f" ({shown})" if nv else ""))
         lines.append(f"inconsistently oriented edges: {len(self.misoriented_edges)}")
         lines.append(f"degenerate faces: {len(self.degenerate_faces)}")
         lines.append(f"self-intersecting triangle pairs: {len(self.self_intersections)}")
         for k, v in self.notes.items():
             lines.append(f"{k}: {v}")
         return "\n".join(lines)
+
+
+def _genus_text(g: float | None) -> str:
+    return "n/a" if g is None else f"{g:g}"
 
 
 def _halfedges(mesh: Mesh) -> tuple[IntArray, IntArray, IntArray]:
@@ -339,6 +353,7 @@ def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
     _, lab = connected_components(g, directed=False)
     fans = np.bincount(np.unique(corner_key + lab) // (V + 1), minlength=V)
     nonman_v = np.flatnonzero(fans > 1)
+    fan_key, fan_first = np.unique(src * H + lab, return_index=True)  # one entry per fan
     used = np.zeros(V, dtype=bool)
     used[src] = True
     # Degenerate faces: repeated corners or (near) zero area.
@@ -359,19 +374,23 @@ def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
     vcomp = np.full(V, -1, dtype=np.int64)
     vcomp[src] = comp_of_face[face]
     ecomp = comp_of_face[face[order[firstpos]]]  # component of each edge's first face
-    # Boundary loops: boundary edges grouped by connectivity.
+    # Boundary loops: boundary edges of one component grouped by connectivity. The nodes are
+    # (component, vertex) pairs, so two components that touch at a vertex (a bowtie) keep
+    # their loops apart.
     bev = ev[bnd_e]
-    gb = sp.coo_matrix((np.ones(len(bev)), (bev[:, 0], bev[:, 1])), shape=(V, V))
-    _, blab = connected_components(gb, directed=False)
-    bverts = np.unique(bev)
-    loops_lab, inv_l = np.unique(blab[bverts], return_inverse=True)
-    loop_of_edge = np.searchsorted(loops_lab, blab[bev[:, 0]])
+    bcomp = ecomp[bnd_e]
+    nodes, node_of = np.unique(np.concatenate([bcomp * V + bev[:, 0], bcomp * V + bev[:, 1]]),
+                               return_inverse=True)  # fmt: skip
+    na, nb = node_of[: len(bev)], node_of[len(bev) :]
+    gb = sp.coo_matrix((np.ones(len(bev)), (na, nb)), shape=(len(nodes), len(nodes)))
+    n_loops, blab = connected_components(gb, directed=False) if len(nodes) else (0, nodes)
+    loop_of_edge = blab[na]
     elen = np.linalg.norm(mesh.vertices[bev[:, 0]] - mesh.vertices[bev[:, 1]], axis=1)
-    loop_len = np.bincount(loop_of_edge, weights=elen, minlength=len(loops_lab))
-    loop_ne = np.bincount(loop_of_edge, minlength=len(loops_lab))
+    loop_len = np.bincount(loop_of_edge, weights=elen, minlength=n_loops)
+    loop_ne = np.bincount(loop_of_edge, minlength=n_loops)
     loops: list[BoundaryLoop] = []
-    for li in range(len(loops_lab)):  # one entry per loop (few): report assembly only
-        vs = bverts[inv_l == li]
+    for li in range(n_loops):  # one entry per loop (few): report assembly only
+        vs = np.unique(nodes[blab == li] % V)
         pts = mesh.vertices[vs]
         cen = pts.mean(axis=0)
         loops.append(
@@ -381,7 +400,7 @@ def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
                 length=float(loop_len[li]),
                 centroid=cen.tolist(),
                 radius=float(np.linalg.norm(pts - cen, axis=1).mean()),
-                component=int(ecomp[np.flatnonzero(bnd_e)[loop_of_edge == li][0]]),
+                component=int(bcomp[np.argmax(loop_of_edge == li)]),
             )
         )
     # Euler characteristic and genus per component.
@@ -390,19 +409,29 @@ def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
     ec = np.bincount(ecomp, minlength=C)
     fc = np.bincount(comp_of_face, minlength=C)
     bc = np.bincount([lp.component for lp in loops], minlength=C) if loops else np.zeros(C, int)
+    open_c = np.bincount(bcomp, minlength=C) > 0
+    # Non-manifold in a component: an edge of more than two faces, or a vertex with more than
+    # one fan of that component's faces.
+    fan_comp = comp_of_face[face[fan_first]]  # a fan's faces share edges: one component
+    cv_key, cv_fans = np.unique(fan_comp * V + fan_key // H, return_counts=True)
+    bad_c = np.zeros(C, dtype=bool)
+    bad_c[cv_key[cv_fans > 1] // V] = True
+    bad_c[ecomp[nonman_e]] = True
     components = []
     for c in range(C):  # per component (few)
         chi = int(vc[c] - ec[c] + fc[c])
         cv = mesh.vertices[cvkey[cvkey // (V + 1) == c] % (V + 1)]
+        closed_manifold = not open_c[c] and not bad_c[c]
         components.append(
             Component(
                 n_faces=int(fc[c]),
                 n_vertices=int(vc[c]),
                 euler=chi,
                 boundary_loops=int(bc[c]),
-                genus=(2 - chi - int(bc[c])) / 2,
-                closed=bool(bc[c] == 0),
+                genus=(2 - chi) / 2 if closed_manifold else None,
+                closed=not bool(open_c[c]),
                 bounds=[cv.min(axis=0).tolist(), cv.max(axis=0).tolist()],
+                manifold=not bool(bad_c[c]),
             )
         )
     chi_all = int(used.sum() - E + F)
@@ -427,9 +456,16 @@ def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
         degenerate_faces=degenerate.tolist(),
         components=components,
         euler=chi_all,
-        genus=float(sum(c.genus for c in components)),
+        genus=_total_genus(components),
         self_intersections=pairs.tolist(),
     )
+
+
+def _total_genus(components: list[Component]) -> float | None:
+    """Sum of the components' genera when every component is closed and manifold."""
+    if not components or any(c.genus is None for c in components):
+        return None
+    return float(sum(c.genus or 0.0 for c in components))
 
 
 def _face_components(mesh: Mesh) -> IntArray:
