@@ -48,17 +48,23 @@ def register(app: typer.Typer) -> None:
         report: Annotated[
             bool, typer.Option("--report", help="Print errors vs brute force, write report.png.")
         ] = False,
+        nonfinite: Annotated[
+            str, typer.Option("--nonfinite", help="NaN/Inf texels of IN: error or zero.")
+        ] = "error",
+        negative: Annotated[
+            str, typer.Option("--negative", help="Negative texels of IN: error or zero.")
+        ] = "error",
     ) -> None:
         """Bake the lighting data an engine needs from one environment map."""
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
         from ..errors import EnvshadeError
-        from ..io import load_env
         from ..io.bakefiles import BAKE_FORMATS, BAKE_LAYOUTS, write_bake
         from ..light.bake import BakeOptions
         from ..light.bake import bake as run_bake
         from ..light.irradiance import irradiance_map
+        from .envmaps import _load
 
         if layout not in BAKE_LAYOUTS:
             raise EnvshadeError(
@@ -85,7 +91,7 @@ def register(app: typer.Typer) -> None:
         if out.exists() and not out.is_dir():
             raise EnvshadeError(f"{out}: exists and is not a folder")
         t0 = time.perf_counter()
-        env = load_env(source, layout=input_layout)
+        env = _load(source, input_layout, False, nonfinite, negative)[0]
         console = Console(stderr=True)
         with Progress(
             TextColumn("{task.description:<28}"),

@@ -74,15 +74,22 @@ def _steps(total: int, quiet: bool = False) -> Iterator[Any]:
         yield step
 
 
-def _load(src: Path, layout: str, fix: bool) -> tuple[Any, str]:
-    """load_env_layout, with its fix_nonfinite warning printed as one line on stderr."""
+_NONFINITE_HELP = "NaN/Inf texels: error (default) or zero (replace them with 0)."
+_NEGATIVE_HELP = "Negative texels: error (default) or zero (replace them with 0)."
+
+
+def _load(
+    src: Path, layout: str, fix: bool, nonfinite: str = "error", negative: str = "error"
+) -> tuple[Any, str]:
+    """load_env_layout, with its repair warnings printed as one line each on stderr."""
     import warnings
 
     from ..io import load_env_layout
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        out = load_env_layout(src, layout, fix)
+        nf = "zero" if fix else nonfinite
+        out = load_env_layout(src, layout, nonfinite=nf, negative=negative)
     for w in caught:
         print(f"envshade: warning: {w.message}", file=sys.stderr)
     return out
@@ -182,8 +189,10 @@ def register(app: typer.Typer) -> None:
             str | None, typer.Option(help="YAW,PITCH,ROLL in degrees (about +Y, +X, +Z).")
         ] = None,
         fix_nonfinite: Annotated[
-            bool, typer.Option("--fix-nonfinite", help="Replace NaN/Inf texels with 0.")
+            bool, typer.Option("--fix-nonfinite", help="Same as --nonfinite zero.", hidden=True)
         ] = False,
+        nonfinite: Annotated[str, typer.Option("--nonfinite", help=_NONFINITE_HELP)] = "error",
+        negative: Annotated[str, typer.Option("--negative", help=_NEGATIVE_HELP)] = "error",
         quiet: Annotated[bool, typer.Option("-q", "--quiet", help="No progress bar.")] = False,
     ) -> None:
         """Convert an environment map between layouts (anti-aliased, power-preserving)."""
@@ -193,11 +202,9 @@ def register(app: typer.Typer) -> None:
         to = _check_layout(to, "--to")
         from_ = _check_layout(from_, "--from", allow_auto=True)
         rot = _parse_rotation(rotate)
-        if size is not None and size < 1:
-            raise EnvshadeError(f"--size must be a positive integer, got {size}")
         with _steps(3, quiet) as step:
             step(f"reading {src.name}")
-            env, found = _load(src, from_, fix_nonfinite)
+            env, found = _load(src, from_, fix_nonfinite, nonfinite, negative)
             step(f"resampling to {to}")
             target = "cube" if to in ("hcross", "vcross", "hstrip", "vstrip", "faces") else to
             res = convert_env(env, target, size, rotation=rot)
@@ -218,14 +225,16 @@ def register(app: typer.Typer) -> None:
             typer.Option(help="Write a tone-mapped lat-long PNG with the brightest direction."),
         ] = None,
         fix_nonfinite: Annotated[
-            bool, typer.Option("--fix-nonfinite", help="Replace NaN/Inf texels with 0.")
+            bool, typer.Option("--fix-nonfinite", help="Same as --nonfinite zero.", hidden=True)
         ] = False,
+        nonfinite: Annotated[str, typer.Option("--nonfinite", help=_NONFINITE_HELP)] = "error",
+        negative: Annotated[str, typer.Option("--negative", help=_NEGATIVE_HELP)] = "error",
     ) -> None:
         """Layout, resolution, radiance range, dynamic range, power and the brightest direction."""
         from_ = _check_layout(from_, "--from", allow_auto=True)
         if preview is not None and preview.suffix.lower() != ".png":
             raise EnvshadeError(f"{preview}: --preview writes a .png file")
-        env, layout = _load(src, from_, fix_nonfinite)
+        env, layout = _load(src, from_, fix_nonfinite, nonfinite, negative)
         width, height = _image_dims(env, layout)
         stats = env_stats(env)
         record = {"file": str(src), "layout": layout, "width": width, "height": height}

@@ -94,35 +94,76 @@ def _find_faces(path: Path) -> list[Path] | None:
     return None
 
 
-def _check_finite(p: Path, img: NDArray[np.float32], fix: bool, where: str = "") -> NDArray:
-    bad = ~np.isfinite(img)
+#: What to do with a non-finite or a negative texel: refuse the file, or set the texel to 0.
+TEXEL_POLICIES = ("error", "zero")
+
+
+def _repair(
+    p: Path,
+    img: NDArray[np.float32],
+    bad: NDArray[np.bool_],
+    what: str,
+    option: str,
+    fix: bool,
+    kind: str = "",
+) -> NDArray[np.float32]:
+    """Refuse (count and first row/column) or zero the texels with a ``bad`` channel."""
     if not bad.any():
         return img
     texels = bad.any(axis=-1)
     loc = np.argwhere(texels)[0]
     at = ", ".join(f"{k} {v}" for k, v in zip(("row", "column"), loc[-2:], strict=True))
-    if where:
-        at = f"{where}, {at}"
     if not fix:
         raise EnvshadeError(
-            f"{p}: {int(texels.sum())} non-finite texels (NaN or Inf; first at {at}); "
-            "pass fix_nonfinite=True (--fix-nonfinite) to replace them with 0"
+            f"{p}: {int(texels.sum())} {what} texels ({kind}first at {at}); "
+            f"pass {option}='zero' (--{option} zero) to replace them with 0"
         )
     import warnings
 
-    warnings.warn(
-        f"{p}: replaced {int(texels.sum())} non-finite texels with 0 (first at {at})",
-        stacklevel=3,
-    )
-    return np.where(bad, 0.0, img).astype(np.float32)
+    warnings.warn(f"{p}: replaced {int(texels.sum())} {what} texels with 0 (first at {at})",
+                  stacklevel=4)  # fmt: skip
+    return np.where(texels[..., None], np.float32(0.0), img).astype(np.float32)
+
+
+def _check_finite(
+    p: Path, img: NDArray[np.float32], nonfinite: str, negative: str = "zero"
+) -> NDArray[np.float32]:
+    """Non-finite texels (NaN or Inf), then negative radiance, each refused or zeroed."""
+    img = _repair(p, img, ~np.isfinite(img), "non-finite", "nonfinite", nonfinite == "zero",
+                  "NaN or Inf; ")  # fmt: skip
+    with np.errstate(invalid="ignore"):
+        neg = img < 0
+    return _repair(p, img, neg, "negative", "negative", negative == "zero")
+
+
+def _policies(fix_nonfinite: bool, nonfinite: str | None, negative: str) -> tuple[str, str]:
+    from ..checks import as_choice
+
+    nf = as_choice("nonfinite", nonfinite, TEXEL_POLICIES) if nonfinite is not None else None
+    if nf is None:
+        nf = "zero" if fix_nonfinite else "error"
+    return nf, as_choice("negative", negative, TEXEL_POLICIES)
 
 
 def load_env_layout(
     path: str | os.PathLike[str] | None = None,
     layout: str = "auto",
     fix_nonfinite: bool = False,
+    *,
+    nonfinite: str | None = None,
+    negative: str = "error",
 ) -> tuple[EnvMap, str]:
     """Like :func:`load_env`, also returning the layout name the file was read as."""
+    from ..checks import mark_finite
+
+    env, name = _load_env_layout(path, layout, *_policies(fix_nonfinite, nonfinite, negative))
+    mark_finite(env)  # checked here: public functions need not scan it again
+    return env, name
+
+
+def _load_env_layout(
+    path: str | os.PathLike[str] | None, layout: str, nonfinite: str, negative: str
+) -> tuple[EnvMap, str]:
     if path is None:
         return _default_env(), "latlong"
     _check_layout_name(layout)
@@ -141,13 +182,13 @@ def load_env_layout(
                     f"{q}: face {fname} is {img.shape[1]}x{img.shape[0]}; the six faces must be "
                     "equal squares"
                 )
-            faces.append(_check_finite(q, img, fix_nonfinite))
+            faces.append(_check_finite(q, img, nonfinite, negative))
         return CubeMap(np.stack(faces)), "faces"
     img = read_image(p)
     h, w = img.shape[:2]
     if layout == "auto":
         layout = detect_layout(p, w, h)
-    img = _check_finite(p, img, fix_nonfinite)
+    img = _check_finite(p, img, nonfinite, negative)
     try:
         if layout in CUBE_ARRANGEMENTS:
             return CubeMap(unpack_cube(img, layout)), layout
@@ -167,16 +208,21 @@ def load_env(
     path: str | os.PathLike[str] | None = None,
     layout: str = "auto",
     fix_nonfinite: bool = False,
+    *,
+    nonfinite: str | None = None,
+    negative: str = "error",
 ) -> EnvMap:
     """Load an environment map in any layout; with no path, the embedded ``studio.hdr``.
 
     layout : ``auto`` detects it from the aspect ratio (2:1 latlong, 4:3 hcross, 3:4 vcross,
         6:1 hstrip, 1:6 vstrip; six ``PATH_px.EXT`` ... files are ``faces``); 1:1 probes and
         the 2:1 paraboloid need the name. Cube arrangements load as a :class:`CubeMap`.
-    fix_nonfinite : non-finite texels are an error naming how many and where, unless this
-        replaces them with 0 (with a warning saying so).
+    nonfinite : ``"error"`` (default): NaN/Inf texels are an error naming how many and where;
+        ``"zero"`` replaces them with 0, with a warning saying so (``fix_nonfinite=True`` is
+        the same as ``"zero"``).
+    negative : the same for texels with a negative channel (radiance is never negative).
     """
-    return load_env_layout(path, layout, fix_nonfinite)[0]
+    return load_env_layout(path, layout, fix_nonfinite, nonfinite=nonfinite, negative=negative)[0]
 
 
 def _layout_image(env: EnvMap, layout: str, size: int | None) -> EnvMap:
