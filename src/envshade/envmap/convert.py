@@ -101,7 +101,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from ..checks import as_instance, finite_map
+from ..checks import as_array, as_instance, finite_map
 from . import _parallel, _symmetry
 from ._budget import ENV_HINT as _ENV_HINT
 from ._budget import check_convert
@@ -147,7 +147,7 @@ def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> 
 def _check_rotation(rotation: ArrayLike | None) -> tuple[float, ...] | None:
     if rotation is None:
         return None
-    r = np.asarray(rotation, dtype=np.float64)
+    r = as_array("rotation", rotation)
     if r.shape == (3,):
         r = rotation_matrix(*r)
     if r.shape != (3, 3) or not np.allclose(r @ r.T, np.eye(3), atol=1e-6):

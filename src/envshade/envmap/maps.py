@@ -41,6 +41,10 @@ class EnvMap:
     layout: ClassVar[str] = "abstract"
 
     def __post_init__(self) -> None:
+        kind = np.asarray(self.data).dtype.kind if not isinstance(self.data, str) else "U"
+        if kind not in "biuf":
+            got = "complex" if kind == "c" else f"of {np.asarray(self.data).dtype}"
+            raise TypeError(f"{self.layout} map data must be an array of real numbers, not {got}")
         arr = np.ascontiguousarray(self.data, dtype=np.float32)
         arr.setflags(write=False)
         object.__setattr__(self, "data", arr)

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from ..checks import as_instance
 from .mesh import Mesh
 
 __all__ = [
@@ -314,6 +315,7 @@ def self_intersections(vertices: FloatArray, tris: IntArray) -> IntArray:
 
 def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
     """Topological and geometric health of ``mesh`` (see :class:`MeshReport`)."""
+    as_instance("mesh", mesh, Mesh, "build one with envshade.Mesh(vertices, faces)")
     V = mesh.n_vertices
     src, dst, face = _halfedges(mesh)
     F = mesh.n_faces

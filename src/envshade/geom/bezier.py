@@ -17,6 +17,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import comb
 
+from ..checks import as_array, as_int
+from ..errors import EnvshadeError
+
 __all__ = [
     "bernstein_matrix",
     "bezier_curve",
@@ -39,8 +42,9 @@ def bernstein_matrix(degree: int, t: ArrayLike, deriv: int = 0) -> NDArray[np.fl
     B_{i,p}(t) = C(p, i) t^i (1 - t)^(p - i); the k-th derivative is
     p!/(p-k)! * sum_j (-1)^(k-j) C(k, j) B_{i-j, p-k}(t)  (Farin eq. 5.20).
     """
-    t = np.atleast_1d(np.asarray(t, dtype=np.float64))
-    p = int(degree)
+    t = np.atleast_1d(as_array("t", t))
+    p = as_int("degree", degree, lo=0)
+    deriv = as_int("deriv", deriv, lo=0)
     if deriv > p:
         return np.zeros((t.size, p + 1))
     q = p - deriv
@@ -58,7 +62,9 @@ def bernstein_matrix(degree: int, t: ArrayLike, deriv: int = 0) -> NDArray[np.fl
 
 def bezier_curve(control: ArrayLike, t: ArrayLike, deriv: int = 0) -> NDArray[np.float64]:
     """Points (or derivatives) of a polynomial Bézier curve: control (p+1, d), t (n,) -> (n, d)."""
-    c = np.asarray(control, dtype=np.float64)
+    c = as_array("control", control)
+    if c.ndim not in (1, 2) or len(c) < 1:
+        raise EnvshadeError(f"control must have shape (p+1, d), got {c.shape}")
     return bernstein_matrix(len(c) - 1, t, deriv) @ c
 
 
@@ -71,7 +77,9 @@ def bezier_patch_grid(
     us (nu,), vs (nv,)  ->  (..., nu, nv, d), the (du, dv) partial derivative of
     S(u, v) = sum_ij B_i(u) B_j(v) P_ij; the first control index runs with u.
     """
-    c = np.asarray(control, dtype=np.float64)
+    c = as_array("control", control)
+    if c.ndim < 3 or 0 in c.shape[-3:-1]:
+        raise EnvshadeError(f"control must have shape (..., p+1, q+1, d), got {c.shape}")
     bu = bernstein_matrix(c.shape[-3] - 1, us, du)
     bv = bernstein_matrix(c.shape[-2] - 1, vs, dv)
     return np.einsum("ai,...ijd,bj->...abd", bu, c, bv, optimize=True)
@@ -81,7 +89,9 @@ def bezier_patch_points(
     control: ArrayLike, u: ArrayLike, v: ArrayLike, du: int = 0, dv: int = 0
 ) -> NDArray[np.float64]:
     """One patch at paired parameters: control (p+1, q+1, d), u, v (n,) -> (n, d)."""
-    c = np.asarray(control, dtype=np.float64)
+    c = as_array("control", control)
+    if c.ndim != 3 or 0 in c.shape[:2]:
+        raise EnvshadeError(f"control must have shape (p+1, q+1, d), got {c.shape}")
     bu = bernstein_matrix(c.shape[0] - 1, u, du)
     bv = bernstein_matrix(c.shape[1] - 1, v, dv)
     return np.einsum("ni,ijd,nj->nd", bu, c, bv, optimize=True)

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import comb
 
+from ..checks import as_array, as_int
 from ..errors import EnvshadeError
 
 __all__ = [
@@ -56,10 +57,8 @@ def validate_knots(degree: int, knots: ArrayLike, n_ctrl: int, name: str = "knot
     Raises EnvshadeError naming ``name`` when the length, monotonicity, clamping or an interior
     multiplicity above the degree is wrong.
     """
-    p = int(degree)
-    if p < 1:
-        raise EnvshadeError(f"degree must be >= 1, got {degree}")
-    u = np.asarray(knots, dtype=np.float64)
+    p = as_int("degree", degree, lo=1)
+    u = as_array(name, knots, finite=False)
     if u.ndim != 1:
         raise EnvshadeError(f"{name}: must be a flat list of numbers")
     if n_ctrl < p + 1:
@@ -637,12 +636,10 @@ class NurbsCurve(_ControlNet):
         weights: ArrayLike | None = None,
     ) -> None:
         self._pow: _PowerTable | None = None
-        cp = np.asarray(control_points, dtype=np.float64)
+        cp = as_array("control_points", control_points)
         if cp.ndim != 2 or cp.shape[1] < 1:
             raise EnvshadeError(f"control_points: must be (n, dim), got shape {cp.shape}")
-        if not np.all(np.isfinite(cp)):
-            raise EnvshadeError("control_points: must be finite numbers")
-        self._p = int(degree)
+        self._p = as_int("degree", degree, lo=1)
         self._u = _ro(validate_knots(self._p, knots, len(cp)))
         self._set_net(cp, weights)
 
@@ -819,12 +816,11 @@ class NurbsSurface(_ControlNet):
         control_points: ArrayLike,
         weights: ArrayLike | None = None,
     ) -> None:
-        cp = np.asarray(control_points, dtype=np.float64)
+        cp = as_array("control_points", control_points)
         if cp.ndim != 3:
             raise EnvshadeError(f"control_points: must be (nu, nv, dim), got shape {cp.shape}")
-        if not np.all(np.isfinite(cp)):
-            raise EnvshadeError("control_points: must be finite numbers")
-        self._p, self._q = int(degree_u), int(degree_v)
+        self._p = as_int("degree_u", degree_u, lo=1)
+        self._q = as_int("degree_v", degree_v, lo=1)
         self._u = _ro(validate_knots(self._p, knots_u, cp.shape[0], "knots_u"))
         self._v = _ro(validate_knots(self._q, knots_v, cp.shape[1], "knots_v"))
         self._set_net(cp, weights)

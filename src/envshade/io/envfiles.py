@@ -247,6 +247,9 @@ def save_env(
     .hdr) and six files are written. All files are written atomically: on any error none is
     left behind. Returns the paths written.
     """
+    from ..checks import as_instance
+
+    as_instance("env", env, EnvMap, "e.g. envshade.envmap.LatLongMap(array)")
     p = Path(path)
     if layout is None:
         layout = "hcross" if env.layout == "cube" else env.layout

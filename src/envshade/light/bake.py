@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..checks import as_choice, as_int
+from ..checks import as_choice, as_instance, as_int
 from ..envmap import CubeMap, EnvMap
 from ..errors import EnvshadeError
 from . import _budget
@@ -118,6 +118,7 @@ class Bake:
 
 def bake(env: EnvMap, options: BakeOptions, progress: Progress | None = None) -> Bake:
     """Run every step that ``options`` asks for; see :class:`BakeOptions`."""
+    as_instance("options", options, BakeOptions, "e.g. BakeOptions(sh_order=2)")
     options.validate(env)
 
     def step(name: str) -> Callable[[int, int], None]:

@@ -427,8 +427,8 @@ def direct_irradiance(env: EnvMap, normal: ArrayLike) -> NDArray[np.float64]:
 
     The oracle for :func:`irradiance` with ``method="brute"``; cost O(texels).
     """
-    n = np.asarray(normal, dtype=np.float64)
+    n = as_array("normal", normal, shape=(3,))
     n = n / np.linalg.norm(n)
-    d, w, _ = _texels(env)
+    d, w, _ = _texels(_budget.check_env(env))
     cos = np.maximum(d @ n, 0.0)
     return np.asarray((cos[:, None] * w).sum(axis=0))

@@ -18,9 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..checks import as_int
+from ..checks import as_array, as_instance, as_int
 from ..conventions import latlong_dir_to_uv
 from ..envmap import EnvMap
+from ..errors import EnvshadeError
 from . import _budget
 
 __all__ = ["Lights", "median_cut", "shade_lights"]
@@ -126,6 +127,9 @@ def shade_lights(normals: ArrayLike, albedo: ArrayLike, lights: Lights) -> NDArr
     albedo / pi * sum_j max(0, d_j . n) rgb_j, which matches the irradiance maps'
     ``scale="radiance"`` convention (albedo x lookup).
     """
-    nr = np.asarray(normals, dtype=np.float64)
+    nr = as_array("normals", normals)
+    if nr.ndim < 1 or nr.shape[-1] != 3:
+        raise EnvshadeError(f"normals must have shape (..., 3), got {nr.shape}")
+    as_instance("lights", lights, Lights, "from median_cut(env, n)")
     cos = np.maximum(nr @ lights.directions.T, 0.0)
     return np.asarray(albedo, dtype=np.float64) / math.pi * (cos @ lights.rgb)

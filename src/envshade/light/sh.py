@@ -21,8 +21,10 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..checks import as_int
+from ..checks import as_array, as_choice, as_int
 from ..envmap import EnvMap, LatLongMap
+from ..errors import EnvshadeError
+from ..limits import check_memory
 from . import _budget
 from ._blas import single_blas
 
@@ -54,13 +56,27 @@ def _check_order(order: int) -> int:
     return as_int("SH order", order, lo=0)
 
 
+def _coeffs(coeffs: ArrayLike) -> tuple[NDArray[np.float64], int]:
+    """Coefficients (n,) or (n, C) checked (real, finite, n a square) and their order."""
+    c = as_array("coeffs", coeffs)
+    if c.ndim not in (1, 2):
+        raise EnvshadeError(f"coeffs must have shape (n,) or (n, C), got {c.shape}")
+    order = int(round(math.sqrt(c.shape[0]))) - 1
+    if order < 0 or sh_count(order) != c.shape[0]:
+        raise EnvshadeError(f"{c.shape[0]} coefficients is not a square number (order+1)^2")
+    return c, order
+
+
 def sh_basis(dirs: ArrayLike, order: int) -> NDArray[np.float64]:
     """All real SH up to ``order`` at unit directions: (..., 3) -> (..., (order+1)^2) float64.
 
     Directions are normalised first (the zero vector gives the value at +Z).
     """
     order = _check_order(order)
-    d = np.asarray(dirs, dtype=np.float64)
+    d = as_array("dirs", dirs)
+    if d.ndim < 1 or d.shape[-1] != 3:
+        raise EnvshadeError(f"dirs must have shape (..., 3), got {d.shape}")
+    check_memory(d.size / 3 * sh_count(order) * 8.0, f"an order-{order} SH basis")
     shape = d.shape[:-1]
     d = d.reshape(-1, 3)
     nrm = np.linalg.norm(d, axis=1)
@@ -110,10 +126,8 @@ def sh_window(coeffs: ArrayLike, window: str = "hanning", width: float | None = 
     both with W = order + 1 unless ``width`` is given, and w_l = 0 for l >= W (Sloan 2008,
     "Stupid Spherical Harmonics Tricks", section 5). ``none`` returns a copy.
     """
-    c = np.array(coeffs, dtype=np.float64)
-    order = int(round(math.sqrt(c.shape[0]))) - 1
-    if sh_count(order) != c.shape[0]:
-        raise ValueError(f"{c.shape[0]} coefficients is not a square number (order+1)^2")
+    c, order = _coeffs(coeffs)
+    as_choice("window", window, WINDOWS)
     if window == "none":
         return c
     w_ = float(order + 1) if width is None else float(width)
@@ -136,6 +150,7 @@ def sh_project(env: EnvMap, order: int = 2, window: str = "none") -> NDArray[np.
     basis is at most 65536 x (order+1)^2 float64. ``window`` as in :func:`sh_window`.
     """
     order = _budget.check_sh(_budget.check_env(env), order)
+    as_choice("window", window, WINDOWS)
     if isinstance(env, LatLongMap):
         out = _project_latlong(env, order)
         return sh_window(out, window) if window != "none" else out
@@ -192,10 +207,7 @@ def _project_latlong(env: LatLongMap, order: int) -> NDArray[np.float64]:
 
 def sh_eval(coeffs: ArrayLike, dirs: ArrayLike) -> NDArray[np.float64]:
     """Evaluate an expansion at directions: coeffs (n,) or (n, C), dirs (..., 3) -> (...[, C])."""
-    c = np.asarray(coeffs, dtype=np.float64)
-    order = int(round(math.sqrt(c.shape[0]))) - 1
-    if sh_count(order) != c.shape[0]:
-        raise ValueError(f"{c.shape[0]} coefficients is not a square number (order+1)^2")
+    c, order = _coeffs(coeffs)
     return sh_basis(dirs, order) @ c
 
 
@@ -228,8 +240,7 @@ def sh_irradiance(coeffs: ArrayLike, normals: ArrayLike) -> NDArray[np.float64]:
     normals (..., 3) -> (...[, C]), in the units of radiance x sr (divide by pi for the
     radiance leaving a white Lambertian surface).
     """
-    c = np.asarray(coeffs, dtype=np.float64)
-    order = int(round(math.sqrt(c.shape[0]))) - 1
+    c, order = _coeffs(coeffs)
     a = np.repeat(sh_band_factors(order), 2 * np.arange(order + 1) + 1)
     return sh_eval(c * a.reshape((-1,) + (1,) * (c.ndim - 1)), normals)
 
@@ -251,7 +262,7 @@ def sh_rotation_matrices(R: ArrayLike, order: int) -> list[NDArray[np.float64]]:
     directions (an exact linear solve up to rounding, not an approximation of the rotation).
     """
     order = _check_order(order)
-    rot = np.asarray(R, dtype=np.float64)
+    rot = as_array("R", R)
     if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6):
         raise ValueError("R must be a 3 x 3 rotation matrix")
     pts = _fibonacci(4 * (2 * order + 1) + 16)
@@ -270,10 +281,7 @@ def sh_rotate(coeffs: ArrayLike, R: ArrayLike) -> NDArray[np.float64]:
 
     coeffs (n,) or (n, C) -> same shape; any order. See :func:`sh_rotation_matrices`.
     """
-    c = np.asarray(coeffs, dtype=np.float64)
-    order = int(round(math.sqrt(c.shape[0]))) - 1
-    if sh_count(order) != c.shape[0]:
-        raise ValueError(f"{c.shape[0]} coefficients is not a square number (order+1)^2")
+    c, order = _coeffs(coeffs)
     out = np.empty_like(c)
     for l, m in enumerate(sh_rotation_matrices(R, order)):
         sl = slice(l * l, (l + 1) * (l + 1))

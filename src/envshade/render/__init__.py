@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import EnvshadeError
+from ..geom import Mesh
 from ..limits import largest_fitting, memory_budget
 from .camera import MAX_STOPS, Camera, check_orbit, look_at, orbit_camera, perspective
 from .params import SHADER_PARAMS, SHADERS, resolve_params
@@ -146,6 +147,8 @@ def render(
     from .scene import load_environment
 
     exposure = as_float("exposure", exposure, lo=-MAX_STOPS, hi=MAX_STOPS)
+    if scene is not None and not isinstance(scene, Mesh | Scene):
+        raise TypeError(f"scene must be a Mesh or a Scene, not {type(scene).__name__}")
     size = check_frame(size, msaa)[:2]
     r = get_renderer(size, msaa)
     sc = scene if isinstance(scene, Scene) else None

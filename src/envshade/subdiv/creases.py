@@ -28,6 +28,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import as_array
 from ..errors import EnvshadeError
 from .topology import Topology
 
@@ -76,10 +77,17 @@ def edge_sharpness_from_pairs(
 ) -> FloatArray:
     """(E,) edge sharpness from ``{(v0, v1): s}``; an unknown pair raises EnvshadeError."""
     out = np.zeros(topo.n_edges)
+    if creases is None:
+        return out
+    if not isinstance(creases, Mapping):
+        got = type(creases).__name__
+        raise TypeError(f"creases must be a mapping {{(v0, v1): sharpness}}, not {got}")
     if not creases:
         return out
-    pairs = np.array(list(creases.keys()), dtype=np.int64).reshape(-1, 2)
-    vals = np.array(list(creases.values()), dtype=np.float64)
+    pairs = as_array("crease edges", list(creases.keys()), dtype=np.int64)
+    if pairs.ndim != 2 or pairs.shape[1] != 2:
+        raise EnvshadeError(f"{name}: crease keys must be vertex pairs (v0, v1)")
+    vals = as_array("crease sharpness", list(creases.values()), shape=(None,), finite=False)
     if np.any(~np.isfinite(vals)) or np.any(vals < 0):
         raise EnvshadeError(f"{name}: crease sharpness must be finite and >= 0")
     if np.any((pairs < 0) | (pairs >= topo.n_vertices)):
@@ -98,10 +106,14 @@ def vertex_sharpness_from_map(
 ) -> FloatArray:
     """(V,) vertex sharpness from ``{v: s}``."""
     out = np.zeros(n_vertices)
+    if corners is None:
+        return out
+    if not isinstance(corners, Mapping):
+        raise TypeError(f"corners must be a mapping {{v: sharpness}}, not {type(corners).__name__}")
     if not corners:
         return out
-    v = np.array(list(corners.keys()), dtype=np.int64)
-    s = np.array(list(corners.values()), dtype=np.float64)
+    v = as_array("corner vertices", list(corners.keys()), shape=(None,), dtype=np.int64)
+    s = as_array("corner sharpness", list(corners.values()), shape=(None,), finite=False)
     if np.any((v < 0) | (v >= n_vertices)):
         raise EnvshadeError(
             f"{name}: corner vertex {int(v[(v < 0) | (v >= n_vertices)][0])} "
