@@ -61,6 +61,7 @@ def register(app: typer.Typer) -> None:
 
         from ..errors import EnvshadeError
         from ..io.bakefiles import BAKE_FORMATS, BAKE_LAYOUTS, write_bake
+        from ..light._budget import check_irradiance
         from ..light.bake import BakeOptions
         from ..light.bake import bake as run_bake
         from ..light.irradiance import irradiance_map
@@ -92,6 +93,9 @@ def register(app: typer.Typer) -> None:
             raise EnvshadeError(f"{out}: exists and is not a folder")
         t0 = time.perf_counter()
         env = _load(source, input_layout, False, nonfinite, negative)[0]
+        opts.validate(env)  # the memory budget, before any work
+        if layout == "latlong" and irradiance:
+            check_irradiance(env, 2 * irradiance, method, "latlong", "--irradiance")
         console = Console(stderr=True)
         with Progress(
             TextColumn("{task.description:<28}"),

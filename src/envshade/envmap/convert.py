@@ -102,6 +102,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from ..checks import as_array, as_instance, finite_map
+from ..errors import EnvshadeError
 from . import _parallel, _symmetry
 from ._budget import ENV_HINT as _ENV_HINT
 from ._budget import check_convert
@@ -151,7 +152,7 @@ def _check_rotation(rotation: ArrayLike | None) -> tuple[float, ...] | None:
     if r.shape == (3,):
         r = rotation_matrix(*r)
     if r.shape != (3, 3) or not np.allclose(r @ r.T, np.eye(3), atol=1e-6):
-        raise ValueError("rotation must be a 3x3 orthonormal matrix or (yaw, pitch, roll)")
+        raise EnvshadeError("rotation must be a 3x3 orthonormal matrix or (yaw, pitch, roll)")
     if np.allclose(r, np.eye(3), atol=1e-15):
         return None
     return tuple(float(v) for v in r.ravel())
@@ -180,7 +181,7 @@ def _target(layout: str) -> str:
     if layout in CUBE_ARRANGEMENTS or layout == "faces":
         return "cube"
     if layout not in MAP_TYPES:
-        raise ValueError(f"unknown layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}")
+        raise EnvshadeError(f"unknown layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}")
     return layout
 
 
@@ -209,7 +210,7 @@ def convert(
     finite_map("env", as_instance("env", env, EnvMap, _ENV_HINT))
     name = _target(layout)
     if filter not in ("bilinear", "nearest"):
-        raise ValueError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
+        raise EnvshadeError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
     size = check_convert(env, name, default_size(env, name) if size is None else size)
     geo = get_layout(name)
     dst_shape = geo.shape(size)

@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import latlong_dir_to_uv, latlong_uv_to_dir
+from ..errors import EnvshadeError
 from .cube import cube_direction, cube_lookup, cube_solid_angles
 from .latlong import latlong_solid_angles
 
@@ -107,9 +108,9 @@ class Layout:
     def check_shape(self, shape: Shape) -> None:
         """Raise ValueError if (P, H, W) is not a valid plane shape of this layout."""
         if shape[0] != self.planes or shape[1] < 1 or shape[2] < 1:
-            raise ValueError(f"{self.name}: bad shape {shape}")
+            raise EnvshadeError(f"{self.name}: bad shape {shape}")
         if self.shape(self.size_of(shape)) != tuple(shape):
-            raise ValueError(
+            raise EnvshadeError(
                 f"{self.name} maps are {self._aspect_text()}, got {shape[2]}x{shape[1]}"
             )
 
@@ -311,7 +312,7 @@ class LatLongLayout(Layout):
     def check_shape(self, shape: Shape) -> None:
         # Any H x W is a valid lat-long grid (2:1 is only the usual aspect).
         if shape[0] != 1 or shape[1] < 1 or shape[2] < 1:
-            raise ValueError(f"latlong: bad shape {shape}")
+            raise EnvshadeError(f"latlong: bad shape {shape}")
 
     def texel_to_dir(self, p, x, y, shape):  # type: ignore[no-untyped-def]
         _, H, W = shape
@@ -689,4 +690,6 @@ def get_layout(name: str) -> Layout:
     try:
         return LAYOUTS[name]
     except KeyError:
-        raise ValueError(f"unknown layout {name!r}: use one of {', '.join(ALL_LAYOUTS)}") from None
+        raise EnvshadeError(
+            f"unknown layout {name!r}: use one of {', '.join(ALL_LAYOUTS)}"
+        ) from None

@@ -14,6 +14,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import EnvshadeError
 from .layouts import LAYOUTS, Layout, Shape
 from .sampling import mip_chain, sample_flat
 
@@ -52,7 +53,7 @@ class EnvMap:
         if geo is not None:
             want = 4 if geo.planes > 1 else 3
             if arr.ndim != want:
-                raise ValueError(
+                raise EnvshadeError(
                     f"a {self.layout} map is {'(6, N, N, C)' if want == 4 else '(H, W, C)'}, "
                     f"got {arr.shape}"
                 )
@@ -192,7 +193,7 @@ class CubeMap(EnvMap):
     def __post_init__(self) -> None:
         arr = np.asarray(self.data)
         if arr.ndim != 4 or arr.shape[0] != 6 or arr.shape[1] != arr.shape[2]:
-            raise ValueError(f"a cube map is (6, N, N, C), got {arr.shape}")
+            raise EnvshadeError(f"a cube map is (6, N, N, C), got {arr.shape}")
         super().__post_init__()
 
     @property
@@ -273,6 +274,6 @@ def make_env(layout: str, data: ArrayLike) -> EnvMap:
     except KeyError:
         from .layouts import ALL_LAYOUTS
 
-        raise ValueError(
+        raise EnvshadeError(
             f"unknown layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}"
         ) from None

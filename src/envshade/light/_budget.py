@@ -20,7 +20,7 @@ from ..envmap._budget import ENV_HINT
 from ..errors import EnvshadeError
 from ..limits import check_memory
 
-#: Highest SH order: the projection's per-band rotation costs O(order^4) (order 100: 30 s).
+#: Highest SH order: the projection's per-band rotation costs O(order^4) (64: about 1 s here).
 MAX_SH_ORDER = 64
 #: Most median-cut lights (each cut is a step of a Python loop over the regions).
 MAX_LIGHTS = 4096

@@ -137,7 +137,7 @@ def sh_window(coeffs: ArrayLike, window: str = "hanning", width: float | None = 
     elif window == "lanczos":
         w = np.where(l < w_, np.sinc(l / w_), 0.0)
     else:
-        raise ValueError(f"unknown SH window {window!r}: use one of {', '.join(WINDOWS)}")
+        raise EnvshadeError(f"unknown SH window {window!r}: use one of {', '.join(WINDOWS)}")
     per = np.repeat(w, 2 * np.arange(order + 1) + 1)
     return c * per.reshape((-1,) + (1,) * (c.ndim - 1))
 
@@ -264,15 +264,16 @@ def sh_rotation_matrices(R: ArrayLike, order: int) -> list[NDArray[np.float64]]:
     order = _check_order(order)
     rot = as_array("R", R)
     if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6):
-        raise ValueError("R must be a 3 x 3 rotation matrix")
+        raise EnvshadeError("R must be a 3 x 3 rotation matrix")
     pts = _fibonacci(4 * (2 * order + 1) + 16)
     ya = sh_basis(pts, order)
     yb = sh_basis(pts @ rot, order)  # rows are R^T d
     mats: list[NDArray[np.float64]] = []
-    for l in range(order + 1):
-        sl = slice(l * l, (l + 1) * (l + 1))
-        mt, *_ = np.linalg.lstsq(ya[:, sl], yb[:, sl], rcond=None)  # ya M^T = yb
-        mats.append(np.asarray(mt, dtype=np.float64))  # c' = M^T c
+    with single_blas():  # small solves: BLAS threads only contend (40x slower on 2 busy cores)
+        for l in range(order + 1):
+            sl = slice(l * l, (l + 1) * (l + 1))
+            mt, *_ = np.linalg.lstsq(ya[:, sl], yb[:, sl], rcond=None)  # ya M^T = yb
+            mats.append(np.asarray(mt, dtype=np.float64))  # c' = M^T c
     return mats
 
 

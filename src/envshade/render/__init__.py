@@ -85,7 +85,7 @@ def check_frame(size: Any, msaa: Any) -> tuple[int, int, int]:
     check_memory(
         render_bytes(w, h, m),
         f"a {w}x{h} frame with msaa {m}",
-        option="msaa" if fit else "width and height",
+        option="msaa" if fit else f"at msaa {m}, a square frame edge of",
         largest=max(fit) if fit else largest_fitting(lambda e: render_bytes(e, e, m)),
     )
     return w, h, m
@@ -143,12 +143,15 @@ def render(
     radiance (H, W, 3) float32. Repeated calls with the same mesh, environment and size reuse
     the context, buffers and textures.
     """
-    from ..checks import as_float
+    from ..checks import as_choice, as_float
     from .scene import load_environment
 
     exposure = as_float("exposure", exposure, lo=-MAX_STOPS, hi=MAX_STOPS)
     if scene is not None and not isinstance(scene, Mesh | Scene):
         raise TypeError(f"scene must be a Mesh or a Scene, not {type(scene).__name__}")
+    as_choice("shader", shader, SHADERS)
+    if params is not None and not isinstance(params, dict):
+        raise TypeError(f"params must be a dict of shader parameters, not {type(params).__name__}")
     size = check_frame(size, msaa)[:2]
     r = get_renderer(size, msaa)
     sc = scene if isinstance(scene, Scene) else None
