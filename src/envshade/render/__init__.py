@@ -143,13 +143,16 @@ def render(
     radiance (H, W, 3) float32. Repeated calls with the same mesh, environment and size reuse
     the context, buffers and textures.
     """
-    from ..checks import as_choice, as_float
+    from ..checks import as_float
     from .scene import load_environment
 
     exposure = as_float("exposure", exposure, lo=-MAX_STOPS, hi=MAX_STOPS)
     if scene is not None and not isinstance(scene, Mesh | Scene):
         raise TypeError(f"scene must be a Mesh or a Scene, not {type(scene).__name__}")
-    as_choice("shader", shader, SHADERS)
+    if not isinstance(shader, str):
+        raise TypeError(f"shader must be one of {', '.join(SHADERS)}, not {type(shader).__name__}")
+    if shader not in SHADERS:
+        raise EnvshadeError(f"unknown shader {shader!r}: use one of {', '.join(SHADERS)}")
     if params is not None and not isinstance(params, dict):
         raise TypeError(f"params must be a dict of shader parameters, not {type(params).__name__}")
     size = check_frame(size, msaa)[:2]

@@ -36,10 +36,12 @@ def render_toon_offline(
     background: Any = True,
 ) -> NDArray[np.float32]:
     """Linear (H, W, 3) float32 image of a scene whose objects all use the toon shader."""
+    from ..checks import as_int
+    from . import check_frame
     from .gl import Renderer, toon_ramps
 
-    ss = max(1, int(supersample))
-    w, h = int(size[0]), int(size[1])
+    ss = as_int("supersample", supersample, lo=1, hi=16)
+    w, h, _ = check_frame(size, 0)
     if w * h * ss * ss > MAX_PIXELS:
         raise EnvshadeError(
             f"supersampled G-buffer of {w * ss}x{h * ss} is too large; lower --supersample"
