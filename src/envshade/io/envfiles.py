@@ -199,7 +199,7 @@ def _load_env_layout(
             )
         return MAP_TYPES[layout](img), layout
     except ValueError as exc:
-        if isinstance(exc, EnvshadeError):
+        if isinstance(exc, EnvshadeError) and str(p) in str(exc):  # names the file already
             raise
         raise EnvshadeError(f"{p}: {exc}") from exc
 
