@@ -99,7 +99,8 @@ def register(app: typer.Typer) -> None:
         n: Annotated[int, typer.Option("--n", help="Teapot tessellation per patch edge.")] = 8,
     ) -> None:
         """Analyse a mesh: watertight?, boundary loops, non-manifold parts, intersections."""
-        from ..geom.analysis import analyze, teapot_report
+        from ..geom.analysis import analyze
+        from ..geom.teapot_report import teapot_report
         from ..io.meshes import read_mesh
 
         if input == "teapot":

@@ -3,8 +3,9 @@
 :func:`analyze` answers "is this a watertight solid, and if not, why": boundary loops with their
 lengths, non-manifold edges and vertices, inconsistently oriented edges, degenerate faces,
 connected components, Euler characteristic and genus, and intersecting triangle pairs.
-:func:`teapot_report` applies it to :func:`~envshade.geom.teapot.teapot` and names the flaws of
-Newell's data: the lid gap, the open spout, and the handle and spout pushed into the body.
+:func:`~envshade.geom.teapot_report.teapot_report` applies it to
+:func:`~envshade.geom.teapot.teapot` and names the flaws of Newell's data: the lid gap, the
+open spout, and the handle and spout pushed into the body.
 
 Everything is vectorized: edges by sorting keys, loops and components by sparse-graph
 connected components, intersections by a hierarchical uniform-grid broad phase over triangle
@@ -22,7 +23,6 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from ..checks import as_instance
 from .mesh import Mesh
@@ -35,7 +35,6 @@ __all__ = [
     "self_intersections",
     "winding_number",
     "point_triangle_distance",
-    "teapot_report",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -331,111 +330,27 @@ def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
     nonman_e = cnt > 2
     # Non-manifold vertices: more than one edge-connected fan of corners around the vertex.
     H = len(src)
-    h = np.arange(H)
-    corner_key = src * (V + 1)
-    # corners of the same vertex that share an edge: pair corner h (at src) with the corner at
-    # src of the other half-edge of edge(h) or edge(prev h); group half-edges by edge.
     order = np.argsort(inv, kind="stable")
     firstpos = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-    two = np.flatnonzero(cnt == 2)
-    ha, hb = order[firstpos[two]], order[firstpos[two] + 1]
-    # Corner at vertex x in the face of half-edge q: q itself if src[q]==x, else next(q).
-    off = mesh.face_offsets
-    nxt = np.where(h + 1 == off[1:][face], off[:-1][face], h + 1)
-
-    def corner_at(q: IntArray, x: IntArray) -> IntArray:
-        return np.where(src[q] == x, q, nxt[q])
-
-    ra, rb = [], []
-    for x in (ev[two, 0], ev[two, 1]):
-        ra.append(corner_at(ha, x))
-        rb.append(corner_at(hb, x))
-    ra_a, rb_a = np.concatenate(ra), np.concatenate(rb)
-    g = sp.coo_matrix((np.ones(len(ra_a)), (ra_a, rb_a)), shape=(H, H))
-    _, lab = connected_components(g, directed=False)
-    fans = np.bincount(np.unique(corner_key + lab) // (V + 1), minlength=V)
+    lab = _corner_fans(mesh, src, face, ev, cnt, order, firstpos)
+    fans = np.bincount(np.unique(src * (V + 1) + lab) // (V + 1), minlength=V)
     nonman_v = np.flatnonzero(fans > 1)
     fan_key, fan_first = np.unique(src * H + lab, return_index=True)  # one entry per fan
     used = np.zeros(V, dtype=bool)
     used[src] = True
-    # Degenerate faces: repeated corners or (near) zero area.
     tri_all = mesh.triangles()
-    p = mesh.vertices[tri_all]
-    area2 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-    sizes = mesh.face_sizes
-    tri_face = np.repeat(np.arange(F), sizes - 2)
-    farea = np.bincount(tri_face, weights=area2, minlength=F)
-    scale = float(np.ptp(mesh.vertices[used], axis=0).max()) if used.any() else 1.0
-    rep = np.bincount(face[src == dst], minlength=F) > 0
-    fk = face * (V + 1) + src
-    dup = np.bincount(face[np.flatnonzero(np.diff(np.sort(fk)) == 0)], minlength=F) > 0
-    degenerate = np.flatnonzero(rep | dup | (farea <= 1e-14 * scale**2))
+    tri_face = np.repeat(np.arange(F), mesh.face_sizes - 2)
+    degenerate = _degenerate_faces(mesh, src, dst, face, tri_all, tri_face, used)
     # Components: faces connected through shared edges (a vertex contact does not join).
     comp_of_face = _face_components(mesh)
-    C = int(comp_of_face.max()) + 1 if F else 0
-    vcomp = np.full(V, -1, dtype=np.int64)
-    vcomp[src] = comp_of_face[face]
     ecomp = comp_of_face[face[order[firstpos]]]  # component of each edge's first face
-    # Boundary loops: boundary edges of one component grouped by connectivity. The nodes are
-    # (component, vertex) pairs, so two components that touch at a vertex (a bowtie) keep
-    # their loops apart.
-    bev = ev[bnd_e]
-    bcomp = ecomp[bnd_e]
-    nodes, node_of = np.unique(np.concatenate([bcomp * V + bev[:, 0], bcomp * V + bev[:, 1]]),
-                               return_inverse=True)  # fmt: skip
-    na, nb = node_of[: len(bev)], node_of[len(bev) :]
-    gb = sp.coo_matrix((np.ones(len(bev)), (na, nb)), shape=(len(nodes), len(nodes)))
-    n_loops, blab = connected_components(gb, directed=False) if len(nodes) else (0, nodes)
-    loop_of_edge = blab[na]
-    elen = np.linalg.norm(mesh.vertices[bev[:, 0]] - mesh.vertices[bev[:, 1]], axis=1)
-    loop_len = np.bincount(loop_of_edge, weights=elen, minlength=n_loops)
-    loop_ne = np.bincount(loop_of_edge, minlength=n_loops)
-    loops: list[BoundaryLoop] = []
-    for li in range(n_loops):  # one entry per loop (few): report assembly only
-        vs = np.unique(nodes[blab == li] % V)
-        pts = mesh.vertices[vs]
-        cen = pts.mean(axis=0)
-        loops.append(
-            BoundaryLoop(
-                vertices=vs.tolist(),
-                n_edges=int(loop_ne[li]),
-                length=float(loop_len[li]),
-                centroid=cen.tolist(),
-                radius=float(np.linalg.norm(pts - cen, axis=1).mean()),
-                component=int(bcomp[np.argmax(loop_of_edge == li)]),
-            )
-        )
-    # Euler characteristic and genus per component.
-    cvkey = np.unique(comp_of_face[face] * (V + 1) + src)
-    vc = np.bincount(cvkey // (V + 1), minlength=C)
-    ec = np.bincount(ecomp, minlength=C)
-    fc = np.bincount(comp_of_face, minlength=C)
-    bc = np.bincount([lp.component for lp in loops], minlength=C) if loops else np.zeros(C, int)
-    open_c = np.bincount(bcomp, minlength=C) > 0
+    loops = _boundary_loops(mesh, ev[bnd_e], ecomp[bnd_e])
     # Non-manifold in a component: an edge of more than two faces, or a vertex with more than
-    # one fan of that component's faces.
-    fan_comp = comp_of_face[face[fan_first]]  # a fan's faces share edges: one component
+    # one fan of that component's faces (a fan's faces share edges: one component).
+    fan_comp = comp_of_face[face[fan_first]]
     cv_key, cv_fans = np.unique(fan_comp * V + fan_key // H, return_counts=True)
-    bad_c = np.zeros(C, dtype=bool)
-    bad_c[cv_key[cv_fans > 1] // V] = True
-    bad_c[ecomp[nonman_e]] = True
-    components = []
-    for c in range(C):  # per component (few)
-        chi = int(vc[c] - ec[c] + fc[c])
-        cv = mesh.vertices[cvkey[cvkey // (V + 1) == c] % (V + 1)]
-        closed_manifold = not open_c[c] and not bad_c[c]
-        components.append(
-            Component(
-                n_faces=int(fc[c]),
-                n_vertices=int(vc[c]),
-                euler=chi,
-                boundary_loops=int(bc[c]),
-                genus=(2 - chi) / 2 if closed_manifold else None,
-                closed=not bool(open_c[c]),
-                bounds=[cv.min(axis=0).tolist(), cv.max(axis=0).tolist()],
-                manifold=not bool(bad_c[c]),
-            )
-        )
+    bad = np.concatenate([cv_key[cv_fans > 1] // V, ecomp[nonman_e]])
+    components = _components(mesh, src, face, comp_of_face, ecomp, ecomp[bnd_e], loops, bad)
     chi_all = int(used.sum() - E + F)
     pairs = np.zeros((0, 2), np.int64)
     if intersections and len(tri_all):
@@ -463,6 +378,138 @@ def analyze(mesh: Mesh, intersections: bool = True) -> MeshReport:
     )
 
 
+def _corner_fans(
+    mesh: Mesh,
+    src: IntArray,
+    face: IntArray,
+    ev: IntArray,
+    cnt: IntArray,
+    order: IntArray,
+    firstpos: IntArray,
+) -> IntArray:
+    """(H,) label of the fan of each corner (half-edge h's corner at src[h]).
+
+    Corners of one vertex that share an edge are joined: corner h is paired with the corner at
+    src of the other half-edge of edge(h) or edge(prev h), half-edges grouped by edge.
+    """
+    H = len(src)
+    h = np.arange(H)
+    two = np.flatnonzero(cnt == 2)
+    ha, hb = order[firstpos[two]], order[firstpos[two] + 1]
+    # Corner at vertex x in the face of half-edge q: q itself if src[q]==x, else next(q).
+    off = mesh.face_offsets
+    nxt = np.where(h + 1 == off[1:][face], off[:-1][face], h + 1)
+
+    def corner_at(q: IntArray, x: IntArray) -> IntArray:
+        return np.where(src[q] == x, q, nxt[q])
+
+    ra, rb = [], []
+    for x in (ev[two, 0], ev[two, 1]):
+        ra.append(corner_at(ha, x))
+        rb.append(corner_at(hb, x))
+    ra_a, rb_a = np.concatenate(ra), np.concatenate(rb)
+    g = sp.coo_matrix((np.ones(len(ra_a)), (ra_a, rb_a)), shape=(H, H))
+    _, lab = connected_components(g, directed=False)
+    return lab.astype(np.int64)
+
+
+def _degenerate_faces(
+    mesh: Mesh,
+    src: IntArray,
+    dst: IntArray,
+    face: IntArray,
+    tri_all: IntArray,
+    tri_face: IntArray,
+    used: NDArray[np.bool_],
+) -> IntArray:
+    """Faces with repeated corners or (near) zero area."""
+    V, F = mesh.n_vertices, mesh.n_faces
+    p = mesh.vertices[tri_all]
+    area2 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    farea = np.bincount(tri_face, weights=area2, minlength=F)
+    scale = float(np.ptp(mesh.vertices[used], axis=0).max()) if used.any() else 1.0
+    rep = np.bincount(face[src == dst], minlength=F) > 0
+    fk = face * (V + 1) + src
+    dup = np.bincount(face[np.flatnonzero(np.diff(np.sort(fk)) == 0)], minlength=F) > 0
+    return np.flatnonzero(rep | dup | (farea <= 1e-14 * scale**2))
+
+
+def _boundary_loops(mesh: Mesh, bev: IntArray, bcomp: IntArray) -> list[BoundaryLoop]:
+    """Boundary edges (k, 2) of components ``bcomp`` (k,) grouped into loops by connectivity.
+
+    The nodes are (component, vertex) pairs, so two components that touch at a vertex (a
+    bowtie) keep their loops apart.
+    """
+    V = mesh.n_vertices
+    nodes, node_of = np.unique(np.concatenate([bcomp * V + bev[:, 0], bcomp * V + bev[:, 1]]),
+                               return_inverse=True)  # fmt: skip
+    na, nb = node_of[: len(bev)], node_of[len(bev) :]
+    gb = sp.coo_matrix((np.ones(len(bev)), (na, nb)), shape=(len(nodes), len(nodes)))
+    n_loops, blab = connected_components(gb, directed=False) if len(nodes) else (0, nodes)
+    loop_of_edge = blab[na]
+    elen = np.linalg.norm(mesh.vertices[bev[:, 0]] - mesh.vertices[bev[:, 1]], axis=1)
+    loop_len = np.bincount(loop_of_edge, weights=elen, minlength=n_loops)
+    loop_ne = np.bincount(loop_of_edge, minlength=n_loops)
+    loops: list[BoundaryLoop] = []
+    for li in range(n_loops):  # one entry per loop (few): report assembly only
+        vs = np.unique(nodes[blab == li] % V)
+        pts = mesh.vertices[vs]
+        cen = pts.mean(axis=0)
+        loops.append(
+            BoundaryLoop(
+                vertices=vs.tolist(),
+                n_edges=int(loop_ne[li]),
+                length=float(loop_len[li]),
+                centroid=cen.tolist(),
+                radius=float(np.linalg.norm(pts - cen, axis=1).mean()),
+                component=int(bcomp[np.argmax(loop_of_edge == li)]),
+            )
+        )
+    return loops
+
+
+def _components(
+    mesh: Mesh,
+    src: IntArray,
+    face: IntArray,
+    comp_of_face: IntArray,
+    ecomp: IntArray,
+    bcomp: IntArray,
+    loops: list[BoundaryLoop],
+    bad: IntArray,
+) -> list[Component]:
+    """Per component: sizes, Euler characteristic, loops, closed, manifold (not in ``bad``)
+    and the genus (2 - euler) / 2 of the closed manifold ones."""
+    V = mesh.n_vertices
+    C = int(comp_of_face.max()) + 1 if len(comp_of_face) else 0
+    cvkey = np.unique(comp_of_face[face] * (V + 1) + src)
+    vc = np.bincount(cvkey // (V + 1), minlength=C)
+    ec = np.bincount(ecomp, minlength=C)
+    fc = np.bincount(comp_of_face, minlength=C)
+    bc = np.bincount([lp.component for lp in loops], minlength=C) if loops else np.zeros(C, int)
+    open_c = np.bincount(bcomp, minlength=C) > 0
+    bad_c = np.zeros(C, dtype=bool)
+    bad_c[bad] = True
+    components = []
+    for c in range(C):  # per component (few)
+        chi = int(vc[c] - ec[c] + fc[c])
+        cv = mesh.vertices[cvkey[cvkey // (V + 1) == c] % (V + 1)]
+        closed_manifold = not open_c[c] and not bad_c[c]
+        components.append(
+            Component(
+                n_faces=int(fc[c]),
+                n_vertices=int(vc[c]),
+                euler=chi,
+                boundary_loops=int(bc[c]),
+                genus=(2 - chi) / 2 if closed_manifold else None,
+                closed=not bool(open_c[c]),
+                bounds=[cv.min(axis=0).tolist(), cv.max(axis=0).tolist()],
+                manifold=not bool(bad_c[c]),
+            )
+        )
+    return components
+
+
 def _total_genus(components: list[Component]) -> float | None:
     """Sum of the components' genera when every component is closed and manifold."""
     if not components or any(c.genus is None for c in components):
@@ -482,113 +529,3 @@ def _face_components(mesh: Mesh) -> IntArray:
     _, lab = connected_components(sp.bmat([[None, g], [g.T, None]]), directed=False)
     _, out = np.unique(lab[: mesh.n_faces], return_inverse=True)
     return out.reshape(-1).astype(np.int64)
-
-
-def penetration_depth(part: Mesh, solid: Mesh) -> tuple[float, int]:
-    """How deep ``part``'s vertices reach inside ``solid``: (max distance, vertices inside).
-
-    Inside means generalized winding number > 1/2 (works for the open body of the teapot);
-    the depth of an inside vertex is its exact distance to the nearest of ``solid``'s triangles
-    among the 32 with the nearest centroids.
-    """
-    tri = solid.triangles()
-    tp = solid.vertices[tri]
-    pv = part.vertices[np.unique(part.face_indices)]
-    wn = winding_number(pv, tp)
-    inside = np.flatnonzero(wn > 0.5)
-    if inside.size == 0:
-        return 0.0, 0
-    q = pv[inside]
-    k = min(32, len(tri))
-    _, cand = cKDTree(tp.mean(axis=1)).query(q, k=k)
-    cand = cand.reshape(len(q), -1)
-    d = point_triangle_distance(np.repeat(q, cand.shape[1], axis=0), tp[cand.reshape(-1)])
-    return float(d.reshape(len(q), -1).min(axis=1).max()), int(inside.size)
-
-
-def teapot_report(n: int = 8) -> MeshReport:
-    """:func:`analyze` of ``teapot(n)`` with components and loops named after the parts.
-
-    Parts are recognised by tessellating each patch group (rim, body, handle, spout, lid,
-    bottom) alone and looking its points up in the welded mesh. The notes give the lid gap
-    (closest distance between the lid's loop and the rim's loop), the spout opening, and the
-    depth to which handle and spout penetrate the body.
-    """
-    from .patches import tessellate_patches
-    from .teapot import TEAPOT_GROUPS, teapot, teapot_patches
-
-    mesh = teapot(n)
-    rep = analyze(mesh)
-    comp_face = _face_components(mesh)
-    tree = cKDTree(mesh.vertices)
-    vcomp = np.full(mesh.n_vertices, -1, dtype=np.int64)
-    vcomp[mesh.face_indices] = np.repeat(comp_face, mesh.face_sizes)
-    patches = teapot_patches()
-    part_comp: dict[str, int] = {}
-    for name, rng in TEAPOT_GROUPS.items():  # six named parts
-        pm = tessellate_patches(patches[list(rng)], n)
-        _, nearest = tree.query(pm.vertices)
-        part_comp[name] = int(np.bincount(vcomp[nearest] + 1).argmax()) - 1
-    names: dict[int, list[str]] = {}
-    for name, c in part_comp.items():
-        names.setdefault(c, []).append(name)
-    for c, comp in enumerate(rep.components):
-        comp.name = "+".join(names.get(c, []))
-    body_c = part_comp["body"]
-    spout_c, handle_c, lid_c = part_comp["spout"], part_comp["handle"], part_comp["lid"]
-    notes: dict[str, Any] = {}
-    # Loops: name them by their component and position.
-    spout_loops = [lp for lp in rep.boundary_loops if lp.component == spout_c]
-    if spout_loops:
-        tip = max(spout_loops, key=lambda lp: abs(lp.centroid[0]))
-        tip.name = "spout opening"
-        for lp in spout_loops:
-            if lp is not tip:
-                lp.name = "spout base (inside the body)"
-        notes["spout opening"] = (
-            f"loop of {tip.n_edges} edges, length {tip.length:.4f}, radius {tip.radius:.4f} "
-            f"at ({', '.join(f'{x:.3f}' for x in tip.centroid)})"
-        )
-    for lp in rep.boundary_loops:
-        if lp.component == handle_c:
-            lp.name = "handle end (inside the body)"
-    lid_loops = [lp for lp in rep.boundary_loops if lp.component == lid_c]
-    rim_loops = [lp for lp in rep.boundary_loops if lp.component == body_c]
-    if lid_loops and rim_loops:
-        lid = lid_loops[0]
-        rim = min(rim_loops, key=lambda lp: np.linalg.norm(np.subtract(lp.centroid, lid.centroid)))
-        lid.name = "lid edge (lid gap)"
-        rim.name = "rim opening (lid gap)"
-        d, _ = cKDTree(mesh.vertices[rim.vertices]).query(mesh.vertices[lid.vertices])
-        notes["lid gap"] = (
-            f"{float(d.min()):.4f} between the lid edge (radius {lid.radius:.4f}) and the rim "
-            f"(radius {rim.radius:.4f})"
-        )
-    faces = mesh.faces
-    assert isinstance(faces, np.ndarray)
-
-    def sub(c: int) -> Mesh:
-        return Mesh(mesh.vertices, faces[comp_face == c])
-
-    body = sub(body_c)
-    for part, c in (("handle", handle_c), ("spout", spout_c)):
-        depth, count = penetration_depth(sub(c), body)
-        fpair = np.asarray(rep.self_intersections, dtype=np.int64).reshape(-1, 2)
-        cp = comp_face[fpair] if len(fpair) else fpair
-        npairs = int(np.sum(np.any(cp == c, axis=1) & np.any(cp == body_c, axis=1)))
-        notes[f"{part} penetrates body"] = (
-            f"{npairs} intersecting triangle pairs, {count} {part} vertices inside the body, "
-            f"max depth {depth:.4f}"
-        )
-    body_loops = sum(lp.component == body_c for lp in rep.boundary_loops)
-    notes["bottom"] = (
-        "closed (the body's only boundary loop is the rim opening)"
-        if body_loops == 1
-        else f"open: the body has {body_loops} boundary loops"
-    )
-    for v in rep.nonmanifold_vertices:
-        p = ", ".join(f"{x:.3f}" for x in mesh.vertices[v])
-        where = rep.components[int(vcomp[v])].name or f"component {int(vcomp[v])}"
-        notes[f"non-manifold vertex {v}"] = f"at ({p}) on the {where} (two fans of faces meet)"
-    rep.notes = notes
-    return rep
