@@ -75,7 +75,9 @@ def test_nan_in_an_obj_vertex(tmp_path: Path, capsys, command: str) -> None:
         "check": ("check", src),
         "subdivide": ("subdivide", src, "-o", out),
     }[command]
-    refused(capsys, *args, out=out, match=r"1 non-finite value in mesh vertices .*\(1, 2\)")
+    refused(
+        capsys, *args, out=out, match=r"nan.obj: 1 non-finite value in mesh vertices .*\(1, 2\)"
+    )
 
 
 def test_numbers_are_not_truncated_in_the_library() -> None:

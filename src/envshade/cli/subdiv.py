@@ -4,11 +4,23 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from ..errors import EnvshadeError
+
+
+def _read(path: Path) -> Any:
+    """read_mesh, with the file named in a value error (a NaN vertex: 'm.obj: 1 non-finite')."""
+    from ..io.meshes import read_mesh
+
+    try:
+        return read_mesh(path)
+    except EnvshadeError as exc:
+        if str(path) in str(exc):
+            raise
+        raise EnvshadeError(f"{path}: {exc}") from None
 
 
 def register(app: typer.Typer) -> None:
@@ -44,7 +56,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Subdivide a mesh (Catmull-Clark or Loop, OpenSubdiv rules) and write it."""
         from ..checks import as_float, as_int
-        from ..io.meshes import ObjTags, read_mesh, read_obj_tags, write_mesh
+        from ..io.meshes import ObjTags, read_obj_tags, write_mesh
         from ..subdiv import (
             build_stencils,
             build_topology,
@@ -59,7 +71,7 @@ def register(app: typer.Typer) -> None:
             as_float("--crease-angle", crease_angle, lo=0.0, hi=180.0)
         if out.suffix.lower() not in (".obj", ".ply"):
             raise EnvshadeError(f"{out}: unsupported mesh format; use .obj or .ply")
-        mesh = read_mesh(input)
+        mesh = _read(input)
         check_subdivision(mesh, scheme, levels, limit)
         tags = read_obj_tags(input) if input.suffix.lower() == ".obj" else ObjTags()
         bnd = boundary or tags.boundary or "edge-and-corner"
@@ -101,14 +113,13 @@ def register(app: typer.Typer) -> None:
         """Analyse a mesh: watertight?, boundary loops, non-manifold parts, intersections."""
         from ..geom.analysis import analyze
         from ..geom.teapot_report import teapot_report
-        from ..io.meshes import read_mesh
 
         if input == "teapot":
             if not 1 <= n <= 64:
                 raise EnvshadeError(f"--n must be in 1..64, got {n}")
             report = teapot_report(n)
         else:
-            report = analyze(read_mesh(input))
+            report = analyze(_read(Path(input)))
         if as_json:
             d = report.to_dict()
             d["self_intersections"] = len(report.self_intersections)

@@ -196,8 +196,10 @@ def load_model(model: str | Path | Mesh, detail: int = 16) -> Mesh:
 
         try:
             mesh = read_mesh(p)
-        except EnvshadeError:
-            raise
+        except EnvshadeError as exc:
+            if str(p) in str(exc):
+                raise
+            raise EnvshadeError(f"{p}: {exc}") from None
         except Exception as exc:  # malformed files raise assorted parser errors
             raise EnvshadeError(f"{p}: not a readable mesh ({exc})") from exc
         if mesh.n_faces == 0:
