@@ -38,6 +38,8 @@ SMALL = ("--size", "32x24")
         (("--fov", "inf"), r"--fov must be a finite number"),
         (("--param", "cube_size=2.5"), r"'cube_size': expected a whole number, got '2.5'"),
         (("--param", "cube_size=0"), r"'cube_size': 1..4096, got 0"),
+        (("--shader", "glass", "--param", "ior=0"), r"'ior': 0.001..100, got 0"),
+        (("--param", "dynamic=inf"), r"'dynamic': expected a finite number"),
     ],
 )
 def test_render_option_values(tmp_path: Path, capsys, args: tuple[str, ...], match: str) -> None:

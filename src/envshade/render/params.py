@@ -203,6 +203,23 @@ def _convert(shader: str, name: str, p: Param, value: Any) -> Any:
     raise AssertionError(p.kind)
 
 
+#: Ranges of the numeric parameters (pixels, fractions, exponents); beyond them the shaders
+#: divide by zero, overflow or allocate without bound.
+_RANGES = {
+    "cube_size": (1, 4096),
+    "outline": (0.0, 256.0),
+    "edges": (0.0, 256.0),
+    "dynamic": (0.0, 1.0),
+    "edge_depth": (0.0, 1e6),
+    "edge_normal": (0.0, 2.0),
+    "fresnel": (0.0, 1.0),
+    "f0": (0.0, 1.0),
+    "ior": (1e-3, 100.0),
+    "dispersion": (-1.0, 1.0),
+    "shininess": (0.0, 1e6),
+}
+
+
 def resolve_params(shader: str, params: dict[str, Any] | None = None) -> dict[str, Any]:
     """Defaults of ``shader`` updated with ``params`` (validated and converted)."""
     if shader not in SHADER_PARAMS:
@@ -218,13 +235,9 @@ def resolve_params(shader: str, params: dict[str, Any] | None = None) -> dict[st
                 f"unknown parameter {k!r} for shader {shader!r}: use one of {', '.join(spec)}"
             )
         out[k] = _convert(shader, k, spec[k], v)
-    if not 1 <= out["cube_size"] <= 4096:
-        raise EnvshadeError(
-            f"shader {shader!r} parameter 'cube_size': 1..4096, got {out['cube_size']}"
-        )
-    for k in ("outline", "edges"):
-        if not 0.0 <= out[k] <= 256.0:
-            raise EnvshadeError(f"shader {shader!r} parameter {k!r}: 0..256 pixels, got {out[k]}")
+    for k, (lo, hi) in _RANGES.items():
+        if k in out and not lo <= out[k] <= hi:
+            raise EnvshadeError(f"shader {shader!r} parameter {k!r}: {lo:g}..{hi:g}, got {out[k]}")
     if shader == "lights" and not 1 <= out["lights"] <= 256:
         raise EnvshadeError(f"shader 'lights' parameter 'lights': 1..256, got {out['lights']}")
     if shader == "pbr" and not (0.0 <= out["roughness"] <= 1.0 and 0 <= out["metalness"] <= 1):
