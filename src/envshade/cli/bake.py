@@ -50,16 +50,23 @@ def register(app: typer.Typer) -> None:
         report: Annotated[
             bool, typer.Option("--report", help="Print errors vs brute force, write report.png.")
         ] = False,
+        nonfinite: Annotated[
+            str, typer.Option("--nonfinite", help="NaN/Inf texels of IN: error or zero.")
+        ] = "error",
+        negative: Annotated[
+            str, typer.Option("--negative", help="Negative texels of IN: error or zero.")
+        ] = "error",
     ) -> None:
         """Bake the lighting data an engine needs from one environment map."""
         from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
 
         from ..errors import EnvshadeError
-        from ..io import load_env
         from ..io.bakefiles import BAKE_FORMATS, BAKE_LAYOUTS, write_bake
+        from ..light._budget import check_irradiance
         from ..light.bake import BakeOptions
         from ..light.bake import bake as run_bake
         from ..light.irradiance import irradiance_map
+        from .envmaps import _load
 
         if to not in BAKE_LAYOUTS:
             raise EnvshadeError(f"--to must be one of {', '.join(BAKE_LAYOUTS)}, got {to!r}")
@@ -98,7 +105,10 @@ def register(app: typer.Typer) -> None:
 
         check_set_folder(out, "envshade bake")  # before the work: a folder it may replace
         t0 = time.perf_counter()
-        env = load_env(source, layout=layout, option="--layout")
+        env = _load(source, layout, False, nonfinite, negative)[0]
+        opts.validate(env)  # the memory budget, before any work
+        if to == "latlong" and irradiance:
+            check_irradiance(env, 2 * irradiance, method, "latlong", "--irradiance")
         from ._progress import progress_bar
 
         with progress_bar(

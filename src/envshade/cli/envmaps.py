@@ -70,17 +70,22 @@ LAYOUT_HINT_HELP = (
     "Layout of the input when the file does not record one (default: from the aspect ratio; "
     "1:1 probes and the 2:1 paraboloid need it)."
 )
+_NONFINITE_HELP = "NaN/Inf texels: error (default) or zero (replace them with 0)."
+_NEGATIVE_HELP = "Negative texels: error (default) or zero (replace them with 0)."
 
 
-def _load(src: Path, layout: str, fix: bool) -> tuple[Any, str]:
-    """load_env_layout, with its fix_nonfinite warning printed as one line on stderr."""
+def _load(
+    src: Path, layout: str, fix: bool, nonfinite: str = "error", negative: str = "error"
+) -> tuple[Any, str]:
+    """load_env_layout, with its repair warnings printed as one line each on stderr."""
     import warnings
 
     from ..io import load_env_layout
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        out = load_env_layout(src, layout, fix, option="--layout")
+        nf = "zero" if fix else nonfinite
+        out = load_env_layout(src, layout, option="--layout", nonfinite=nf, negative=negative)
     for w in caught:
         print(f"envshade: warning: {w.message}", file=sys.stderr)
     return out
@@ -178,8 +183,10 @@ def register(app: typer.Typer) -> None:
             str | None, typer.Option(help="YAW,PITCH,ROLL in degrees (about +Y, +X, +Z).")
         ] = None,
         fix_nonfinite: Annotated[
-            bool, typer.Option("--fix-nonfinite", help="Replace NaN/Inf texels with 0.")
+            bool, typer.Option("--fix-nonfinite", help="Same as --nonfinite zero.", hidden=True)
         ] = False,
+        nonfinite: Annotated[str, typer.Option("--nonfinite", help=_NONFINITE_HELP)] = "error",
+        negative: Annotated[str, typer.Option("--negative", help=_NEGATIVE_HELP)] = "error",
         quiet: Annotated[bool, typer.Option("-q", "--quiet", help="No progress bar.")] = False,
     ) -> None:
         """Convert an environment map between layouts (anti-aliased, power-preserving)."""
@@ -188,11 +195,9 @@ def register(app: typer.Typer) -> None:
 
         to = _check_layout(to, "--to")
         rot = _parse_rotation(rotate)
-        if size is not None and size < 1:
-            raise EnvshadeError(f"--size must be a positive integer, got {size}")
         with _steps(3, quiet) as step:
             step(f"reading {src.name}")
-            env, found = _load(src, layout, fix_nonfinite)
+            env, found = _load(src, layout, fix_nonfinite, nonfinite, negative)
             step(f"resampling to {to}")
             target = "cube" if to in ("hcross", "vcross", "hstrip", "vstrip", "faces") else to
             res = convert_env(env, target, size, rotation=rot)
@@ -213,13 +218,15 @@ def register(app: typer.Typer) -> None:
             typer.Option(help="Write a tone-mapped lat-long PNG with the brightest direction."),
         ] = None,
         fix_nonfinite: Annotated[
-            bool, typer.Option("--fix-nonfinite", help="Replace NaN/Inf texels with 0.")
+            bool, typer.Option("--fix-nonfinite", help="Same as --nonfinite zero.", hidden=True)
         ] = False,
+        nonfinite: Annotated[str, typer.Option("--nonfinite", help=_NONFINITE_HELP)] = "error",
+        negative: Annotated[str, typer.Option("--negative", help=_NEGATIVE_HELP)] = "error",
     ) -> None:
         """Layout, resolution, radiance range, dynamic range, power and the brightest direction."""
         if preview is not None and preview.suffix.lower() != ".png":
             raise EnvshadeError(f"{preview}: --preview writes a .png file")
-        env, layout = _load(src, layout_hint, fix_nonfinite)
+        env, layout = _load(src, layout_hint, fix_nonfinite, nonfinite, negative)
         width, height = _image_dims(env, layout)
         stats = env_stats(env)
         record = {"file": str(src), "layout": layout, "width": width, "height": height}

@@ -4,11 +4,23 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from ..errors import EnvshadeError
+
+
+def _read(path: Path) -> Any:
+    """read_mesh, with the file named in a value error (a NaN vertex: 'm.obj: 1 non-finite')."""
+    from ..io.meshes import read_mesh
+
+    try:
+        return read_mesh(path)
+    except EnvshadeError as exc:
+        if str(path) in str(exc):
+            raise
+        raise EnvshadeError(f"{path}: {exc}") from None
 
 
 def register(app: typer.Typer) -> None:
@@ -43,21 +55,28 @@ def register(app: typer.Typer) -> None:
         ] = "uniform",
     ) -> None:
         """Subdivide a mesh (Catmull-Clark or Loop, OpenSubdiv rules) and write it."""
-        from ..io.meshes import ObjTags, read_mesh, read_obj_tags, write_mesh
-        from ..subdiv import build_stencils, build_topology, crease_angle_sharpness
+        from ..checks import as_float, as_int
+        from ..io.meshes import ObjTags, read_obj_tags, write_mesh
+        from ..subdiv import (
+            build_stencils,
+            build_topology,
+            check_subdivision,
+            crease_angle_sharpness,
+        )
         from ..subdiv.limit import limit_normals, limit_stencils
+        from ..subdiv.stencils import MAX_LEVELS
 
-        if levels < 0 or levels > 8:
-            raise EnvshadeError(f"--levels must be in 0..8, got {levels}")
+        as_int("--levels", levels, lo=0, hi=MAX_LEVELS)
+        if crease_angle is not None:
+            as_float("--crease-angle", crease_angle, lo=0.0, hi=180.0)
         if out.suffix.lower() not in (".obj", ".ply"):
             raise EnvshadeError(f"{out}: unsupported mesh format; use .obj or .ply")
-        mesh = read_mesh(input)
+        mesh = _read(input)
+        check_subdivision(mesh, scheme, levels, limit)
         tags = read_obj_tags(input) if input.suffix.lower() == ".obj" else ObjTags()
         bnd = boundary or tags.boundary or "edge-and-corner"
         es = None
         if crease_angle is not None:
-            if not 0.0 <= crease_angle <= 180.0:
-                raise EnvshadeError(f"--crease-angle must be in 0..180, got {crease_angle}")
             es = crease_angle_sharpness(
                 build_topology(mesh, name=str(input)), mesh.vertices, crease_angle
             )
@@ -92,15 +111,15 @@ def register(app: typer.Typer) -> None:
         n: Annotated[int, typer.Option("--n", help="Teapot tessellation per patch edge.")] = 8,
     ) -> None:
         """Analyse a mesh: watertight?, boundary loops, non-manifold parts, intersections."""
-        from ..geom.analysis import analyze, teapot_report
-        from ..io.meshes import read_mesh
+        from ..geom.analysis import analyze
+        from ..geom.teapot_report import teapot_report
 
         if input == "teapot":
             if not 1 <= n <= 64:
                 raise EnvshadeError(f"--n must be in 1..64, got {n}")
             report = teapot_report(n)
         else:
-            report = analyze(read_mesh(input))
+            report = analyze(_read(Path(input)))
         if as_json:
             d = report.to_dict()
             d["self_intersections"] = len(report.self_intersections)

@@ -101,7 +101,11 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_array, as_instance, finite_map
+from ..errors import EnvshadeError
 from . import _parallel, _symmetry
+from ._budget import ENV_HINT as _ENV_HINT
+from ._budget import check_convert
 from .cubelayouts import CUBE_ARRANGEMENTS
 from .layouts import ALL_LAYOUTS, POLE_N, POLE_S, Layout, Shape, get_layout
 from .maps import MAP_TYPES, EnvMap
@@ -144,11 +148,11 @@ def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> 
 def _check_rotation(rotation: ArrayLike | None) -> tuple[float, ...] | None:
     if rotation is None:
         return None
-    r = np.asarray(rotation, dtype=np.float64)
+    r = as_array("rotation", rotation)
     if r.shape == (3,):
         r = rotation_matrix(*r)
     if r.shape != (3, 3) or not np.allclose(r @ r.T, np.eye(3), atol=1e-6):
-        raise ValueError("rotation must be a 3x3 orthonormal matrix or (yaw, pitch, roll)")
+        raise EnvshadeError("rotation must be a 3x3 orthonormal matrix or (yaw, pitch, roll)")
     if np.allclose(r, np.eye(3), atol=1e-15):
         return None
     return tuple(float(v) for v in r.ravel())
@@ -177,7 +181,7 @@ def _target(layout: str) -> str:
     if layout in CUBE_ARRANGEMENTS or layout == "faces":
         return "cube"
     if layout not in MAP_TYPES:
-        raise ValueError(f"unknown layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}")
+        raise EnvshadeError(f"unknown layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}")
     return layout
 
 
@@ -203,12 +207,11 @@ def convert(
     filter, antialias) on, a cached resampling plan is reused (see the module docstring and
     :func:`clear_plan_cache`).
     """
+    finite_map("env", as_instance("env", env, EnvMap, _ENV_HINT))
     name = _target(layout)
     if filter not in ("bilinear", "nearest"):
-        raise ValueError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
-    size = default_size(env, name) if size is None else int(size)
-    if size < 1:
-        raise ValueError(f"size must be positive, got {size}")
+        raise EnvshadeError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
+    size = check_convert(env, name, default_size(env, name) if size is None else size)
     geo = get_layout(name)
     dst_shape = geo.shape(size)
     rot = _check_rotation(rotation)

@@ -128,27 +128,55 @@ def _find_faces(path: Path) -> list[Path] | None:
     return None
 
 
-def _check_finite(p: Path, img: NDArray[np.float32], fix: bool, where: str = "") -> NDArray:
-    bad = ~np.isfinite(img)
+#: What to do with a non-finite or a negative texel: refuse the file, or set the texel to 0.
+TEXEL_POLICIES = ("error", "zero")
+
+
+def _repair(
+    p: Path,
+    img: NDArray[np.float32],
+    bad: NDArray[np.bool_],
+    what: str,
+    option: str,
+    fix: bool,
+    kind: str = "",
+) -> NDArray[np.float32]:
+    """Refuse (count and first row/column) or zero the texels with a ``bad`` channel."""
     if not bad.any():
         return img
-    texels = bad.any(axis=-1)
+    texels: NDArray[np.bool_] = np.asarray(bad.any(axis=-1))
     loc = np.argwhere(texels)[0]
     at = ", ".join(f"{k} {v}" for k, v in zip(("row", "column"), loc[-2:], strict=True))
-    if where:
-        at = f"{where}, {at}"
     if not fix:
         raise EnvshadeError(
-            f"{p}: {int(texels.sum())} non-finite texels (NaN or Inf; first at {at}); "
-            "pass fix_nonfinite=True (--fix-nonfinite) to replace them with 0"
+            f"{p}: {int(texels.sum())} {what} texels ({kind}first at {at}); "
+            f"pass {option}='zero' (--{option} zero) to replace them with 0"
         )
     import warnings
 
-    warnings.warn(
-        f"{p}: replaced {int(texels.sum())} non-finite texels with 0 (first at {at})",
-        stacklevel=3,
-    )
-    return np.where(bad, 0.0, img).astype(np.float32)
+    warnings.warn(f"{p}: replaced {int(texels.sum())} {what} texels with 0 (first at {at})",
+                  stacklevel=4)  # fmt: skip
+    return np.where(texels[..., None], np.float32(0.0), img).astype(np.float32)
+
+
+def _check_finite(
+    p: Path, img: NDArray[np.float32], nonfinite: str, negative: str = "zero"
+) -> NDArray[np.float32]:
+    """Non-finite texels (NaN or Inf), then negative radiance, each refused or zeroed."""
+    img = _repair(p, img, ~np.isfinite(img), "non-finite", "nonfinite", nonfinite == "zero",
+                  "NaN or Inf; ")  # fmt: skip
+    with np.errstate(invalid="ignore"):
+        neg = img < 0
+    return _repair(p, img, neg, "negative", "negative", negative == "zero")
+
+
+def _policies(fix_nonfinite: bool, nonfinite: str | None, negative: str) -> tuple[str, str]:
+    from ..checks import as_choice
+
+    nf = as_choice("nonfinite", nonfinite, TEXEL_POLICIES) if nonfinite is not None else None
+    if nf is None:
+        nf = "zero" if fix_nonfinite else "error"
+    return nf, as_choice("negative", negative, TEXEL_POLICIES)
 
 
 def _recorded_layout(p: Path, hint: str, option: str) -> tuple[str, str]:
@@ -169,7 +197,7 @@ def _recorded_layout(p: Path, hint: str, option: str) -> tuple[str, str]:
     return recorded, "the file records it"
 
 
-def _load_faces(paths: list[Path], fix_nonfinite: bool) -> CubeMap:
+def _load_faces(paths: list[Path], nonfinite: str, negative: str) -> CubeMap:
     faces: list[NDArray[np.float32]] = []
     for q, fname in zip(paths, CUBE_FACE_NAMES, strict=True):
         recorded = read_layout(q)
@@ -181,7 +209,7 @@ def _load_faces(paths: list[Path], fix_nonfinite: bool) -> CubeMap:
                 f"{q}: face {fname} is {img.shape[1]}x{img.shape[0]}; the six faces must be "
                 "equal squares"
             )
-        faces.append(_check_finite(q, img, fix_nonfinite))
+        faces.append(_check_finite(q, img, nonfinite, negative))
     return CubeMap(np.stack(faces))
 
 
@@ -191,8 +219,21 @@ def load_env_layout(
     fix_nonfinite: bool = False,
     *,
     option: str = "layout=",
+    nonfinite: str | None = None,
+    negative: str = "error",
 ) -> tuple[EnvMap, str]:
     """Like :func:`load_env`, also returning the layout name the file was read as."""
+    from ..checks import mark_finite
+
+    policies = _policies(fix_nonfinite, nonfinite, negative)
+    env, name = _load_env_layout(path, layout, option, *policies)
+    mark_finite(env)  # checked here: public functions need not scan it again
+    return env, name
+
+
+def _load_env_layout(
+    path: str | os.PathLike[str] | None, layout: str, option: str, nonfinite: str, negative: str
+) -> tuple[EnvMap, str]:
     if path is None:
         return _default_env(), "latlong"
     hint = _check_layout_name(layout, option)
@@ -201,7 +242,7 @@ def load_env_layout(
     if found == "faces" or (found == "auto" and (not p.is_file() or _face_stem(p)[1])):
         paths = _find_faces(p)
         if paths is not None:
-            return _load_faces(paths, fix_nonfinite), "faces"
+            return _load_faces(paths, nonfinite, negative), "faces"
         if found == "faces":
             stem = _face_stem(p)[0].name
             raise EnvshadeError(
@@ -212,7 +253,7 @@ def load_env_layout(
     if found == "auto":
         found = detect_layout(p, w, h, option=option)
         why = "from its aspect ratio"
-    img = _check_finite(p, img, fix_nonfinite)
+    img = _check_finite(p, img, nonfinite, negative)
     try:
         return make_env(found, img), found
     except ValueError as exc:
@@ -225,6 +266,8 @@ def load_env(
     fix_nonfinite: bool = False,
     *,
     option: str = "layout=",
+    nonfinite: str | None = None,
+    negative: str = "error",
 ) -> EnvMap:
     """Load an environment map in any layout; with no path, the embedded ``studio.hdr``.
 
@@ -234,11 +277,15 @@ def load_env(
         latlong, 4:3 hcross, 3:4 vcross, 6:1 hstrip, 1:6 vstrip; ``PATH_px.EXT`` ... six files
         are ``faces``); 1:1 probes and the 2:1 paraboloid need the name. A hint that
         contradicts the record is an error. Cube arrangements load as a :class:`CubeMap`.
-    fix_nonfinite : non-finite texels are an error naming how many and where, unless this
-        replaces them with 0 (with a warning saying so).
     option : how error messages name the hint (``layout=``; the CLI passes ``--layout``).
+    nonfinite : ``"error"`` (default): NaN/Inf texels are an error naming how many and where;
+        ``"zero"`` replaces them with 0, with a warning saying so (``fix_nonfinite=True`` is
+        the same as ``"zero"``).
+    negative : the same for texels with a negative channel (radiance is never negative).
     """
-    return load_env_layout(path, layout, fix_nonfinite, option=option)[0]
+    return load_env_layout(
+        path, layout, fix_nonfinite, option=option, nonfinite=nonfinite, negative=negative
+    )[0]
 
 
 def _layout_image(env: EnvMap, layout: str, size: int | None) -> EnvMap:
@@ -267,6 +314,9 @@ def save_env(
     .hdr) and six files are written. All files are written atomically: on any error none is
     left behind. Returns the paths written.
     """
+    from ..checks import as_instance
+
+    as_instance("env", env, EnvMap, "e.g. envshade.envmap.LatLongMap(array)")
     p = Path(path)
     if layout is None:
         layout = "hcross" if env.layout == "cube" else env.layout
