@@ -56,12 +56,15 @@ def lambert_irradiance(
 def lambert_sh(
     normals: ArrayLike, sh_irradiance: ArrayLike, albedo: ArrayLike = (0.8, 0.8, 0.8)
 ) -> NDArray[np.float64]:
-    """albedo / pi * sum_k E_k Y_k(n) with 9 SH *irradiance* coefficients (9, 3).
+    """albedo / pi * max(0, sum_k E_k Y_k(n)) with 9 SH *irradiance* coefficients (9, 3).
 
     Irradiance coefficients are A_l L_lm (Ramamoorthi & Hanrahan 2001); see conventions.
+    The sum is clamped at 0 per channel: under a sun or a bright lamp the order-2 truncation
+    rings below zero on the far side, and irradiance is never negative (twin of sh.frag).
+    normals (..., 3) -> radiance (..., 3).
     """
     n = normalize(normals)
-    e = sh9_basis(n) @ np.asarray(sh_irradiance, np.float64)
+    e = np.maximum(sh9_basis(n) @ np.asarray(sh_irradiance, np.float64), 0.0)
     return np.asarray(albedo, np.float64) / np.pi * e
 
 
