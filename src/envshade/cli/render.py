@@ -76,6 +76,17 @@ def _write_movie(path: Path, frames: list[Any], fps: float) -> None:
         gen.close()
 
 
+def _write_pixels(path: Path, pixels: Any) -> None:
+    """8-bit sRGB (H, W, 3|4) pixels to a .png/.jpg, atomically (RGBA only to PNG)."""
+    from PIL import Image
+
+    from ..io import atomic_path
+
+    fmt = "PNG" if path.suffix.lower() == ".png" else "JPEG"
+    with atomic_path(path) as tmp:
+        Image.fromarray(pixels).save(tmp, format=fmt, **({"quality": 95} if fmt == "JPEG" else {}))
+
+
 def register(app: typer.Typer) -> None:
     @app.command()
     def render(
@@ -107,8 +118,19 @@ def register(app: typer.Typer) -> None:
         tonemap: Annotated[str, typer.Option(help="aces, reinhard or clamp")] = "aces",
         msaa: Annotated[int, typer.Option(help="MSAA samples (0: off)")] = 4,
         background: Annotated[
-            str, typer.Option(help="'env' or a colour (#rrggbb, r,g,b, a name)")
-        ] = "env",
+            str | None,
+            typer.Option(
+                help="'env', 'none' (transparent: RGBA .png/.exr/.tif) or a colour written "
+                "exactly (#rrggbb, r,g,b, a name); default: the scene's, else env"
+            ),
+        ] = None,
+        env_rotate: Annotated[
+            str | None,
+            typer.Option(help="YAW,PITCH,ROLL degrees turning the environment (as convert)"),
+        ] = None,
+        env_intensity: Annotated[
+            float | None, typer.Option(help="Multiplier of the environment's radiance (>= 0)")
+        ] = None,
         turntable: Annotated[
             int, typer.Option(help="Frames of a turntable (.gif/.mp4; default 36)")
         ] = 0,
@@ -125,10 +147,11 @@ def register(app: typer.Typer) -> None:
         import numpy as np
 
         from .._imaging import TONEMAPS
-        from ..io import to_uint8, write_image
-        from ..io import tonemap as tonemap_fn
+        from ..io import write_image
+        from ..io.images import LDR_EXTENSIONS
         from ..render import SHADERS, get_renderer
-        from ..render.params import parse_color, parse_param_args
+        from ..render.compose import composite_linear, display_pixels, parse_background
+        from ..render.params import parse_env_intensity, parse_env_rotation, parse_param_args
         from ..render.scene import Scene, load_environment, load_model, load_scene
 
         t0 = time.perf_counter()
@@ -160,9 +183,11 @@ def register(app: typer.Typer) -> None:
         if msaa < 0 or msaa > 64 or supersample < 0 or supersample > 16:
             raise EnvshadeError("--msaa must lie in 0..64 and --supersample in 0..16")
         w, h = _size(size)
-        bg: Any = "env"
-        if background.strip().lower() != "env":
-            bg = parse_color(background, "--background")
+        bg: Any = parse_background(background, "--background") if background else None
+        env_rot = parse_env_rotation(env_rotate, "--env-rotate")
+        env_gain = None
+        if env_intensity is not None:
+            env_gain = parse_env_intensity(env_intensity, "--env-intensity")
         if scene is not None:
             sc = load_scene(scene, detail)
             env_map = load_environment(env) if env != "studio" else sc.env
@@ -177,6 +202,16 @@ def register(app: typer.Typer) -> None:
         if scene is not None and param:
             raise EnvshadeError("--param applies to --model; put parameters in the scene file")
         assert env_map is not None
+        if bg is None:
+            bg = sc.background if sc.background is not None else "env"
+        if env_rot is not None:
+            sc.env_rotation = env_rot
+        if env_gain is not None:
+            sc.env_intensity = env_gain
+        if bg == "none" and ext not in (".png", ".exr", ".tif", ".tiff"):
+            raise EnvshadeError(f"--background none needs a .png .exr or .tif output, not {ext}")
+        drawn = "none" if isinstance(bg, tuple) else bg  # a colour goes under the tone map
+        under = bg if isinstance(bg, tuple) else None
         if supersample and any(o.material.shader != "toon" for o in sc.objects):
             raise EnvshadeError("--supersample (off-line rendering) is for the toon shader")
         tgt = _floats(target, (3,), "--target") if target else None
@@ -200,17 +235,20 @@ def register(app: typer.Typer) -> None:
             if supersample:
                 from ..render.offline import render_toon_offline
 
-                return render_toon_offline(sc, env_map, cam, (w, h), supersample, bg)
-            return get_renderer((w, h), msaa).render(sc, env_map, cam, background=bg)
+                return render_toon_offline(sc, env_map, cam, (w, h), supersample, drawn)
+            return get_renderer((w, h), msaa).render(sc, env_map, cam, background=drawn)
 
         if frames_n:
             frames = []
             for k in range(frames_n):  # one GL frame each; uploads are reused
                 img = frame(az + 360.0 * k / frames_n)
-                frames.append(to_uint8(tonemap_fn(img, exposure, tonemap)))
+                frames.append(display_pixels(img, under, exposure, tonemap))
             _write_movie(out, frames, fps)
             typer.echo(f"wrote {out} ({frames_n} frames, {time.perf_counter() - t0:.2f} s)")
             return
         img = frame(az)
-        write_image(out, img, exposure=exposure, tonemap_op=tonemap)
+        if ext in LDR_EXTENSIONS:
+            _write_pixels(out, display_pixels(img, under, exposure, tonemap))
+        else:
+            write_image(out, composite_linear(img, under) if under is not None else img)
         typer.echo(f"wrote {out} ({w}x{h}, {time.perf_counter() - t0:.2f} s)")

@@ -14,7 +14,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .camera import Camera, look_at, orbit_camera, perspective
-from .params import SHADER_PARAMS, SHADERS, resolve_params
+from .compose import composite_linear, parse_background
+from .params import (
+    SHADER_PARAMS,
+    SHADERS,
+    parse_env_intensity,
+    parse_env_rotation,
+    resolve_params,
+)
 from .scene import (
     Material,
     Scene,
@@ -61,14 +68,31 @@ def get_renderer(size: tuple[int, int] = (1024, 768), msaa: int = 4) -> Any:
 
 
 class RenderedImage(np.ndarray):
-    """A float32 (H, W, 3) linear image that Jupyter shows tone-mapped (ACES, sRGB)."""
+    """A float32 linear image that Jupyter shows tone-mapped (ACES, sRGB).
+
+    (H, W, 3) radiance, or (H, W, 4) premultiplied RGBA for a transparent background. With a
+    background colour, ``coverage`` (H, W, 4) keeps the frame before the colour was laid
+    under it, so the preview shows the colour exactly (the tone map is for radiance only).
+    """
 
     exposure: float = 0.0
+    coverage: NDArray[np.float32] | None = None
+    background: Any = None
 
     def _repr_png_(self) -> bytes:
-        from .._imaging import png_bytes, tonemap
+        import io
 
-        return png_bytes(tonemap(np.asarray(self), getattr(self, "exposure", 0.0), "aces"))
+        from PIL import Image
+
+        from .compose import display_pixels
+
+        under = getattr(self, "background", None)
+        rgba = getattr(self, "coverage", None)
+        frame = np.asarray(self) if rgba is None else rgba
+        buf = io.BytesIO()
+        pix = display_pixels(frame, under, getattr(self, "exposure", 0.0), "aces")
+        Image.fromarray(pix).save(buf, format="PNG")
+        return buf.getvalue()
 
 
 def _camera(camera: Any, scene: Scene, aspect: float) -> Camera | None:
@@ -95,15 +119,20 @@ def render(
     background: Any = True,
     params: dict[str, Any] | None = None,
     exposure: float = 0.0,
+    env_rotate: Any = None,
+    env_intensity: float | None = None,
 ) -> NDArray[np.float32]:
     """Render a Mesh or Scene under ``env`` (default: the scene's, else the embedded studio).
 
     shader : one of :data:`SHADERS` (for a Mesh); params : its parameters (see
     :data:`SHADER_PARAMS`); camera : a Camera, (azimuth, elevation[, distance]) in degrees
-    around the scene's centre, or None to frame the scene; background : True (environment),
-    False (black) or a colour; exposure only affects the Jupyter preview. Returns linear
-    radiance (H, W, 3) float32. Repeated calls with the same mesh, environment and size reuse
-    the context, buffers and textures.
+    around the scene's centre, or None to frame the scene; background : True or "env"
+    (environment), False (black), a colour, or "none" (transparent: premultiplied RGBA
+    (H, W, 4), alpha the covered fraction); env_rotate : YAW,PITCH,ROLL degrees (as
+    ``convert --rotate``) and env_intensity : a radiance multiplier (default: the scene's);
+    exposure only affects the Jupyter preview. Returns linear radiance (H, W, 3) float32.
+    Repeated calls with the same mesh, environment and size reuse the context, buffers and
+    textures.
     """
     from .scene import load_environment
 
@@ -118,8 +147,29 @@ def render(
         cam = _camera(camera, frame, size[0] / size[1])
     if cam is None:
         cam = frame.framing_camera(aspect=size[0] / size[1])
-    img = r.render(scene, env_map, cam, shader=shader, background=background, params=params)
-    out = img.view(RenderedImage)
+    if background is True and sc is not None and sc.background is not None:
+        bg = sc.background  # the scene file's choice
+    else:
+        bg = parse_background(background)
+    rot = parse_env_rotation(env_rotate, "env_rotate")
+    gain = None if env_intensity is None else parse_env_intensity(env_intensity, "env_intensity")
+    drawn = "none" if isinstance(bg, tuple) else bg
+    img = r.render(
+        scene,
+        env_map,
+        cam,
+        shader=shader,
+        background=drawn,
+        params=params,
+        env_rotation=rot,
+        env_intensity=gain,
+    )
+    if isinstance(bg, tuple):  # the colour under the frame; the preview keeps it exact
+        out = composite_linear(img, bg).view(RenderedImage)
+        out.coverage = img
+        out.background = bg
+    else:
+        out = img.view(RenderedImage)
     out.exposure = float(exposure)
     return out
 

@@ -19,6 +19,7 @@ from ..envmap import EnvMap
 from ..errors import EnvshadeError
 from ..shade import screen_edges, toon
 from .camera import Camera
+from .compose import parse_background
 from .params import resolve_params
 from .scene import Scene
 
@@ -35,7 +36,12 @@ def render_toon_offline(
     supersample: int = 4,
     background: Any = True,
 ) -> NDArray[np.float32]:
-    """Linear (H, W, 3) float32 image of a scene whose objects all use the toon shader."""
+    """Linear (H, W, 3) float32 image of a scene whose objects all use the toon shader.
+
+    background : as :meth:`Renderer.render`; "none" gives premultiplied RGBA (H, W, 4) with
+    alpha the covered fraction of each pixel (objects and lines).
+    """
+    bg = parse_background(background)
     from .gl import Renderer, toon_ramps
 
     ss = max(1, int(supersample))
@@ -57,19 +63,17 @@ def render_toon_offline(
     finally:
         r.release()
     # The background is smooth: the GL skybox at the output resolution, blended in by coverage.
-    use_env = background is True or background == "env"
-    if use_env:
-        bg = Renderer((w, h), msaa=0)
+    if bg == "env":
+        sky = Renderer((w, h), msaa=0)
+        empty = Scene(env_rotation=scene.env_rotation, env_intensity=scene.env_intensity)
         try:
-            back = bg.render(Scene(), env, camera, background=True).astype(np.float64)
+            back = sky.render(empty, env, camera, background=True).astype(np.float64)
         finally:
-            bg.release()
-    elif background is not None and background is not False:
-        from .params import parse_color
-
-        back = np.broadcast_to(np.asarray(parse_color(background)), (h, w, 3))
-    else:
+            sky.release()
+    elif bg == "none":
         back = np.zeros((h, w, 3))
+    else:
+        back = np.broadcast_to(np.asarray(bg, np.float64), (h, w, 3))
     out = np.zeros((h * ss, w * ss, 3))
     drawn = gb.covered.copy()
     for k, p in enumerate(params):  # one vectorized pass per object
@@ -107,4 +111,6 @@ def render_toon_offline(
         drawn |= e & grown
     img = out.reshape(h, ss, w, ss, 3).mean(axis=(1, 3))
     cover = drawn.reshape(h, ss, w, ss).mean(axis=(1, 3))[..., None]
+    if bg == "none":
+        return np.concatenate([img, cover], axis=-1).astype(np.float32)
     return (img + (1.0 - cover) * back).astype(np.float32)

@@ -11,10 +11,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import EnvshadeError
 
-__all__ = ["SHADERS", "SHADER_PARAMS", "Param", "resolve_params", "parse_color", "parse_ramp"]
+__all__ = [
+    "SHADERS",
+    "SHADER_PARAMS",
+    "Param",
+    "resolve_params",
+    "parse_color",
+    "parse_ramp",
+    "parse_env_rotation",
+    "parse_env_intensity",
+]
 
 SHADERS = ("mirror", "glass", "diffuse", "sh", "lights", "pbr", "toon")
 
@@ -225,3 +235,46 @@ def parse_param_args(items: list[str]) -> dict[str, str]:
             raise EnvshadeError(f"--param {it!r}: empty name")
         out[k.strip()] = v.strip()
     return out
+
+
+def parse_env_rotation(value: Any, what: str = "env_rotate") -> NDArray[np.float64] | None:
+    """A 3x3 environment rotation from YAW,PITCH,ROLL degrees ('y,p,r', a sequence) or a matrix.
+
+    The convention of ``convert --rotate`` (:func:`envshade.envmap.rotation_matrix`,
+    R = R_y(yaw) R_x(pitch) R_z(roll)): radiance from direction d moves to R d. None gives
+    None (not given). Non-finite or malformed values are user errors.
+    """
+    from ..envmap import rotation_matrix
+
+    if value is None:
+        return None
+    if isinstance(value, str):
+        parts: Any = [p for p in value.replace(" ", ",").split(",") if p]
+    else:
+        parts = value
+    try:
+        a = np.asarray(parts, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise EnvshadeError(f"{what} {value!r}: expected YAW,PITCH,ROLL in degrees") from None
+    if a.shape == (3, 3):
+        if not np.all(np.isfinite(a)) or not np.allclose(a @ a.T, np.eye(3), atol=1e-6):
+            raise EnvshadeError(f"{what}: a rotation matrix must be finite and orthonormal")
+        return a
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise EnvshadeError(
+            f"{what} {value!r}: expected YAW,PITCH,ROLL as 3 finite numbers of degrees"
+        )
+    return rotation_matrix(*np.radians(a))
+
+
+def parse_env_intensity(value: Any, what: str = "env_intensity") -> float:
+    """A finite, non-negative multiplier of the environment's radiance."""
+    if isinstance(value, bool):
+        raise EnvshadeError(f"{what}: expected a number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise EnvshadeError(f"{what}: expected a number, got {value!r}") from None
+    if not np.isfinite(v) or v < 0:
+        raise EnvshadeError(f"{what}: expected a finite number >= 0, got {value!r}")
+    return v

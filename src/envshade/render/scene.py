@@ -4,6 +4,9 @@ A scene file is TOML::
 
     [environment]
     map = "studio"          # a file path (relative to the scene file), "studio" or "sky"
+    rotate = [0.0, 0.0, 0.0]   # optional: yaw, pitch, roll in degrees (as convert --rotate)
+    intensity = 1.0            # optional: multiplies the environment's radiance
+    background = "env"         # optional: env, none (transparent) or a colour
     [camera]
     azimuth = 25.0          # degrees; 0, 0 is on +Z looking at the target, + toward +X
     elevation = 18.0
@@ -36,7 +39,8 @@ from ..envmap import EnvMap
 from ..errors import EnvshadeError
 from ..geom import Mesh, teapot, torus, uv_sphere
 from .camera import Camera, orbit_camera
-from .params import SHADERS, resolve_params
+from .compose import parse_background
+from .params import SHADERS, parse_env_intensity, parse_env_rotation, resolve_params
 
 __all__ = [
     "Material",
@@ -89,11 +93,19 @@ class SceneObject:
 
 @dataclass(eq=False)
 class Scene:
-    """Objects, an optional environment (default studio) and an optional camera."""
+    """Objects, an optional environment (default studio) and an optional camera.
+
+    env_rotation : (3, 3) or None, turns the environment (radiance from d moves to R d, as
+    ``convert --rotate``); env_intensity : multiplies its radiance; background : "env",
+    "none" (transparent), a linear colour, or None (the caller's choice).
+    """
 
     objects: list[SceneObject] = field(default_factory=list)
     env: EnvMap | None = None
     camera: Camera | None = None
+    env_rotation: NDArray[np.float64] | None = None
+    env_intensity: float = 1.0
+    background: Any = None
 
     def bounds(self) -> NDArray[np.float64]:
         if not self.objects:
@@ -287,11 +299,20 @@ def load_scene(path: str | Path, detail: int = 16) -> Scene:
     env_spec = env_sec.get("map", "studio")
     if env_spec not in ("studio", "sky"):
         env_spec = base / str(env_spec)
+    bad_env = set(env_sec) - {"map", "rotate", "intensity", "background"}
+    if bad_env:
+        raise EnvshadeError(f"{p}: [environment]: unknown key(s) {', '.join(sorted(bad_env))}")
     env = load_environment(env_spec)
     objs = doc.get("object", [])
     if not isinstance(objs, list) or not objs:
         raise EnvshadeError(f"{p}: needs at least one [[object]] table")
     scene = Scene(env=env)
+    scene.env_rotation = parse_env_rotation(env_sec.get("rotate"), f"{p}: [environment] rotate")
+    scene.env_intensity = parse_env_intensity(
+        env_sec.get("intensity", 1.0), f"{p}: [environment] intensity"
+    )
+    if "background" in env_sec:
+        scene.background = parse_background(env_sec["background"], f"{p}: [environment] background")
     for k, o in enumerate(objs):
         where = f"object {k + 1}"
         if not isinstance(o, dict):

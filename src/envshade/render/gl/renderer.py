@@ -7,6 +7,7 @@ are cached per Python object (mesh, environment), so a turntable loop pays for f
 
 from __future__ import annotations
 
+import copy
 import weakref
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,7 +20,8 @@ from ...errors import EnvshadeError
 from ...geom import Mesh
 from .. import ibl
 from ..camera import Camera, perspective
-from ..params import SHADERS, resolve_params
+from ..compose import parse_background
+from ..params import SHADERS, parse_env_intensity, parse_env_rotation, resolve_params
 from ..scene import Material, Scene, SceneObject
 from .context import get_context, load_shader
 
@@ -136,6 +138,9 @@ class Renderer:
         self._empty_vao = self.ctx.vertex_array(self.program("fullscreen", "skybox"), [])
         self._gbuf: tuple[Any, ...] | None = None
         self._edgebuf: tuple[Any, ...] | None = None
+        # The environment's frame for the frame being drawn: world -> env rotation and gain.
+        self._env_rot = np.eye(3)
+        self._env_gain = 1.0
 
     # -- resources -----------------------------------------------------------------------
     def _make_framebuffers(self) -> None:
@@ -367,7 +372,13 @@ class Renderer:
         res = self._env(env)
         if res.brightest is None:
             res.brightest = ibl.brightest_direction(env)
-        return res.brightest
+        return np.asarray(self._env_rot.T @ res.brightest, np.float64)  # env frame -> world
+
+    def _set_env_frame(self, prog: Any, world: bool = False) -> None:
+        """The environment rotation and intensity (``world``: identity and 1, for a dynamic
+        cube that already holds the turned, scaled environment)."""
+        _write(prog, "u_env_rotation", _mat3(np.eye(3) if world else self._env_rot))
+        _set(prog, "u_env_intensity", 1.0 if world else float(self._env_gain))
 
     def _set_transform(
         self, prog: Any, model: NDArray[np.float64], vp: NDArray[np.float64]
@@ -385,6 +396,7 @@ class Renderer:
         env_tex.use(0)
         _write(sky, "u_inv_view_proj_rot", _mat4(np.linalg.inv(proj @ rot)))
         _set(sky, "u_env", 0)
+        self._set_env_frame(sky)
         # Drawn after the objects at the far plane with depth test <=: only uncovered pixels
         # run the cube lookup (early depth rejection skips the rest).
         ctx = self.ctx
@@ -416,6 +428,7 @@ class Renderer:
             self._set_transform(prog, obj.transform, vp)
             _set(prog, "u_camera_pos", _vec3(eye))
             env_tex = self._dynamic_texture(obj) if p["dynamic"] and obj is not skip else None
+            self._set_env_frame(prog, world=env_tex is not None)
             if env_tex is None:
                 env_tex = self.env_texture(env)
             self._bind_material(prog, shader, p, env, env_tex)
@@ -493,14 +506,25 @@ class Renderer:
         background: Any = True,
         tint: tuple[float, float, float] | None = None,
         params: dict[str, Any] | None = None,
+        env_rotation: Any = None,
+        env_intensity: float | None = None,
     ) -> NDArray[np.float32]:
         """Render one frame; returns linear radiance (H, W, 3) float32, row 0 at the top.
 
         mesh : a Mesh (drawn with ``shader`` and ``params``; ``tint`` is the mirror/glass
         tint) or a Scene (its objects' materials are used). background : True/"env" for the
-        environment, False/None for black, or a colour.
+        environment, False/None for black, a colour, or "none": transparent, and the result
+        is premultiplied RGBA (H, W, 4) with alpha the covered fraction of each pixel.
+        env_rotation : (3, 3) or YAW,PITCH,ROLL degrees and env_intensity : turn and scale the
+        environment (default: the scene's); see :class:`~envshade.render.Scene`.
         """
         scene = self._as_scene(mesh, shader, model, tint, params, env)
+        if env_rotation is not None or env_intensity is not None:
+            scene = copy.copy(scene)
+            if env_rotation is not None:
+                scene.env_rotation = parse_env_rotation(env_rotation)
+            if env_intensity is not None:
+                scene.env_intensity = parse_env_intensity(env_intensity)
         env_map = scene.env if env is None else env
         if env_map is None:
             from ...io import load_env
@@ -547,6 +571,8 @@ class Renderer:
         """Draw every object of ``scene`` under ``env``; see :meth:`render`."""
         ctx = self.ctx
         w, h = self.size
+        bg = parse_background(background)
+        self._frame_env(scene)
         objects = [(o, resolve_params(o.material.shader, o.material.params)) for o in scene.objects]
         for obj, p in objects:
             if p["dynamic"]:
@@ -557,14 +583,21 @@ class Renderer:
         edge_objs = [p for _, p in objects if p["edges"] > 0]
         ctx.front_face = "cw"  # the flip mirrors the winding
         try:
-            self._draw_view(objects, env, view, proj, eye, background, edge_objs)
+            self._draw_view(objects, env, view, proj, eye, bg, edge_objs)
         finally:
             ctx.front_face = "ccw"
         if self.resolve_fbo is not self.fbo:
             ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
-        img = np.empty((h, w, 3), np.float32)  # a fresh, writable array: no extra copy
-        self.resolve_fbo.read_into(img, components=3, dtype="f4")
+        c = 4 if bg == "none" else 3
+        img = np.empty((h, w, c), np.float32)  # a fresh, writable array: no extra copy
+        self.resolve_fbo.read_into(img, components=c, dtype="f4")
         return img
+
+    def _frame_env(self, scene: Scene) -> None:
+        """Take the environment's rotation and intensity of ``scene`` for the next draws."""
+        rot = scene.env_rotation
+        self._env_rot = np.eye(3) if rot is None else np.asarray(rot, np.float64).T
+        self._env_gain = float(scene.env_intensity)
 
     def _draw_view(
         self,
@@ -582,11 +615,11 @@ class Renderer:
             self._draw_edge_buffer(objects, view, proj, eye)
         self.fbo.use()
         ctx.viewport = (0, 0, w, h)
-        clear = (0.0, 0.0, 0.0)
-        use_env = background is True or (isinstance(background, str) and background == "env")
-        if not use_env and background is not None and background is not False:
-            clear = _vec3(background)
-        self.fbo.clear(*clear, 1.0, depth=1.0)
+        use_env = isinstance(background, str) and background == "env"
+        if isinstance(background, str):  # env: the skybox covers it; none: transparent
+            self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        else:
+            self.fbo.clear(*_vec3(background), 1.0, depth=1.0)
         self._draw_objects(objects, env, view, proj, eye, (w, h))
         if use_env:
             self._draw_background(self.env_texture(env), view, proj)
@@ -704,6 +737,7 @@ class Renderer:
     ) -> GBuffer:
         """Render the float G-buffer (no MSAA) of a mesh or scene; see :class:`GBuffer`."""
         scene = mesh if isinstance(mesh, Scene) else Scene([SceneObject(mesh)])
+        self._frame_env(scene)
         if model is not None and not isinstance(mesh, Scene):
             scene.objects[0].transform = np.asarray(model, float)
         w, h = self.size

@@ -10,6 +10,15 @@ vec3 surface_normal() {
     return gl_FrontFacing ? n : -n;
 }
 
+// The environment's frame: lookups turn world directions by u_env_rotation (R^T for a map
+// turned by R, as convert --rotate) and scale the radiance by u_env_intensity.
+uniform mat3 u_env_rotation;
+uniform float u_env_intensity;
+
+vec3 env_dir(vec3 d) {
+    return u_env_rotation * d;
+}
+
 // Unit vector from the surface toward the eye.
 vec3 view_dir() {
     return normalize(u_camera_pos - v_position);

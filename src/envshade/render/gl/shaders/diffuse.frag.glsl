@@ -8,6 +8,7 @@ uniform vec3 u_albedo;
 out vec4 frag_color;
 
 void main() {
-    vec3 n = surface_normal();
-    frag_color = vec4(u_albedo * 0.3183098861837907 * texture(u_irradiance, n).rgb, 1.0);
+    vec3 n = env_dir(surface_normal());
+    vec3 e = u_env_intensity * texture(u_irradiance, n).rgb;
+    frag_color = vec4(u_albedo * 0.3183098861837907 * e, 1.0);
 }

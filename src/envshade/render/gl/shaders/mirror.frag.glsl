@@ -15,5 +15,5 @@ void main() {
     vec3 v = view_dir();
     vec3 r = reflect(-v, n);
     float w = mix(1.0, schlick(dot(n, v), u_f0), u_fresnel);
-    frag_color = vec4(u_tint * w * texture(u_env, r).rgb, 1.0);
+    frag_color = vec4(u_env_intensity * u_tint * w * texture(u_env, env_dir(r)).rgb, 1.0);
 }

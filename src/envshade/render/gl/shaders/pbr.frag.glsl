@@ -25,8 +25,10 @@ void main() {
     float m5 = m * m * m * m * m;
     vec3 fr = f0 + (max(vec3(1.0 - u_roughness), f0) - f0) * m5;
     vec3 kd = (1.0 - fr) * (1.0 - u_metalness);
-    vec3 diffuse = kd * u_albedo * 0.3183098861837907 * texture(u_irradiance, n).rgb;
-    vec3 pre = mix(texture(u_spec0, r).rgb, texture(u_spec1, r).rgb, u_spec_mix);
+    vec3 ne = env_dir(n);
+    vec3 re = env_dir(r);
+    vec3 diffuse = kd * u_albedo * 0.3183098861837907 * texture(u_irradiance, ne).rgb;
+    vec3 pre = mix(texture(u_spec0, re).rgb, texture(u_spec1, re).rgb, u_spec_mix);
     vec2 ab = texture(u_lut, vec2(nv, u_roughness)).rg;
-    frag_color = vec4(diffuse + pre * (fr * ab.x + ab.y), 1.0);
+    frag_color = vec4(u_env_intensity * (diffuse + pre * (fr * ab.x + ab.y)), 1.0);
 }

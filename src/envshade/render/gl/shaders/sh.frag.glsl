@@ -10,6 +10,7 @@ uniform vec3 u_albedo;
 out vec4 frag_color;
 
 void main() {
-    vec3 n = surface_normal();
-    frag_color = vec4(u_albedo * 0.3183098861837907 * max(sh9_eval(u_sh, n), 0.0), 1.0);
+    vec3 n = env_dir(surface_normal());
+    vec3 e = u_env_intensity * max(sh9_eval(u_sh, n), 0.0);
+    frag_color = vec4(u_albedo * 0.3183098861837907 * e, 1.0);
 }
