@@ -30,8 +30,8 @@ def test_converting_a_map_loads_neither_renderer_nor_surfaces() -> None:
     code = (
         "import sys, envshade, envshade.io, envshade.envmap, envshade.cli.main\n"
         "from envshade.io import load_env, save_env\n"
-        "heavy = [m for m in ('envshade.render', 'envshade.geom', 'envshade.subdiv',"
-        " 'envshade.light', 'moderngl', 'scipy.spatial') if m in sys.modules]\n"
+        "heavy = [m for m in ('envshade.render.scene', 'envshade.render.gl', 'envshade.geom',"
+        " 'envshade.subdiv', 'envshade.light', 'moderngl', 'scipy.spatial') if m in sys.modules]\n"
         "print(heavy)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -11,11 +11,11 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from .errors import EnvshadeError
+from .render import render  # the plain function (the package loads its parts on first use)
 
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
-    from . import render  # a callable module: envshade.render(mesh, ...) renders
     from .geom import Mesh, teapot, teapot_patches
     from .io import load_env, read_image, read_mesh, save_env, write_image, write_mesh
 
@@ -30,7 +30,6 @@ _LAZY = {
     "save_env": ".io",
     "write_image": ".io",
     "write_mesh": ".io",
-    "render": "",
 }
 
 __all__ = [

@@ -19,7 +19,7 @@ from envshade import shade
 from envshade.envmap import cube_texel_directions, rotation_matrix
 from envshade.geom import uv_sphere
 from envshade.io import read_image
-from envshade.render import Scene, load_scene
+from envshade.render import Scene, load_scene, orbit_camera
 from envshade.render.gl import Renderer
 from tests.cli.test_render_cli import run_here
 from tests.conftest import requires_gl
@@ -75,7 +75,7 @@ def test_env_intensity_scales_radiance(flat, env_smooth, pot, shader) -> None:  
 @requires_gl
 def test_transparent_background_is_coverage(env_smooth) -> None:  # type: ignore[no-untyped-def]
     sphere = uv_sphere(1.0, 24, 48)
-    cam = envshade.render.orbit_camera(0.0, 0.0, 4.0)
+    cam = orbit_camera(0.0, 0.0, 4.0)
     r = Renderer(SIZE, msaa=4)
     try:
         rgba = r.render(sphere, env_smooth, cam, background="none")

@@ -9,7 +9,7 @@ import envshade
 from envshade.conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN
 from envshade.envmap import CubeMap, cube_direction
 from envshade.geom import uv_sphere
-from envshade.render import Scene, transform_matrix
+from envshade.render import Scene, get_renderer, orbit_camera, transform_matrix
 from envshade.render.gl import Renderer, cube_face_view, toon_ramps
 from envshade.render.params import resolve_params
 from tests.conftest import requires_gl
@@ -122,9 +122,7 @@ def test_dynamic_cube_map_reflects_a_neighbouring_sphere(pot) -> None:  # type: 
     scene.add(uv_sphere(1.0, 24, 48), "toon", toon_red, transform_matrix((3.4, 1.4, 0.5)))
     r = Renderer(SIZE, msaa=0)
     try:
-        cam = envshade.render.orbit_camera(
-            np.radians(-20), np.radians(10), 9.0, target=(1.5, 1.4, 0.0)
-        )
+        cam = orbit_camera(np.radians(-20), np.radians(10), 9.0, target=(1.5, 1.4, 0.0))
         gb = r.gbuffer(scene, cam)
         on_pot = gb.object == 0
         img = r.render(scene, grey, cam)
@@ -143,10 +141,10 @@ def test_render_api_returns_float_image_and_reuses_uploads(pot) -> None:  # type
     a = envshade.render(pot, shader="sh", size=(64, 48), camera=(30, 10), msaa=0)
     assert a.dtype == np.float32 and a.shape == (48, 64, 3) and a.flags.writeable
     assert a._repr_png_().startswith(b"\x89PNG")
-    r = envshade.render.get_renderer((64, 48), 0)
-    n_mesh = len(r._meshes)
+    r = get_renderer((64, 48), 0)
+    n_mesh = len(r.cache.meshes)
     b = envshade.render(pot, shader="sh", size=(64, 48), camera=(30, 10), msaa=0)
-    assert len(r._meshes) == n_mesh
+    assert len(r.cache.meshes) == n_mesh
     np.testing.assert_array_equal(a, b)
     with pytest.raises(envshade.EnvshadeError, match="unknown shader"):
         envshade.render(pot, shader="nope", size=(64, 48))
@@ -187,7 +185,7 @@ def test_diffuse_shader_matches_brute_force_irradiance() -> None:
     sphere = uv_sphere(1.0, 32, 64)
     r = Renderer((96, 96), msaa=0)
     try:
-        cam = envshade.render.orbit_camera(0.3, 0.2, 4.0)
+        cam = orbit_camera(0.3, 0.2, 4.0)
         img = r.render(
             sphere, env, cam, shader="diffuse", params={"albedo": (1, 1, 1)}, background=False
         )

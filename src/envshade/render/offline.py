@@ -17,11 +17,11 @@ from numpy.typing import NDArray
 
 from ..envmap import EnvMap
 from ..errors import EnvshadeError
-from ..shade import screen_edges, toon
+from ..shade import screen_edges
 from .camera import Camera
 from .compose import parse_background
-from .params import resolve_params
 from .scene import Scene
+from .shaders import TwinInputs, get_shader, resolve_params
 
 __all__ = ["render_toon_offline"]
 
@@ -42,7 +42,7 @@ def render_toon_offline(
     alpha the covered fraction of each pixel (objects and lines).
     """
     bg = parse_background(background)
-    from .gl import Renderer, toon_ramps
+    from .gl import Renderer
 
     ss = max(1, int(supersample))
     w, h = int(size[0]), int(size[1])
@@ -59,7 +59,7 @@ def render_toon_offline(
     try:
         gb = r.gbuffer(scene, camera)
         params = [resolve_params("toon", o.material.params) for o in scene.objects]
-        lights = [r.toon_light(p, env) for p in params]
+        brightest = r.brightest(env)
     finally:
         r.release()
     # The background is smooth: the GL skybox at the output resolution, blended in by coverage.
@@ -76,21 +76,13 @@ def render_toon_offline(
         back = np.broadcast_to(np.asarray(bg, np.float64), (h, w, 3))
     out = np.zeros((h * ss, w * ss, 3))
     drawn = gb.covered.copy()
-    for k, p in enumerate(params):  # one vectorized pass per object
+    shader = get_shader("toon")
+    for k, p in enumerate(params):  # one vectorized pass per object: the toon twin
         m = gb.object == k
         if not m.any():
             continue
-        ramps = toon_ramps(p)
-        out[m] = toon(
-            gb.normal[m],
-            gb.view[m],
-            lights[k],
-            ramps["diffuse_ramp"],
-            ramps["specular_ramp"],
-            ramps["edge_ramp"],
-            p["shininess"],
-            p["ramp_filter"],
-        )
+        px = TwinInputs(gb.position[m], gb.normal[m], gb.view[m], brightest=brightest)
+        out[m] = shader.twin(px, p)
     for k, p in enumerate(params):
         width = max(p["outline"], p["edges"])
         if width <= 0:

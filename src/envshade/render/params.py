@@ -1,12 +1,12 @@
-"""Shader parameters: names, kinds, defaults and parsing (from the CLI, TOML or Python).
+"""Parsing of parameter values (from the CLI, TOML or Python): colours, ramps, rotations.
 
-Every shader has a fixed set of named parameters; an unknown name or an unparsable value is a
-user error (EnvshadeError). Colours are linear RGB; ``#rrggbb`` strings are sRGB-decoded.
+Each shader's parameter schema lives with the shader (:mod:`envshade.render.shaders`);
+``SHADERS``, ``SHADER_PARAMS`` and ``resolve_params`` are re-exported here. An unparsable
+value is a user error (EnvshadeError). Colours are linear RGB; ``#rrggbb`` is sRGB-decoded.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,78 +16,12 @@ from numpy.typing import NDArray
 from ..errors import EnvshadeError
 
 __all__ = [
-    "SHADERS",
-    "SHADER_PARAMS",
-    "Param",
-    "resolve_params",
     "parse_color",
+    "parse_param_args",
     "parse_ramp",
     "parse_env_rotation",
     "parse_env_intensity",
 ]
-
-SHADERS = ("mirror", "glass", "diffuse", "sh", "lights", "pbr", "toon")
-
-
-@dataclass(frozen=True)
-class Param:
-    """kind: float | int | color | dir | ramp | choice:a/b;  help: one line."""
-
-    kind: str
-    default: Any
-    help: str = ""
-
-
-_COMMON = {
-    "outline": Param("float", 0.0, "inverted-hull outline width in pixels (0: off)"),
-    "outline_color": Param("color", (0.0, 0.0, 0.0), "outline colour"),
-    "edges": Param("float", 0.0, "screen-space edge width in pixels (0: off)"),
-    "edge_color": Param("color", (0.0, 0.0, 0.0), "screen-space edge colour"),
-    "edge_depth": Param("float", 0.05, "relative depth jump that makes an edge"),
-    "edge_normal": Param("float", 0.4, "1 - cos of the normal bend that makes an edge"),
-    "dynamic": Param("float", 0.0, "mirror/glass, 1: see the other objects via a dynamic cube map"),
-    "cube_size": Param("int", 256, "face size of the dynamic cube map"),
-}
-
-SHADER_PARAMS: dict[str, dict[str, Param]] = {
-    "mirror": {
-        "tint": Param("color", (1.0, 1.0, 1.0), "colour multiplying the reflection"),
-        "fresnel": Param("float", 0.0, "blend of Schlick Fresnel (0: perfect mirror, 1: full)"),
-        "f0": Param("float", 0.04, "reflectance at normal incidence for the Fresnel term"),
-    },
-    "glass": {
-        "ior": Param("float", 1.5, "index of refraction (green channel)"),
-        "dispersion": Param("float", 0.02, "index step per channel: red ior-d, blue ior+d"),
-        "tint": Param("color", (1.0, 1.0, 1.0), "colour of the refracted light"),
-    },
-    "diffuse": {"albedo": Param("color", (0.8, 0.8, 0.8), "diffuse reflectance")},
-    "sh": {"albedo": Param("color", (0.8, 0.8, 0.8), "diffuse reflectance")},
-    "lights": {
-        "albedo": Param("color", (0.8, 0.8, 0.8), "diffuse reflectance"),
-        "lights": Param("int", 16, "number of median-cut lights (1..256)"),
-    },
-    "pbr": {
-        "albedo": Param("color", (0.95, 0.64, 0.54), "base colour"),
-        "roughness": Param("float", 0.3, "GGX roughness in [0, 1]"),
-        "metalness": Param("float", 1.0, "metalness in [0, 1]"),
-    },
-    "toon": {
-        "color": Param("color", (0.85, 0.3, 0.15), "base colour of the default diffuse ramp"),
-        "diffuse_ramp": Param("ramp", None, "diffuse ramp (default: 3 shades of color)"),
-        "specular_ramp": Param("ramp", None, "specular ramp (default: a white highlight)"),
-        "edge_ramp": Param("ramp", None, "silhouette ramp over n.v (default: dark below 0.2)"),
-        "ramp_filter": Param("choice:nearest/linear", "nearest", "ramp texture filtering"),
-        "shininess": Param("float", 40.0, "exponent of n.h for the specular ramp"),
-        "light": Param("dir", "env", "light direction x,y,z or 'env' (brightest direction)"),
-    },
-}
-# The toon shader draws hull outlines by default (screen-space edges on request: edges=1);
-# every shader accepts both.
-_TOON_DEFAULTS = {"outline": 2.0}
-for _name, _spec in SHADER_PARAMS.items():
-    for _k, _p in _COMMON.items():
-        d = _TOON_DEFAULTS.get(_k, _p.default) if _name == "toon" else _p.default
-        _spec[_k] = Param(_p.kind, d, _p.help)
 
 _NAMED = {
     "black": (0.0, 0.0, 0.0),
@@ -172,58 +106,6 @@ def parse_ramp(value: Any, what: str = "ramp") -> np.ndarray:
         raise EnvshadeError(f"{what}: cannot read the ramp {value!r} ({exc})") from None
 
 
-def _convert(shader: str, name: str, p: Param, value: Any) -> Any:
-    what = f"shader {shader!r} parameter {name!r}"
-    if p.kind == "float" or p.kind == "int":
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            raise EnvshadeError(f"{what}: expected a number, got {value!r}") from None
-        if not np.isfinite(v):
-            raise EnvshadeError(f"{what}: expected a finite number, got {value!r}")
-        return int(round(v)) if p.kind == "int" else v
-    if p.kind == "color":
-        return parse_color(value, what)
-    if p.kind == "ramp":
-        return None if value is None else parse_ramp(value, what)
-    if p.kind == "dir":
-        if isinstance(value, str) and value.strip().lower() == "env":
-            return "env"
-        d = np.asarray(parse_color(value, what), float)
-        if np.linalg.norm(d) == 0:
-            raise EnvshadeError(f"{what}: the direction must not be zero")
-        return tuple(float(x) for x in d / np.linalg.norm(d))
-    if p.kind.startswith("choice:"):
-        options = p.kind.split(":", 1)[1].split("/")
-        s = str(value).strip().lower()
-        if s not in options:
-            raise EnvshadeError(f"{what}: use one of {', '.join(options)}, got {value!r}")
-        return s
-    raise AssertionError(p.kind)
-
-
-def resolve_params(shader: str, params: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Defaults of ``shader`` updated with ``params`` (validated and converted)."""
-    if shader not in SHADER_PARAMS:
-        raise EnvshadeError(f"unknown shader {shader!r}: use one of {', '.join(SHADERS)}")
-    spec = SHADER_PARAMS[shader]
-    out = {
-        k: (_convert(shader, k, p, p.default) if p.default is not None else None)
-        for k, p in spec.items()
-    }
-    for k, v in (params or {}).items():
-        if k not in spec:
-            raise EnvshadeError(
-                f"unknown parameter {k!r} for shader {shader!r}: use one of {', '.join(spec)}"
-            )
-        out[k] = _convert(shader, k, spec[k], v)
-    if shader == "lights" and not 1 <= out["lights"] <= 256:
-        raise EnvshadeError(f"shader 'lights' parameter 'lights': 1..256, got {out['lights']}")
-    if shader == "pbr" and not (0.0 <= out["roughness"] <= 1.0 and 0 <= out["metalness"] <= 1):
-        raise EnvshadeError("shader 'pbr': roughness and metalness must lie in [0, 1]")
-    return out
-
-
 def parse_param_args(items: list[str]) -> dict[str, str]:
     """``name=value`` strings (the CLI's --param) to a dict; malformed items are user errors."""
     out: dict[str, str] = {}
@@ -278,3 +160,12 @@ def parse_env_intensity(value: Any, what: str = "env_intensity") -> float:
     if not np.isfinite(v) or v < 0:
         raise EnvshadeError(f"{what}: expected a finite number >= 0, got {value!r}")
     return v
+
+
+def __getattr__(name: str) -> Any:
+    """SHADERS, SHADER_PARAMS, resolve_params and Param, from the shader registry."""
+    if name in ("SHADERS", "SHADER_PARAMS", "resolve_params", "Param"):
+        from . import shaders
+
+        return getattr(shaders, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

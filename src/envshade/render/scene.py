@@ -40,7 +40,8 @@ from ..errors import EnvshadeError
 from ..geom import Mesh, teapot, torus, uv_sphere
 from .camera import Camera, orbit_camera
 from .compose import parse_background
-from .params import SHADERS, parse_env_intensity, parse_env_rotation, resolve_params
+from .params import parse_env_intensity, parse_env_rotation
+from .shaders import SHADERS, resolve_params
 
 __all__ = [
     "Material",

@@ -5,15 +5,31 @@ Each function here mirrors one shader of ``render/gl/shaders`` line by line, so 
 precision; the tests in ``tests/render`` hold the two together.
 """
 
+from .film import bubble, film_reflectance, film_thickness
 from .lambert import SH9_CONSTANTS, lambert_irradiance, lambert_lights, lambert_sh, sh9_basis
 from .pbr import pbr_split_sum, sample_mips
-from .reflect import f0_from_ior, glass, mirror, reflect, refract, schlick
+from .reflect import (
+    f0_from_ior,
+    fresnel_dielectric,
+    glass,
+    glass_two_interface,
+    mirror,
+    reflect,
+    refract,
+    refract_or_reflect,
+    schlick,
+)
 from .toon import ramp, sample_ramp, screen_edges, toon
 
 __all__ = [
     "SH9_CONSTANTS",
+    "bubble",
     "f0_from_ior",
+    "film_reflectance",
+    "film_thickness",
+    "fresnel_dielectric",
     "glass",
+    "glass_two_interface",
     "lambert_irradiance",
     "lambert_lights",
     "lambert_sh",
@@ -22,6 +38,7 @@ __all__ = [
     "ramp",
     "reflect",
     "refract",
+    "refract_or_reflect",
     "sample_mips",
     "sample_ramp",
     "schlick",

@@ -1,7 +1,10 @@
 """OpenGL (moderngl, headless EGL) rendering; shaders live in ``shaders/*.glsl``."""
 
+from ..shaders import toon_ramps
 from .context import get_context, load_shader
-from .renderer import SHADERS, GBuffer, Renderer, cube_face_view, toon_ramps
+from .gbuffer import GBuffer
+from .passes import cube_face_view
+from .renderer import SHADERS, Renderer
 
 __all__ = [
     "GBuffer",

@@ -22,7 +22,7 @@ def get_context() -> Any:
 
     backend = os.environ.get("ENVSHADE_GL_BACKEND", "egl")
     try:
-        ctx = moderngl.create_standalone_context(require=330, backend=backend)
+        ctx = moderngl.create_standalone_context(require=330, backend=backend)  # type: ignore[arg-type]
     except Exception as exc:  # moderngl raises plain Exception subclasses per backend
         raise EnvshadeError(
             f"cannot create a headless OpenGL context ({backend}): {exc}; on Debian/Ubuntu run "

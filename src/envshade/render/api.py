@@ -1,0 +1,116 @@
+"""The one-call entry point: ``envshade.render(mesh_or_scene, env, shader, size, ...)``.
+
+It turns the friendly forms into the renderer's (an environment name or path into an EnvMap,
+(azimuth, elevation[, distance]) degrees into a Camera, a background word or colour) and
+draws with a cached :class:`~envshade.render.gl.Renderer` of that size and MSAA level, which
+chooses every remaining default (the scene's environment, else the embedded studio; the
+scene's camera, else one framing it) in one place.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from .camera import Camera
+    from .gl import Renderer
+    from .scene import Scene
+
+__all__ = ["render", "get_renderer"]
+
+_RENDERERS: dict[tuple[int, int, int], Any] = {}
+
+
+def get_renderer(size: tuple[int, int] = (1024, 768), msaa: int = 4) -> Renderer:
+    """A cached :class:`~envshade.render.gl.Renderer` for this size and MSAA level."""
+    from .gl import Renderer
+
+    key = (int(size[0]), int(size[1]), int(msaa))
+    if key not in _RENDERERS:
+        _RENDERERS[key] = Renderer((key[0], key[1]), key[2])
+    return _RENDERERS[key]  # type: ignore[no-any-return]
+
+
+def _camera(camera: Any, scene: Scene, aspect: float) -> Camera | None:
+    import numpy as np
+
+    from .camera import Camera
+
+    if camera is None or isinstance(camera, Camera):
+        return camera
+    vals = [float(x) for x in camera]
+    if len(vals) not in (2, 3):
+        raise ValueError("camera must be a Camera or (azimuth_deg, elevation_deg[, distance])")
+    return scene.framing_camera(
+        np.radians(vals[0]),
+        np.radians(vals[1]),
+        vals[2] if len(vals) == 3 else None,
+        aspect=aspect,
+    )
+
+
+def render(
+    scene: Any,
+    env: Any = None,
+    shader: str = "mirror",
+    size: tuple[int, int] = (1024, 768),
+    camera: Any = None,
+    msaa: int = 4,
+    background: Any = True,
+    params: dict[str, Any] | None = None,
+    exposure: float = 0.0,
+    env_rotate: Any = None,
+    env_intensity: float | None = None,
+    time: float = 0.0,
+) -> NDArray[np.float32]:
+    """Render a Mesh or Scene under ``env`` (default: the scene's, else the embedded studio).
+
+    shader : one of :data:`~envshade.render.SHADERS` (for a Mesh); params : its parameters
+    (:data:`~envshade.render.SHADER_PARAMS`); camera : a Camera, (azimuth, elevation[,
+    distance]) in degrees around the scene's centre, or None (the scene's, else framing it);
+    background : True or "env" (environment; a Scene's own choice if it has one), False
+    (black), a colour, or "none" (transparent: premultiplied RGBA (H, W, 4), alpha the
+    covered fraction); env_rotate : YAW,PITCH,ROLL degrees (as ``convert --rotate``) and
+    env_intensity : a radiance multiplier (default: the scene's); time : in [0, 1), for
+    animated shaders (the bubble's swirls); exposure only affects the Jupyter preview.
+    Returns linear radiance (H, W, 3) float32 (an :class:`~.image.RenderedImage`). Repeated
+    calls with the same mesh, environment and size reuse the context, buffers and textures.
+    """
+    from .compose import composite_linear, parse_background
+    from .image import RenderedImage
+    from .params import parse_env_intensity, parse_env_rotation
+    from .scene import Scene, SceneObject, load_environment
+
+    r = get_renderer(size, msaa)
+    sc = scene if isinstance(scene, Scene) else None
+    env_map = None if env is None else load_environment(env)
+    frame = sc if sc is not None else Scene([SceneObject(scene)] if scene is not None else [])
+    cam = _camera(camera, frame, size[0] / size[1])
+    if background is True and sc is not None and sc.background is not None:
+        bg = sc.background  # the scene file's choice
+    else:
+        bg = parse_background(background)
+    rot = parse_env_rotation(env_rotate, "env_rotate")
+    gain = None if env_intensity is None else parse_env_intensity(env_intensity, "env_intensity")
+    img = r.render(
+        scene,
+        env_map,
+        cam,
+        shader=shader,
+        background="none" if isinstance(bg, tuple) else bg,
+        params=params,
+        env_rotation=rot,
+        env_intensity=gain,
+        time=time,
+    )
+    if isinstance(bg, tuple):  # the colour under the frame; the preview keeps it exact
+        out = composite_linear(img, bg).view(RenderedImage)
+        out.coverage = img
+        out.background = bg
+    else:
+        out = img.view(RenderedImage)
+    out.exposure = float(exposure)
+    return out
