@@ -100,7 +100,7 @@ def register(app: typer.Typer) -> None:
             "studio"
         ),
         shader: Annotated[
-            str, typer.Option(help="mirror glass diffuse sh lights pbr toon")
+            str, typer.Option(help="mirror glass bubble diffuse sh lights pbr toon")
         ] = "mirror",
         scene: Annotated[
             Path | None, typer.Option(help="Scene TOML file (overrides --model/--shader)")
@@ -230,18 +230,19 @@ def register(app: typer.Typer) -> None:
                 np.radians(azimuth), np.radians(el), dist, np.radians(fov), tgt, aspect=w / h
             )
 
-        def frame(azimuth: float) -> Any:
+        def frame(azimuth: float, t: float = 0.0) -> Any:
             cam = cam_at(azimuth)
             if supersample:
                 from ..render.offline import render_toon_offline
 
                 return render_toon_offline(sc, env_map, cam, (w, h), supersample, drawn)
-            return get_renderer((w, h), msaa).render(sc, env_map, cam, background=drawn)
+            r = get_renderer((w, h), msaa)
+            return r.render(sc, env_map, cam, background=drawn, time=t)
 
         if frames_n:
             frames = []
             for k in range(frames_n):  # one GL frame each; uploads are reused
-                img = frame(az + 360.0 * k / frames_n)
+                img = frame(az + 360.0 * k / frames_n, k / frames_n)  # time: the bubble swirls
                 frames.append(display_pixels(img, under, exposure, tonemap))
             _write_movie(out, frames, fps)
             typer.echo(f"wrote {out} ({frames_n} frames, {time.perf_counter() - t0:.2f} s)")
