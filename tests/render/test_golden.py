@@ -56,7 +56,10 @@ CASES = [(s, s, None) for s in SHADERS] + [("toon_edges", "toon", {"edges": 1})]
 @pytest.mark.parametrize(("name", "shader", "params"), CASES, ids=[c[0] for c in CASES])
 def test_golden_teapot(name, shader, params, golden_renderer, pot, request, tmp_path) -> None:  # type: ignore[no-untyped-def]
     img = golden_renderer.render(pot, load_env(), CAMERA, shader=shader, params=params)
-    got = to_uint8(tonemap(img, 0.0, "aces"))
+    _check(name, to_uint8(tonemap(img, 0.0, "aces")), request, tmp_path)
+
+
+def _check(name: str, got: np.ndarray, request, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     ref_path = GOLDEN / f"teapot_{name}.png"
     if request.config.getoption("--regen-golden"):
         _write_png(ref_path, got)
@@ -73,3 +76,18 @@ def test_golden_teapot(name, shader, params, golden_renderer, pot, request, tmp_
         pytest.fail(
             f"{name}: {bad:.2%} pixels off by > 3 levels, mean {mean:.2f}; diff image {out}"
         )
+
+
+EDGE_SIZES = [(160, 120), (400, 300)]
+
+
+@requires_gl
+@pytest.mark.parametrize("size", EDGE_SIZES, ids=[f"{w}x{h}" for w, h in EDGE_SIZES])
+def test_golden_edges_at_two_sizes(size, pot, request, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Anti-aliased screen-space edges (and hull outlines) of the toon teapot."""
+    r = Renderer(size, msaa=4)
+    try:
+        img = r.render(pot, load_env(), CAMERA, shader="toon", params={"edges": 1.0, "outline": 0})
+    finally:
+        r.release()
+    _check(f"edges_{size[0]}", to_uint8(tonemap(img, 0.0, "aces")), request, tmp_path)

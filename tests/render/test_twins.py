@@ -195,22 +195,33 @@ def test_toon_nearest_ramps_match_twin_off_band_edges(rig, env_smooth, pot) -> N
 
 @requires_gl
 def test_screen_space_edges_match_twin(rig, env_smooth, pot) -> None:  # type: ignore[no-untyped-def]
-    r, gb = rig
-    white = "#ffffff"
+    """Edge coverage (alpha) of the GL pass against the twin run on a G-buffer of twice the
+    size (the pre-pass resolution): the same fine edge pixels, averaged 2 x 2."""
+    from envshade.render.gl.passes import EDGE_SUPERSAMPLE as SS
+
+    r, _ = rig
     params = {
-        "diffuse_ramp": white,
+        "diffuse_ramp": "#ffffff",
         "specular_ramp": "#000000",
-        "edge_ramp": white,
+        "edge_ramp": "#ffffff",
         "outline": 0,
         "edges": 1,
         "edge_color": "red",
         "light": "0,1,0",
     }
-    img = r.render(
-        pot, env_smooth, CAMERA, shader="toon", model=MODEL, background=False, params=params
-    )
-    gpu = (img[..., 0] > 0.5) & (img[..., 1] < 0.5)
+    img = r.render(pot, env_smooth, CAMERA, "toon", MODEL, (1.0, 1.0, 1.0), params=params)
+    gpu = 1.0 - img[..., 1]  # red over white: green = 1 - coverage
+    fine = Renderer((SIZE[0] * SS, SIZE[1] * SS), msaa=0)
+    try:
+        gb = fine.gbuffer(pot, CAMERA, MODEL)
+    finally:
+        fine.release()
     p = resolve_params("toon", params)
-    cpu = shade.screen_edges(gb.normal, gb.depth, gb.covered, 1, p["edge_depth"], p["edge_normal"])
-    assert cpu.sum() > 200
-    assert np.mean(gpu != cpu) < 1e-3, f"{int((gpu != cpu).sum())} pixels differ"
+    hit = shade.screen_edges(
+        gb.normal, gb.depth, gb.covered, gb.position, SS, p["edge_depth"], p["edge_normal"]
+    )
+    cpu = shade.edge_coverage(hit, SS)
+    assert (cpu > 0).sum() > 200
+    assert ((cpu > 0) & (cpu < 1)).sum() > 50  # coverage, not a hard threshold
+    diff = np.abs(gpu - cpu)
+    assert diff.mean() < 2e-3 and (diff > 0.3).mean() < 2e-3, f"{int((diff > 0.3).sum())} px"

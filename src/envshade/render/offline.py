@@ -95,7 +95,9 @@ def render_toon_offline(
         grown = near.copy()
         for dx in range(-rad, rad + 1):
             grown |= np.roll(near, dx, axis=1)
-        e = screen_edges(gb.normal, gb.depth, gb.covered, rad, p["edge_depth"], p["edge_normal"])
+        e = screen_edges(
+            gb.normal, gb.depth, gb.covered, gb.position, rad, p["edge_depth"], p["edge_normal"]
+        )
         if p["edges"] <= 0:  # outlines only: keep the silhouette (coverage) part
             e &= ~gb.covered | ~mine
         colour = np.asarray(p["outline_color"] if p["outline"] > 0 else p["edge_color"])

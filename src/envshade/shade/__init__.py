@@ -19,11 +19,12 @@ from .reflect import (
     refract_or_reflect,
     schlick,
 )
-from .toon import ramp, sample_ramp, screen_edges, toon
+from .toon import edge_coverage, ramp, sample_ramp, screen_edges, toon
 
 __all__ = [
     "SH9_CONSTANTS",
     "bubble",
+    "edge_coverage",
     "f0_from_ior",
     "film_reflectance",
     "film_thickness",

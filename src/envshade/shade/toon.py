@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._util import dot, normalize
 
-__all__ = ["ramp", "sample_ramp", "toon", "screen_edges"]
+__all__ = ["ramp", "sample_ramp", "toon", "screen_edges", "edge_coverage"]
 
 
 def ramp(stops: Sequence[Any], width: int | None = None) -> NDArray[np.float32]:
@@ -89,19 +89,24 @@ def screen_edges(
     normals: ArrayLike,
     depth: ArrayLike,
     covered: ArrayLike,
+    positions: ArrayLike,
     width: int = 1,
-    depth_threshold: float = 0.05,
+    depth_threshold: float = 0.01,
     normal_threshold: float = 0.4,
 ) -> NDArray[np.bool_]:
-    """Edge pixels of a G-buffer from depth and normal discontinuities: (H, W) bool.
+    """Edge pixels of a G-buffer from occlusion steps and creases: (H, W) bool.
 
-    normals (H, W, 3), depth (H, W) eye-space distance along the view axis, covered (H, W)
-    bool. A pixel is an edge when, for one of its four neighbours ``width`` pixels away
-    (clamped to the image), coverage differs, or both are covered and the relative depth jump
-    exceeds ``depth_threshold`` or 1 - n_p . n_q exceeds ``normal_threshold``.
+    normals (H, W, 3) unit, depth (H, W) eye-space distance along the view axis, covered
+    (H, W) bool, positions (H, W, 3) (any frame that normals share). A pixel is an edge when,
+    for one of its four neighbours ``width`` pixels away (clamped to the image), coverage
+    differs, or both are covered and the plane distance max(|n_p . (P_q - P_p)|,
+    |n_q . (P_p - P_q)|) exceeds ``depth_threshold`` min(depth_p, depth_q) (a step, however
+    shallow; a smooth surface keeps its neighbours in its tangent plane, whatever the
+    resolution), or 1 - n_p . n_q exceeds ``normal_threshold`` (a crease).
     """
     n = np.asarray(normals, np.float64)
     dep = np.asarray(depth, np.float64)
+    pos = np.asarray(positions, np.float64)
     cov = np.asarray(covered, bool)
     h, w = cov.shape
     rows = np.arange(h)
@@ -112,10 +117,19 @@ def screen_edges(
         jj = np.clip(rows + dy, 0, h - 1)[:, None]
         ii = np.clip(cols + dx, 0, w - 1)[None, :]
         cq = cov[jj, ii]
-        dq = dep[jj, ii]
         nq = n[jj, ii]
+        d = pos[jj, ii] - pos
+        plane = np.maximum(np.abs(dot(n, d)), np.abs(dot(nq, d)))
         both = cov & cq
-        jump = np.abs(dep - dq) > depth_threshold * np.minimum(dep, dq)
+        step = plane > depth_threshold * np.minimum(dep, dep[jj, ii])
         bend = (1.0 - dot(n, nq)) > normal_threshold
-        out |= (cov != cq) | (both & (jump | bend))
+        out |= (cov != cq) | (both & (step | bend))
     return out
+
+
+def edge_coverage(edges: ArrayLike, ss: int) -> NDArray[np.float64]:
+    """Coverage (H, W) in [0, 1] of edge pixels found at ``ss`` times the resolution: the mean
+    of each ss x ss block of the fine (H ss, W ss) mask (the alpha edges.frag draws)."""
+    e = np.asarray(edges, np.float64)
+    h, w = e.shape[0] // ss, e.shape[1] // ss
+    return e[: h * ss, : w * ss].reshape(h, ss, w, ss).mean(axis=(1, 3))

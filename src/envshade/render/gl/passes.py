@@ -16,7 +16,7 @@ from ...conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
 from ...envmap import EnvMap
 from ..camera import perspective
 from ..scene import SceneObject
-from .binding import mat4_bytes, set_uniform, vec3, write_uniform
+from .binding import mat3_bytes, mat4_bytes, set_uniform, vec3, write_uniform
 
 __all__ = [
     "cube_face_view",
@@ -26,9 +26,14 @@ __all__ = [
     "draw_backfaces",
     "update_dynamic",
     "float_targets",
+    "EDGE_SUPERSAMPLE",
 ]
 
 Objects = list[tuple[SceneObject, dict[str, Any]]]
+
+#: Screen-space edges are found at this many times the image size in each direction, and
+#: each pixel draws the fraction of its fine pixels that are edges (coverage).
+EDGE_SUPERSAMPLE = 2
 
 
 def cube_face_view(centre: Any, face: int) -> NDArray[np.float64]:
@@ -183,31 +188,40 @@ def draw_edges(
     proj: NDArray[np.float64],
     eye: NDArray[np.float64],
 ) -> None:
-    """Screen-space edges: a normal + depth pre-pass, then a full-screen pass over it."""
-    key = ("edges", r.size)
+    """Screen-space edges: a normal + depth pre-pass at EDGE_SUPERSAMPLE times the size, then
+    a full-screen pass drawing each pixel's edge coverage (alpha-blended, anti-aliased)."""
+    ss = EDGE_SUPERSAMPLE
+    fine = (r.size[0] * ss, r.size[1] * ss)
+    key = ("edges", fine)
     if key not in r.targets:
-        r.targets[key] = float_targets(r.ctx, r.size, 1)
+        r.targets[key] = float_targets(r.ctx, fine, 1)
     fbo, gnormal, _ = r.targets[key]
+    pre = r.program("mesh", "edgebuf")
+    write_uniform(pre, "u_view_rot", mat3_bytes(view[:3, :3]))
     draw_buffer(r, fbo, "edgebuf", objects, view, proj, eye)
     r.fbo.use()
     r.ctx.viewport = (0, 0, *r.size)
     prog = r.program("fullscreen", "edges")
     gnormal.use(0)
     set_uniform(prog, "u_gnormal", 0)
-    set_uniform(prog, "u_width", int(round(p["edges"])))
+    set_uniform(prog, "u_width", max(1, int(round(p["edges"] * ss))))
+    set_uniform(prog, "u_ss", ss)
     set_uniform(prog, "u_depth_threshold", float(p["edge_depth"]))
     set_uniform(prog, "u_normal_threshold", float(p["edge_normal"]))
     set_uniform(prog, "u_color", vec3(p["edge_color"]))
+    write_uniform(prog, "u_inv_proj", mat4_bytes(np.linalg.inv(proj)))
     rect = _screen_rect(r.size, objects, proj @ view, p["edges"])
+    ctx = r.ctx
     if rect is not None:
-        r.ctx.scissor = rect  # no edge can lie outside the objects' screen box
-    r.ctx.enable(r.ctx.BLEND)
-    r.ctx.blend_func = r.ctx.SRC_ALPHA, r.ctx.ONE_MINUS_SRC_ALPHA
+        ctx.scissor = rect  # no edge can lie outside the objects' screen box
+    ctx.enable(ctx.BLEND)
+    ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA, ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
     try:
         r.screen_vao(prog).render(vertices=3)
     finally:
-        r.ctx.scissor = None
-        r.ctx.disable(r.ctx.BLEND)
+        ctx.scissor = None
+        ctx.disable(ctx.BLEND)
+        ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
 
 
 def update_dynamic(

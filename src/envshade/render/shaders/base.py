@@ -90,7 +90,9 @@ COMMON: dict[str, Param] = {
     "outline_color": Param("color", (0.0, 0.0, 0.0), "outline colour"),
     "edges": Param("float", 0.0, "screen-space edge width in pixels (0: off)", 0.0, 64.0),
     "edge_color": Param("color", (0.0, 0.0, 0.0), "screen-space edge colour"),
-    "edge_depth": Param("float", 0.05, "relative depth jump that makes an edge", 0.0),
+    "edge_depth": Param(
+        "float", 0.01, "step off the tangent plane, relative to depth, that makes an edge", 0.0
+    ),
     "edge_normal": Param("float", 0.4, "1 - cos of the normal bend that makes an edge", 0.0, 2.0),
     "dynamic": Param(
         "float", 0.0, "1: reflections see the other objects (a dynamic cube map)", 0.0, 1.0
