@@ -36,6 +36,8 @@ CAMERA = orbit_camera(np.radians(25.0), np.radians(18.0), 8.0, target=(0.0, 1.45
 SHADERS = Path(__file__).with_name("shaders")
 FLOOR_VERT = (SHADERS / "floor.vert.glsl").read_text()
 FLOOR_FRAG = (SHADERS / "floor.frag.glsl").read_text()
+SKY_VERT = (SHADERS / "floor_sky.vert.glsl").read_text()
+SKY_FRAG = (SHADERS / "floor_sky.frag.glsl").read_text()
 
 
 def race(contenders: dict[str, Any], frames: int) -> dict[str, float]:
@@ -59,12 +61,15 @@ def race(contenders: dict[str, Any], frames: int) -> dict[str, float]:
     return out
 
 
-def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
-    """The minimal moderngl program: one VAO, one cube texture, one float FBO, readback."""
+def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int, sky: bool = False) -> Any:
+    """The minimal moderngl program: one VAO, one cube texture, one float FBO, readback;
+    with ``sky``, a full-screen skybox pass after the mesh (depth test <=)."""
     import moderngl
 
     ctx = get_context()
     prog = ctx.program(vertex_shader=FLOOR_VERT, fragment_shader=FLOOR_FRAG)
+    sky_prog = ctx.program(vertex_shader=SKY_VERT, fragment_shader=SKY_FRAG)
+    sky_vao = ctx.vertex_array(sky_prog, [])
     m = mesh.with_normals()
     vbo = ctx.buffer(np.hstack([m.vertices, m.normals]).astype("f4").tobytes())
     ibo = ctx.buffer(m.triangles().astype("i4").tobytes())
@@ -82,6 +87,11 @@ def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
     prog["mvp"].write(np.ascontiguousarray(mvp.T, "f4").tobytes())
     prog["eye"].value = tuple(float(x) for x in CAMERA.eye)
     prog["env"].value = 0
+    rot = CAMERA.view().copy()
+    rot[:3, 3] = 0.0
+    inv = np.linalg.inv(CAMERA.projection(w / h) @ rot)
+    sky_prog["inv_vp"].write(np.ascontiguousarray(inv.T, "f4").tobytes())
+    sky_prog["env"].value = 0
 
     def frame() -> np.ndarray:
         fbo.use()
@@ -90,6 +100,10 @@ def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
         ctx.enable(moderngl.DEPTH_TEST)
         tex.use(0)
         vao.render()
+        if sky:
+            ctx.depth_func = "<="
+            sky_vao.render(vertices=3)
+            ctx.depth_func = "<"
         ctx.disable(moderngl.DEPTH_TEST)
         if msaa:
             ctx.copy_framebuffer(res, fbo)

@@ -95,18 +95,21 @@ def render(
         bg = parse_background(background)
     rot = parse_env_rotation(env_rotate, "env_rotate")
     gain = None if env_intensity is None else parse_env_intensity(env_intensity, "env_intensity")
+    # A colour other than black is laid under the frame here, so that the preview can keep it
+    # exact (the tone map is for radiance only); black needs no coverage.
+    under = isinstance(bg, tuple) and any(bg)
     img = r.render(
         scene,
         env_map,
         cam,
         shader=shader,
-        background="none" if isinstance(bg, tuple) else bg,
+        background="none" if under else bg,
         params=params,
         env_rotation=rot,
         env_intensity=gain,
         time=time,
     )
-    if isinstance(bg, tuple):  # the colour under the frame; the preview keeps it exact
+    if under:
         out = composite_linear(img, bg).view(RenderedImage)
         out.coverage = img
         out.background = bg

@@ -70,17 +70,28 @@ class Renderer:
         self._last_scene: tuple[Any, Mesh, SceneObject] | None = None
 
     def _make_framebuffers(self) -> None:
-        ctx, size = self.ctx, self.size
-        samples = min(self.msaa, ctx.max_samples) if self.msaa > 1 else 0
-        self.samples = samples
-        self._color = ctx.renderbuffer(size, 4, samples=samples, dtype="f4")
-        self._depth = ctx.depth_renderbuffer(size, samples=samples)
-        self.fbo = ctx.framebuffer([self._color], self._depth)
-        if samples:
-            self._resolve_color = ctx.renderbuffer(size, 4, dtype="f4")
-            self.resolve_fbo = ctx.framebuffer([self._resolve_color])
-        else:
-            self.resolve_fbo = self.fbo
+        ctx = self.ctx
+        self.samples = min(self.msaa, ctx.max_samples) if self.msaa > 1 else 0
+        self._frames: dict[int, tuple[Any, ...]] = {}
+        self._use_frame(3)
+
+    def _use_frame(self, channels: int) -> None:
+        """Make the float colour target of 3 (RGB: the cheapest read-back) or 4 channels
+        (RGBA: coverage for transparent backgrounds) current, with its depth and resolve."""
+        entry = self._frames.get(channels)
+        if entry is None:
+            ctx, size, samples = self.ctx, self.size, self.samples
+            color = ctx.renderbuffer(size, channels, samples=samples, dtype="f4")
+            depth = ctx.depth_renderbuffer(size, samples=samples)
+            fbo = ctx.framebuffer([color], depth)
+            objs: tuple[Any, ...] = (color, depth, fbo)
+            resolve = fbo
+            if samples:
+                rc = ctx.renderbuffer(size, channels, dtype="f4")
+                resolve = ctx.framebuffer([rc])
+                objs += (rc, resolve)
+            entry = self._frames[channels] = (fbo, resolve, objs)
+        self.fbo, self.resolve_fbo = entry[0], entry[1]
 
     # -- resources (see resources.GpuCache) ------------------------------------------------
     @property
@@ -284,6 +295,8 @@ class Renderer:
         ctx = self.ctx
         w, h = self.size
         bg = parse_background(background)
+        c = 4 if bg == "none" else 3
+        self._use_frame(c)
         self._frame_env(scene)
         self.frame_time = float(time)
         objects = [(o, self.resolved(o.material)) for o in scene.objects]
@@ -311,7 +324,6 @@ class Renderer:
             ctx.front_face = "ccw"
         if self.resolve_fbo is not self.fbo:
             ctx.copy_framebuffer(self.resolve_fbo, self.fbo)
-        c = 4 if bg == "none" else 3
         img = np.empty((h, w, c), np.float32)  # a fresh, writable array: no extra copy
         self.resolve_fbo.read_into(img, components=c, dtype="f4")
         return img
@@ -373,11 +385,10 @@ class Renderer:
             for o in (cube, fbo, pbo, color, depth):
                 o.release()
         self.dynamic.clear()
-        for obj in (self.fbo, self._color, self._depth):
-            obj.release()
-        if self.resolve_fbo is not self.fbo:
-            self.resolve_fbo.release()
-            self._resolve_color.release()
+        for _, _, objs in self._frames.values():
+            for o in objs:
+                o.release()
+        self._frames.clear()
         for targets in self.targets.values():
             for o in targets:
                 o.release()

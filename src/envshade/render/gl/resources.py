@@ -65,14 +65,23 @@ class MeshBuffers:
 
 
 def _is_closed(mesh: Mesh) -> bool:
-    """Watertight and consistently oriented (no boundary, non-manifold or flipped edge)."""
-    from ...geom import analyze
-
-    try:
-        rep = analyze(mesh, intersections=False)
-    except Exception:  # a mesh the analysis cannot read is drawn two-sided
+    """Closed and outward: every directed edge of the triangles meets its reverse exactly once
+    (watertight, manifold, consistently oriented: the criterion of :func:`envshade.geom.analyze`
+    without its per-vertex work) and the signed volume is positive (CCW seen from outside)."""
+    tri = np.asarray(mesh.triangles(), np.int64)
+    if len(tri) == 0:
         return False
-    return bool(rep.watertight and not rep.misoriented_edges and not rep.nonmanifold_edges)
+    a = tri.reshape(-1)
+    b = np.roll(tri, -1, axis=1).reshape(-1)
+    n = int(mesh.n_vertices)
+    fwd = np.sort(a * n + b)
+    if np.any(fwd[1:] == fwd[:-1]):
+        return False  # a directed edge twice: non-manifold or misoriented
+    if not np.array_equal(fwd, np.sort(b * n + a)):
+        return False  # a boundary edge or a flipped neighbour
+    v = mesh.vertices[tri]
+    volume = np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum()
+    return bool(volume > 0)
 
 
 class GpuCache:

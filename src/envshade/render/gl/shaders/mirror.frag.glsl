@@ -14,6 +14,6 @@ void main() {
     vec3 n = surface_normal();
     vec3 v = view_dir();
     vec3 r = reflect(-v, n);
-    float w = mix(1.0, schlick(dot(n, v), u_f0), u_fresnel);
+    float w = u_fresnel > 0.0 ? mix(1.0, schlick(dot(n, v), u_f0), u_fresnel) : 1.0;
     frag_color = vec4(u_env_intensity * u_tint * w * texture(u_env, env_dir(r)).rgb, 1.0);
 }
