@@ -2,7 +2,9 @@
 
 Peers, in the same run and on the same driver (Mesa llvmpipe here):
 * floor: a minimal hand-written moderngl program drawing the same triangles with a bare
-  per-pixel cube-reflection shader into the same float framebuffer, with readback;
+  per-pixel cube-reflection shader, then a full-screen skybox pass, into an RGBA float
+  framebuffer (MSAA as ours), with an RGB float read-back: issue 14's "same work" for
+  ``envshade.render(mesh, env, "mirror")``; the goal is <= 1.15x at 1080p, MSAA 0 and 4;
 * pyrender (PyOpenGL, PYOPENGL_PLATFORM=egl) drawing the same mesh with one directional
   light (its default 4x MSAA offscreen pipeline, colour + depth readback), compared with our
   ``lights`` shader with one light. pyrender runs in a worker process (its own EGL context)
@@ -199,10 +201,14 @@ def main() -> None:
     print("| what | wall ms, MSAA 0 / 4 | wall vs floor | CPU ms, MSAA 0 / 4 | CPU vs floor |")
     print("|---|---:|---:|---:|---:|")
     cases: list[tuple[str, Any]] = [
-        ("floor: minimal moderngl cube reflection", None),
-        ("envshade.render mirror", ("mirror", None, False)),
+        ("floor: minimal moderngl cube reflection + skybox", "floor_sky"),
         ("envshade.render mirror + skybox", ("mirror", None, True)),
+        ("turntable: mirror + skybox, a new camera each frame", "orbit"),
+        ("floor without the skybox", None),
+        ("envshade.render mirror", ("mirror", None, False)),
         ("envshade.render glass", ("glass", None, False)),
+        ("envshade.render glass, two interfaces", ("glass", {"interfaces": 2}, False)),
+        ("envshade.render bubble", ("bubble", None, False)),
         ("envshade.render diffuse", ("diffuse", None, False)),
         ("envshade.render sh", ("sh", None, False)),
         ("envshade.render lights (1 light)", ("lights", {"lights": 1}, False)),
@@ -228,9 +234,14 @@ def main() -> None:
         contenders: dict[str, Any] = {}
         if s == 4 and worker is not None:
             contenders["pyrender"] = worker.frame
+        orbit = iter(range(1 << 30))
         for name, spec in cases:
-            if spec is None:
-                contenders[name] = floor_program(mesh, env, size, s)
+            if spec is None or spec == "floor_sky":
+                contenders[name] = floor_program(mesh, env, size, s, sky=spec == "floor_sky")
+            elif spec == "orbit":
+                contenders[name] = lambda s=s, orbit=orbit: envshade.render(
+                    mesh, env, "mirror", size, (25.0 + 10.0 * next(orbit), 18.0), s
+                )
             elif spec == "dynamic":
                 contenders[name] = lambda s=s: get_renderer(size, s).render(
                     scene, env, CAMERA, background=False
@@ -265,6 +276,14 @@ def main() -> None:
             f"# envshade lights (1 light, MSAA 4) / pyrender: wall "
             f"{results[4][l4] / py:.2f}, CPU {results[4][l4 + ' (cpu)'] / pyc:.2f}"
         )
+    m = "envshade.render mirror + skybox"
+    print(
+        "# headline, envshade.render mirror + skybox / floor: wall "
+        + " / ".join(f"{results[s][m] / floor[s]:.2f}" for s in (0, 4))
+        + ", CPU "
+        + " / ".join(f"{results[s][m + ' (cpu)'] / fcpu[s]:.2f}" for s in (0, 4))
+        + " (MSAA 0 / 4)"
+    )
 
 
 if __name__ == "__main__":

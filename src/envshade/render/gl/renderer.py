@@ -76,12 +76,13 @@ class Renderer:
         self._use_frame(3)
 
     def _use_frame(self, channels: int) -> None:
-        """Make the float colour target of 3 (RGB: the cheapest read-back) or 4 channels
-        (RGBA: coverage for transparent backgrounds) current, with its depth and resolve."""
+        """Make the float target read back with 3 (RGB: the cheapest read-back) or 4 channels
+        (RGBA: coverage for transparent backgrounds) current, with its depth and resolve.
+        Multisampled colour is RGBA either way (llvmpipe writes 16-byte samples faster)."""
         entry = self._frames.get(channels)
         if entry is None:
             ctx, size, samples = self.ctx, self.size, self.samples
-            color = ctx.renderbuffer(size, channels, samples=samples, dtype="f4")
+            color = ctx.renderbuffer(size, 4 if samples else channels, samples=samples, dtype="f4")
             depth = ctx.depth_renderbuffer(size, samples=samples)
             fbo = ctx.framebuffer([color], depth)
             objs: tuple[Any, ...] = (color, depth, fbo)
