@@ -278,6 +278,19 @@ def _vec(v: Any, n: int, what: str, path: Path) -> NDArray[np.float64]:
     return a
 
 
+def _environment_keys(scene: Scene, env_sec: dict[str, Any], p: Path) -> None:
+    """[environment] rotate (yaw, pitch, roll degrees), intensity and background."""
+    bad_env = set(env_sec) - {"map", "rotate", "intensity", "background"}
+    if bad_env:
+        raise EnvshadeError(f"{p}: [environment]: unknown key(s) {', '.join(sorted(bad_env))}")
+    scene.env_rotation = parse_env_rotation(env_sec.get("rotate"), f"{p}: [environment] rotate")
+    scene.env_intensity = parse_env_intensity(
+        env_sec.get("intensity", 1.0), f"{p}: [environment] intensity"
+    )
+    if "background" in env_sec:
+        scene.background = parse_background(env_sec["background"], f"{p}: [environment] background")
+
+
 def load_scene(path: str | Path, detail: int = 16) -> Scene:
     """Read a scene TOML file (see the module docstring); paths are relative to the file."""
     p = Path(path)
@@ -300,20 +313,12 @@ def load_scene(path: str | Path, detail: int = 16) -> Scene:
     env_spec = env_sec.get("map", "studio")
     if env_spec not in ("studio", "sky"):
         env_spec = base / str(env_spec)
-    bad_env = set(env_sec) - {"map", "rotate", "intensity", "background"}
-    if bad_env:
-        raise EnvshadeError(f"{p}: [environment]: unknown key(s) {', '.join(sorted(bad_env))}")
     env = load_environment(env_spec)
     objs = doc.get("object", [])
     if not isinstance(objs, list) or not objs:
         raise EnvshadeError(f"{p}: needs at least one [[object]] table")
     scene = Scene(env=env)
-    scene.env_rotation = parse_env_rotation(env_sec.get("rotate"), f"{p}: [environment] rotate")
-    scene.env_intensity = parse_env_intensity(
-        env_sec.get("intensity", 1.0), f"{p}: [environment] intensity"
-    )
-    if "background" in env_sec:
-        scene.background = parse_background(env_sec["background"], f"{p}: [environment] background")
+    _environment_keys(scene, env_sec, p)
     for k, o in enumerate(objs):
         where = f"object {k + 1}"
         if not isinstance(o, dict):
