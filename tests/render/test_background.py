@@ -179,3 +179,32 @@ def test_api_background_colour_keeps_coverage(env_smooth, pot) -> None:  # type:
 
     with Image.open(io.BytesIO(png)) as im:
         assert tuple(np.asarray(im.convert("RGB"))[0, 0]) == (255, 255, 255)
+
+
+@requires_gl
+def test_scene_file_background_and_cli_override(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    scene = tmp_path / "s.toml"
+    scene.write_text(
+        '[environment]\nmap = "studio"\nbackground = "none"\nrotate = [30, 0, 0]\n'
+        '[[object]]\nmodel = "sphere"\nshader = "bubble"\n'
+    )
+    out = tmp_path / "s.png"
+    code, err = run_here(capsys, "render", "--scene", str(scene), "--size", "48x36", "-o", str(out))
+    assert code == 0, err
+    with Image.open(out) as im:
+        assert im.mode == "RGBA" and np.asarray(im)[0, 0, 3] == 0
+    code, err = run_here(
+        capsys,
+        "render",
+        "--scene",
+        str(scene),
+        "--size",
+        "48x36",
+        "--background",
+        "#00ff00",
+        "-o",
+        str(out),
+    )
+    assert code == 0, err
+    with Image.open(out) as im:
+        assert im.mode == "RGB" and tuple(np.asarray(im)[0, 0]) == (0, 255, 0)

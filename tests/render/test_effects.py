@@ -241,3 +241,21 @@ def _eroded(mask: np.ndarray, k: int) -> np.ndarray:
         m[:, :-1] &= out[:, 1:]
         out = m
     return out
+
+
+def test_envshade_render_is_a_plain_function() -> None:
+    """envshade.render is a function, whatever was imported first; the package's names
+    still import (from envshade.render import ...)."""
+    import subprocess
+    import sys
+
+    code = (
+        "from envshade.render import orbit_camera, Scene\n"
+        "import envshade, envshade.render.gl, types\n"
+        "assert isinstance(envshade.render, types.FunctionType), type(envshade.render)\n"
+        "from envshade.render import SHADERS\n"
+        "assert 'bubble' in SHADERS\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.strip() == "ok", out.stderr
