@@ -208,3 +208,19 @@ def test_scene_file_background_and_cli_override(tmp_path: Path, capsys) -> None:
     assert code == 0, err
     with Image.open(out) as im:
         assert im.mode == "RGB" and tuple(np.asarray(im)[0, 0]) == (0, 255, 0)
+
+
+@requires_gl
+def test_dynamic_cube_holds_the_turned_environment(flat, env_smooth, pot) -> None:  # type: ignore[no-untyped-def]
+    """A dynamic cube is rendered in the world frame (the environment already turned and
+    scaled), so a lone dynamic mirror looks like the static one under the same turn."""
+    scene = Scene(env=env_smooth, env_rotation=R, env_intensity=1.5)
+    obj = scene.add(pot, "mirror", {"dynamic": 1, "cube_size": 128})
+    dyn = flat.render(scene, env_smooth, CAMERA, background=False)
+    obj.material.params["dynamic"] = 0
+    static = flat.render(scene, env_smooth, CAMERA, background=False)
+    m = flat.gbuffer(pot, CAMERA).covered
+    wrong = flat.render(pot, env_smooth, CAMERA, background=False, env_intensity=1.5)
+    err = np.abs(dyn[m] - static[m]).mean()  # a cube of a cube, trilinear vs bilinear
+    assert err < 0.02
+    assert np.abs(dyn[m] - wrong[m]).mean() > 5 * err  # the turn is there, once
