@@ -209,7 +209,7 @@ def draw_edges(
     set_uniform(prog, "u_depth_threshold", float(p["edge_depth"]))
     set_uniform(prog, "u_normal_threshold", float(p["edge_normal"]))
     set_uniform(prog, "u_color", vec3(p["edge_color"]))
-    write_uniform(prog, "u_inv_proj", mat4_bytes(np.linalg.inv(proj)))
+    set_uniform(prog, "u_ndc_to_eye", (1.0 / float(proj[0, 0]), 1.0 / float(proj[1, 1])))
     rect = _screen_rect(r.size, objects, proj @ view, p["edges"])
     ctx = r.ctx
     if rect is not None:

@@ -7,7 +7,8 @@
 //   u_depth_threshold (an occlusion step, however shallow, e.g. the teapot's lid; on a smooth
 //   surface the neighbour lies in the tangent plane, so the test does not depend on the
 //   resolution), or 1 - n_a . n_b exceeds u_normal_threshold (a crease).
-// Eye positions are rebuilt from the depth: P = d * r / (-r.z), r the fine pixel's eye ray.
+// Eye positions are rebuilt from the depth: P = d (ndc.x / P00, ndc.y / P11, -1) for the
+// symmetric perspective P (render.camera.perspective).
 // Twin: envshade.shade.toon.screen_edges and edge_coverage.
 uniform sampler2D u_gnormal;  // xyz eye normal, w eye depth (0: not covered)
 uniform int u_width;          // in fine pixels
@@ -15,15 +16,13 @@ uniform int u_ss;
 uniform float u_depth_threshold;
 uniform float u_normal_threshold;
 uniform vec3 u_color;
-uniform mat4 u_inv_proj;      // fine NDC -> eye
+uniform vec2 u_ndc_to_eye;    // (1 / P00, 1 / P11)
 
 out vec4 frag_color;
 
 vec3 eye_pos(ivec2 q, float depth, vec2 size) {
     vec2 ndc = (vec2(q) + 0.5) / size * 2.0 - 1.0;
-    vec4 e = u_inv_proj * vec4(ndc, 1.0, 1.0);
-    vec3 r = e.xyz / e.w;
-    return r * (depth / -r.z);
+    return depth * vec3(ndc * u_ndc_to_eye, -1.0);
 }
 
 bool differs(vec4 a, vec3 pa, ivec2 q, ivec2 size) {
