@@ -2,7 +2,9 @@
 
 Peers, in the same run and on the same driver (Mesa llvmpipe here):
 * floor: a minimal hand-written moderngl program drawing the same triangles with a bare
-  per-pixel cube-reflection shader into the same float framebuffer, with readback;
+  per-pixel cube-reflection shader, then a full-screen skybox pass, into an RGBA float
+  framebuffer (MSAA as ours), with an RGB float read-back: issue 14's "same work" for
+  ``envshade.render(mesh, env, "mirror")``; the goal is <= 1.15x at 1080p, MSAA 0 and 4;
 * pyrender (PyOpenGL, PYOPENGL_PLATFORM=egl) drawing the same mesh with one directional
   light (its default 4x MSAA offscreen pipeline, colour + depth readback), compared with our
   ``lights`` shader with one light. pyrender runs in a worker process (its own EGL context)
@@ -36,6 +38,8 @@ CAMERA = orbit_camera(np.radians(25.0), np.radians(18.0), 8.0, target=(0.0, 1.45
 SHADERS = Path(__file__).with_name("shaders")
 FLOOR_VERT = (SHADERS / "floor.vert.glsl").read_text()
 FLOOR_FRAG = (SHADERS / "floor.frag.glsl").read_text()
+SKY_VERT = (SHADERS / "floor_sky.vert.glsl").read_text()
+SKY_FRAG = (SHADERS / "floor_sky.frag.glsl").read_text()
 
 
 def race(contenders: dict[str, Any], frames: int) -> dict[str, float]:
@@ -59,12 +63,15 @@ def race(contenders: dict[str, Any], frames: int) -> dict[str, float]:
     return out
 
 
-def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
-    """The minimal moderngl program: one VAO, one cube texture, one float FBO, readback."""
+def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int, sky: bool = False) -> Any:
+    """The minimal moderngl program: one VAO, one cube texture, one float FBO, readback;
+    with ``sky``, a full-screen skybox pass after the mesh (depth test <=)."""
     import moderngl
 
     ctx = get_context()
     prog = ctx.program(vertex_shader=FLOOR_VERT, fragment_shader=FLOOR_FRAG)
+    sky_prog = ctx.program(vertex_shader=SKY_VERT, fragment_shader=SKY_FRAG)
+    sky_vao = ctx.vertex_array(sky_prog, [])
     m = mesh.with_normals()
     vbo = ctx.buffer(np.hstack([m.vertices, m.normals]).astype("f4").tobytes())
     ibo = ctx.buffer(m.triangles().astype("i4").tobytes())
@@ -82,6 +89,11 @@ def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
     prog["mvp"].write(np.ascontiguousarray(mvp.T, "f4").tobytes())
     prog["eye"].value = tuple(float(x) for x in CAMERA.eye)
     prog["env"].value = 0
+    rot = CAMERA.view().copy()
+    rot[:3, 3] = 0.0
+    inv = np.linalg.inv(CAMERA.projection(w / h) @ rot)
+    sky_prog["inv_vp"].write(np.ascontiguousarray(inv.T, "f4").tobytes())
+    sky_prog["env"].value = 0
 
     def frame() -> np.ndarray:
         fbo.use()
@@ -90,6 +102,10 @@ def floor_program(mesh: Any, env: Any, size: tuple[int, int], msaa: int) -> Any:
         ctx.enable(moderngl.DEPTH_TEST)
         tex.use(0)
         vao.render()
+        if sky:
+            ctx.depth_func = "<="
+            sky_vao.render(vertices=3)
+            ctx.depth_func = "<"
         ctx.disable(moderngl.DEPTH_TEST)
         if msaa:
             ctx.copy_framebuffer(res, fbo)
@@ -185,10 +201,14 @@ def main() -> None:
     print("| what | wall ms, MSAA 0 / 4 | wall vs floor | CPU ms, MSAA 0 / 4 | CPU vs floor |")
     print("|---|---:|---:|---:|---:|")
     cases: list[tuple[str, Any]] = [
-        ("floor: minimal moderngl cube reflection", None),
-        ("envshade.render mirror", ("mirror", None, False)),
+        ("floor: minimal moderngl cube reflection + skybox", "floor_sky"),
         ("envshade.render mirror + skybox", ("mirror", None, True)),
+        ("turntable: mirror + skybox, a new camera each frame", "orbit"),
+        ("floor without the skybox", None),
+        ("envshade.render mirror", ("mirror", None, False)),
         ("envshade.render glass", ("glass", None, False)),
+        ("envshade.render glass, two interfaces", ("glass", {"interfaces": 2}, False)),
+        ("envshade.render bubble", ("bubble", None, False)),
         ("envshade.render diffuse", ("diffuse", None, False)),
         ("envshade.render sh", ("sh", None, False)),
         ("envshade.render lights (1 light)", ("lights", {"lights": 1}, False)),
@@ -214,9 +234,14 @@ def main() -> None:
         contenders: dict[str, Any] = {}
         if s == 4 and worker is not None:
             contenders["pyrender"] = worker.frame
+        orbit = iter(range(1 << 30))
         for name, spec in cases:
-            if spec is None:
-                contenders[name] = floor_program(mesh, env, size, s)
+            if spec is None or spec == "floor_sky":
+                contenders[name] = floor_program(mesh, env, size, s, sky=spec == "floor_sky")
+            elif spec == "orbit":
+                contenders[name] = lambda s=s, orbit=orbit: envshade.render(
+                    mesh, env, "mirror", size, (25.0 + 10.0 * next(orbit), 18.0), s
+                )
             elif spec == "dynamic":
                 contenders[name] = lambda s=s: get_renderer(size, s).render(
                     scene, env, CAMERA, background=False
@@ -251,6 +276,14 @@ def main() -> None:
             f"# envshade lights (1 light, MSAA 4) / pyrender: wall "
             f"{results[4][l4] / py:.2f}, CPU {results[4][l4 + ' (cpu)'] / pyc:.2f}"
         )
+    m = "envshade.render mirror + skybox"
+    print(
+        "# headline, envshade.render mirror + skybox / floor: wall "
+        + " / ".join(f"{results[s][m] / floor[s]:.2f}" for s in (0, 4))
+        + ", CPU "
+        + " / ".join(f"{results[s][m + ' (cpu)'] / fcpu[s]:.2f}" for s in (0, 4))
+        + " (MSAA 0 / 4)"
+    )
 
 
 if __name__ == "__main__":

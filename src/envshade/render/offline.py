@@ -17,10 +17,11 @@ from numpy.typing import NDArray
 
 from ..envmap import EnvMap
 from ..errors import EnvshadeError
-from ..shade import screen_edges, toon
+from ..shade import screen_edges
 from .camera import Camera
-from .params import resolve_params
+from .compose import parse_background
 from .scene import Scene
+from .shaders import TwinInputs, get_shader, resolve_params
 
 __all__ = ["render_toon_offline"]
 
@@ -35,10 +36,15 @@ def render_toon_offline(
     supersample: int = 4,
     background: Any = True,
 ) -> NDArray[np.float32]:
-    """Linear (H, W, 3) float32 image of a scene whose objects all use the toon shader."""
+    """Linear (H, W, 3) float32 image of a scene whose objects all use the toon shader.
+
+    background : as :meth:`Renderer.render`; "none" gives premultiplied RGBA (H, W, 4) with
+    alpha the covered fraction of each pixel (objects and lines).
+    """
+    bg = parse_background(background)
     from ..checks import as_int
-    from . import check_frame
-    from .gl import Renderer, toon_ramps
+    from .frame import check_frame
+    from .gl import Renderer
 
     ss = as_int("supersample", supersample, lo=1, hi=16)
     w, h, _ = check_frame(size, 0)
@@ -55,40 +61,30 @@ def render_toon_offline(
     try:
         gb = r.gbuffer(scene, camera)
         params = [resolve_params("toon", o.material.params) for o in scene.objects]
-        lights = [r.toon_light(p, env) for p in params]
+        brightest = r.brightest(env)
     finally:
         r.release()
     # The background is smooth: the GL skybox at the output resolution, blended in by coverage.
-    use_env = background is True or background == "env"
-    if use_env:
-        bg = Renderer((w, h), msaa=0)
+    if bg == "env":
+        sky = Renderer((w, h), msaa=0)
+        empty = Scene(env_rotation=scene.env_rotation, env_intensity=scene.env_intensity)
         try:
-            back = bg.render(Scene(), env, camera, background=True).astype(np.float64)
+            back = sky.render(empty, env, camera, background=True).astype(np.float64)
         finally:
-            bg.release()
-    elif background is not None and background is not False:
-        from .params import parse_color
-
-        back = np.broadcast_to(np.asarray(parse_color(background)), (h, w, 3))
-    else:
+            sky.release()
+    elif bg == "none":
         back = np.zeros((h, w, 3))
+    else:
+        back = np.broadcast_to(np.asarray(bg, np.float64), (h, w, 3))
     out = np.zeros((h * ss, w * ss, 3))
     drawn = gb.covered.copy()
-    for k, p in enumerate(params):  # one vectorized pass per object
+    shader = get_shader("toon")
+    for k, p in enumerate(params):  # one vectorized pass per object: the toon twin
         m = gb.object == k
         if not m.any():
             continue
-        ramps = toon_ramps(p)
-        out[m] = toon(
-            gb.normal[m],
-            gb.view[m],
-            lights[k],
-            ramps["diffuse_ramp"],
-            ramps["specular_ramp"],
-            ramps["edge_ramp"],
-            p["shininess"],
-            p["ramp_filter"],
-        )
+        px = TwinInputs(gb.position[m], gb.normal[m], gb.view[m], brightest=brightest)
+        out[m] = shader.twin(px, p)
     for k, p in enumerate(params):
         width = max(p["outline"], p["edges"])
         if width <= 0:
@@ -101,7 +97,9 @@ def render_toon_offline(
         grown = near.copy()
         for dx in range(-rad, rad + 1):
             grown |= np.roll(near, dx, axis=1)
-        e = screen_edges(gb.normal, gb.depth, gb.covered, rad, p["edge_depth"], p["edge_normal"])
+        e = screen_edges(
+            gb.normal, gb.depth, gb.covered, gb.position, rad, p["edge_depth"], p["edge_normal"]
+        )
         if p["edges"] <= 0:  # outlines only: keep the silhouette (coverage) part
             e &= ~gb.covered | ~mine
         colour = np.asarray(p["outline_color"] if p["outline"] > 0 else p["edge_color"])
@@ -109,4 +107,6 @@ def render_toon_offline(
         drawn |= e & grown
     img = out.reshape(h, ss, w, ss, 3).mean(axis=(1, 3))
     cover = drawn.reshape(h, ss, w, ss).mean(axis=(1, 3))[..., None]
+    if bg == "none":
+        return np.concatenate([img, cover], axis=-1).astype(np.float32)
     return (img + (1.0 - cover) * back).astype(np.float32)

@@ -5,6 +5,9 @@ A scene file is TOML::
     [environment]
     map = "studio"          # a file path (relative to the scene file), "studio" or "sky"
     layout = "mirrorball"   # optional: the map file's layout when the file records none
+    rotate = [0.0, 0.0, 0.0]   # optional: yaw, pitch, roll in degrees (as convert --rotate)
+    intensity = 1.0            # optional: multiplies the environment's radiance
+    background = "env"         # optional: env, none (transparent) or a colour
     [camera]
     azimuth = 25.0          # degrees; 0, 0 is on +Z looking at the target, + toward +X
     elevation = 18.0
@@ -39,7 +42,9 @@ from ..errors import EnvshadeError
 from ..geom import Mesh, teapot, torus, uv_sphere
 from ..limits import check_memory
 from .camera import Camera, orbit_camera
-from .params import SHADERS, resolve_params
+from .compose import parse_background
+from .params import parse_env_intensity, parse_env_rotation
+from .shaders import SHADERS, resolve_params
 
 __all__ = [
     "Material",
@@ -92,11 +97,19 @@ class SceneObject:
 
 @dataclass(eq=False)
 class Scene:
-    """Objects, an optional environment (default studio) and an optional camera."""
+    """Objects, an optional environment (default studio) and an optional camera.
+
+    env_rotation : (3, 3) or None, turns the environment (radiance from d moves to R d, as
+    ``convert --rotate``); env_intensity : multiplies its radiance; background : "env",
+    "none" (transparent), a linear colour, or None (the caller's choice).
+    """
 
     objects: list[SceneObject] = field(default_factory=list)
     env: EnvMap | None = None
     camera: Camera | None = None
+    env_rotation: NDArray[np.float64] | None = None
+    env_intensity: float = 1.0
+    background: Any = None
 
     def bounds(self) -> NDArray[np.float64]:
         if not self.objects:
@@ -307,6 +320,19 @@ def _vec(v: Any, n: int, what: str, path: Path) -> NDArray[np.float64]:
     return a
 
 
+def _environment_keys(scene: Scene, env_sec: dict[str, Any], p: Path) -> None:
+    """[environment] rotate (yaw, pitch, roll degrees), intensity and background."""
+    bad_env = set(env_sec) - {"map", "layout", "rotate", "intensity", "background"}
+    if bad_env:
+        raise EnvshadeError(f"{p}: [environment]: unknown key(s) {', '.join(sorted(bad_env))}")
+    scene.env_rotation = parse_env_rotation(env_sec.get("rotate"), f"{p}: [environment] rotate")
+    scene.env_intensity = parse_env_intensity(
+        env_sec.get("intensity", 1.0), f"{p}: [environment] intensity"
+    )
+    if "background" in env_sec:
+        scene.background = parse_background(env_sec["background"], f"{p}: [environment] background")
+
+
 def load_scene(path: str | Path, detail: int = 16) -> Scene:
     """Read a scene TOML file (see the module docstring); paths are relative to the file."""
     p = Path(path)
@@ -339,6 +365,7 @@ def load_scene(path: str | Path, detail: int = 16) -> Scene:
     if not isinstance(objs, list) or not objs:
         raise EnvshadeError(f"{p}: needs at least one [[object]] table")
     scene = Scene(env=env)
+    _environment_keys(scene, env_sec, p)
     for k, o in enumerate(objs):
         where = f"object {k + 1}"
         if not isinstance(o, dict):
