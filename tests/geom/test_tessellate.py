@@ -142,7 +142,7 @@ def test_teapot_is_crack_free_along_internal_seams(conform: str) -> None:
 
 
 def test_bad_tessellation_input() -> None:
-    with pytest.raises(EnvshadeError, match="tol must be positive"):
+    with pytest.raises(EnvshadeError, match="tol must be a positive number"):
         tessellate_surfaces([nurbs_sphere()], 0.0)
     with pytest.raises(EnvshadeError, match="no surfaces"):
         tessellate_surfaces([], 0.1)

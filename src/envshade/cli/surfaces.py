@@ -27,8 +27,19 @@ def register(app: typer.Typer) -> None:
             float | None,
             typer.Option("--max-angle", help="Normal tolerance between neighbours, degrees."),
         ] = None,
+        max_triangles: Annotated[
+            int | None,
+            typer.Option(
+                "--max-triangles", help="Triangle budget, refused before work [default: 5000000]."
+            ),
+        ] = None,
     ) -> None:
-        """Tessellate surfaces adaptively to a chordal tolerance and write a triangle mesh."""
+        """Tessellate surfaces adaptively to a chordal tolerance and write a triangle mesh.
+
+        Exits 2, writing nothing, when the tolerance is below 1e-6 x the model's size, the
+        estimated triangles exceed --max-triangles or the memory budget, or the tolerance
+        cannot be met.
+        """
         from ..io.meshes import write_mesh
         from ..io.surface_files import tessellate_file
 
@@ -36,7 +47,9 @@ def register(app: typer.Typer) -> None:
             raise EnvshadeError(f"{out}: unsupported mesh format {out.suffix or '(none)'}; "
                                 "use .obj or .ply")  # fmt: skip
         t0 = time.perf_counter()
-        res, t_eff, model = tessellate_file(src, tol, max_angle)
+        res, t_eff, model = tessellate_file(src, tol, max_angle, max_triangles)
+        if res.mesh.n_faces == 0:  # tessellate_all refuses this; never write an empty mesh
+            raise EnvshadeError(f"{src}: the tessellation has no triangles; nothing written")
         dt = time.perf_counter() - t0
         write_mesh(out, res.mesh)
         typer.echo(

@@ -46,6 +46,7 @@ from .mesh import Mesh
 from .nurbs import NurbsSurface
 from .patches import weld_close
 from .seams import _Classes, _edge_extras, _edge_pairs, _patch_mesh, _shared_edges
+from .tess_budget import DEFAULT_MAX_TRIANGLES, BudgetExceeded, plan
 
 __all__ = [
     "Tessellation",
@@ -101,6 +102,7 @@ def refine_grids(
     check: int = 8,
     match_tol: float | None = None,
     couple: bool = True,
+    max_cells: int | None = None,
 ) -> list[tuple[F64, F64]]:
     """Adaptive rectilinear parameter grids (us, vs) per surface.
 
@@ -108,6 +110,8 @@ def refine_grids(
     ``max_angle``, adjacent corner normals differ by at most that angle. With ``couple`` the
     directions of shared edges are joined into classes with one break list (identical grids
     on both sides of every shared edge); without, every surface is refined on its own.
+    With ``max_cells``, raises :class:`~envshade.geom.tess_budget.BudgetExceeded` once the
+    grids hold more cells than that before the tolerance is met.
     """
     surfs = list(surfaces)
     if match_tol is None:
@@ -163,6 +167,16 @@ def refine_grids(
             grew = True
         if not grew:
             break
+        if max_cells is not None:
+            cells = sum(
+                (len(own(2 * i)) - 1) * (len(own(2 * i + 1)) - 1) for i in range(len(surfs))
+            )
+            if cells > max_cells:
+                raise BudgetExceeded(
+                    f"refining to tol {tol:.3g} reached {cells} grid cells, more than the budget "
+                    f"of {max_cells} (2 triangles each), before meeting the tolerance; use a "
+                    "larger tolerance or triangle budget"
+                )
 
     return [(params(2 * si), params(2 * si + 1)) for si in range(len(surfs))]
 
@@ -176,6 +190,7 @@ def tessellate_surfaces(
     measure: int = 12,
     weld_tol: float | None = None,
     conform: str = "edges",
+    max_triangles: int = DEFAULT_MAX_TRIANGLES,
 ) -> Tessellation:
     """Tessellate untrimmed 3-D surfaces into one welded, crack-free triangle mesh.
 
@@ -192,23 +207,29 @@ def tessellate_surfaces(
     mesh has neither cracks nor T-junctions. ``"classes"``: the directions of shared edges are
     joined into classes sharing one break list (identical tensor grids across every seam;
     simpler, but refinement spreads along chains of patches).
+
+    The work is planned first (:func:`~envshade.geom.tess_budget.plan`): bad control nets,
+    ``tol`` below 1e-6 x the model's size, ``max_angle`` below 0.1 degrees and an estimate over
+    ``max_triangles`` (or the memory budget) are refused before any refinement.
     """
     surfs = list(surfaces)
     if not surfs:
         raise EnvshadeError("nothing to tessellate: no surfaces")
-    if not tol > 0:
-        raise EnvshadeError(f"tol must be positive, got {tol:g}")
     for s in surfs:
         if s.dim != 3:
             raise EnvshadeError(f"surfaces must be 3-D to tessellate, got dim {s.dim}")
+    plan(surfs, tol, max_angle, max_triangles)
+    max_cells = max_triangles // 2
     allpts = np.concatenate([s.control_points.reshape(-1, 3) for s in surfs])
     scale = max(float(np.ptp(allpts, axis=0).max()), 1e-300)
     match_tol = 1e-7 * scale if weld_tol is None else weld_tol
     if conform == "classes":
-        grids = refine_grids(surfs, tol, max_angle, max_segments, check, match_tol)
+        grids = refine_grids(surfs, tol, max_angle, max_segments, check, match_tol, True, max_cells)
         pairs: list[tuple[int, int, int]] = []
     elif conform == "edges":
-        grids = refine_grids(surfs, tol, max_angle, max_segments, check, match_tol, couple=False)
+        grids = refine_grids(
+            surfs, tol, max_angle, max_segments, check, match_tol, False, max_cells
+        )
         pairs = _edge_pairs(surfs, match_tol)
     else:
         raise EnvshadeError(f"conform must be 'edges' or 'classes', got {conform!r}")

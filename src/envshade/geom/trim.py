@@ -1,4 +1,5 @@
-"""Trimmed surfaces: trim loops in parameter space, region queries and trimmed tessellation.
+"""Trimmed surfaces: trimmed tessellation (trim loops, their validation and region queries are
+in :mod:`envshade.geom.trim_loops` and importable from here).
 
 A trim loop is a closed chain of pieces in the (u, v) plane, each a 2-D :class:`NurbsCurve` or
 a polyline (k, 2). Outer loops run counter-clockwise and holes clockwise (``conventions.py``);
@@ -31,16 +32,26 @@ The result has per-vertex normals and (u, v) uvs.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+import shapely
+from numpy.typing import NDArray
 from scipy.spatial import Delaunay, cKDTree
 
 from ..errors import EnvshadeError
 from .mesh import Mesh
-from .nurbs import NurbsCurve, NurbsSurface
+from .nurbs import NurbsSurface
+from .tess_budget import DEFAULT_MAX_TRIANGLES, PYTHON, BudgetExceeded, Names, plan
 from .tessellate import Tessellation, refine_grids, triangle_chordal_error
+from .trim_loops import (
+    TrimLoop,
+    TrimmedSurface,
+    _piece_breaks,
+    _piece_eval,
+    crosses_domain,
+    region_fraction,
+    winding_numbers,
+)
 
 __all__ = [
     "TrimLoop",
@@ -48,142 +59,11 @@ __all__ = [
     "winding_numbers",
     "tessellate_trimmed",
     "tessellate_all",
+    "clip_to_domain",
     "min_angles",
 ]
 
 F64 = NDArray[np.float64]
-Piece = NurbsCurve | NDArray[np.float64]
-
-
-def _piece_eval(piece: Piece, t: F64) -> F64:
-    """Point of a piece at t in [0, 1] (fraction of its domain): (n, 2)."""
-    if isinstance(piece, NurbsCurve):
-        a, b = piece.domain
-        return piece.evaluate(a + np.clip(t, 0.0, 1.0) * (b - a))
-    k = len(piece) - 1
-    s = np.clip(t, 0.0, 1.0) * k
-    i = np.minimum(s.astype(np.int64), k - 1)
-    f = (s - i)[:, None]
-    return piece[i] * (1.0 - f) + piece[i + 1] * f
-
-
-def _piece_breaks(piece: Piece) -> F64:
-    """Initial fractions of a piece: its knots (4 per span) or its polyline vertices."""
-    if isinstance(piece, NurbsCurve):
-        a, b = piece.domain
-        kn = (np.unique(piece.knots[piece.degree : len(piece.knots) - piece.degree]) - a) / (b - a)
-        sub = 4 if piece.degree > 1 else 1
-        f = (kn[:-1, None] + np.diff(kn)[:, None] * (np.arange(sub) / sub)).ravel()
-        return np.concatenate([f, [1.0]])
-    return np.linspace(0.0, 1.0, len(piece))
-
-
-class TrimLoop:
-    """A closed loop of trim pieces in parameter space.
-
-    pieces : sequence of 2-D NurbsCurve or (k, 2) polylines, each starting where the previous
-    one ends; the last ends where the first starts (within ``gap`` in parameter units).
-    """
-
-    def __init__(self, pieces: Sequence[NurbsCurve | ArrayLike], gap: float = 1e-9) -> None:
-        ps: list[Piece] = []
-        for i, p in enumerate(pieces):
-            if isinstance(p, NurbsCurve):
-                if p.dim != 2:
-                    raise EnvshadeError(f"trim curve {i}: must be 2-D (u, v), got dim {p.dim}")
-                ps.append(p)
-            else:
-                a = np.asarray(p, dtype=np.float64)
-                if a.ndim != 2 or a.shape[1] != 2 or len(a) < 2:
-                    raise EnvshadeError(f"trim polyline {i}: must be (k >= 2, 2), got {a.shape}")
-                if not np.all(np.isfinite(a)):
-                    raise EnvshadeError(f"trim polyline {i}: must be finite numbers")
-                ps.append(a)
-        if not ps:
-            raise EnvshadeError("trim loop: has no pieces")
-        ends = [
-            (_piece_eval(p, np.array([0.0]))[0], _piece_eval(p, np.array([1.0]))[0]) for p in ps
-        ]
-        span = max(float(np.ptp(np.concatenate([e for pair in ends for e in pair]).reshape(-1, 2),
-                                axis=0).max()), 1.0)  # fmt: skip
-        for i in range(len(ps)):
-            e, s = ends[i][1], ends[(i + 1) % len(ps)][0]
-            if np.linalg.norm(e - s) > gap * span:
-                what = "the first piece's start" if i == len(ps) - 1 else f"piece {i + 1}'s start"
-                raise EnvshadeError(
-                    f"trim loop is open: piece {i} ends at ({e[0]:g}, {e[1]:g}) but {what} is at "
-                    f"({s[0]:g}, {s[1]:g})"
-                )
-        self.pieces: tuple[Piece, ...] = tuple(ps)
-        poly = self.polyline(64)
-        if abs(_signed_area(poly)) < 1e-300:
-            raise EnvshadeError("trim loop encloses no area")
-
-    def polyline(self, per_piece: int = 64) -> F64:
-        """(m, 2) closed polyline (first point not repeated) sampling every piece."""
-        out = []
-        for p in self.pieces:
-            br = _piece_breaks(p)
-            t = np.unique(np.concatenate([br, np.linspace(0.0, 1.0, per_piece + 1)]))
-            out.append(_piece_eval(p, t[:-1]))
-        return np.concatenate(out)
-
-    @property
-    def is_outer(self) -> bool:
-        """True for a counter-clockwise (outer) loop, False for a clockwise hole."""
-        return _signed_area(self.polyline(64)) > 0
-
-    def area(self) -> float:
-        """Signed area in parameter space (positive for outer loops), from a fine polyline."""
-        return _signed_area(self.polyline(512))
-
-
-def _signed_area(poly: F64) -> float:
-    x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-
-
-def winding_numbers(points: ArrayLike, polygons: Sequence[F64]) -> NDArray[np.int64]:
-    """Sum of winding numbers of closed polygons around points (Sunday's crossing rule).
-
-    points (m, 2); polygons: (k_i, 2) each, implicitly closed. Returns (m,) int; with outer
-    loops counter-clockwise and holes clockwise, a point is in the region when it is > 0.
-    """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    total = np.zeros(len(pts), dtype=np.int64)
-    for poly in polygons:
-        a = poly
-        b = np.roll(poly, -1, axis=0)
-        chunk = max(1, 4_000_000 // max(len(a), 1))
-        for s in range(0, len(pts), chunk):  # bounded memory; each chunk is one array op
-            p = pts[s : s + chunk, None, :]
-            ay, by = a[None, :, 1], b[None, :, 1]
-            cross = (b[None, :, 0] - a[None, :, 0]) * (p[..., 1] - ay) - (
-                p[..., 0] - a[None, :, 0]
-            ) * (by - ay)
-            up = (ay <= p[..., 1]) & (by > p[..., 1]) & (cross > 0)
-            down = (ay > p[..., 1]) & (by <= p[..., 1]) & (cross < 0)
-            total[s : s + chunk] += up.sum(axis=1) - down.sum(axis=1)
-    return total
-
-
-@dataclass(frozen=True)
-class TrimmedSurface:
-    """A surface and the trim loops that cut it (empty: the whole domain)."""
-
-    surface: NurbsSurface
-    loops: tuple[TrimLoop, ...] = ()
-
-    def contains(self, u: ArrayLike, v: ArrayLike, per_piece: int = 256) -> NDArray[np.bool_]:
-        """Whether parameter points are inside the trimmed region, (n,) bool."""
-        uu = np.asarray(u, dtype=np.float64).ravel()
-        vv = np.asarray(v, dtype=np.float64).ravel()
-        (a0, a1), (b0, b1) = self.surface.domain
-        inside = (uu >= a0) & (uu <= a1) & (vv >= b0) & (vv <= b1)
-        if not self.loops:
-            return inside
-        polys = [lp.polyline(per_piece) for lp in self.loops]
-        return inside & (winding_numbers(np.stack([uu, vv], -1), polys) > 0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -205,8 +85,10 @@ class _Boundary:
     def uv(self, k: int, t: F64) -> F64:
         return np.clip(_piece_eval(self.pieces[k], t), self.lo, self.hi)
 
-    def refine(self, tol: float, max_len: float) -> None:
-        """Bisect segments until the 3-D chord error <= tol and scaled length <= max_len."""
+    def refine(self, tol: float, max_len: float, max_points: int) -> None:
+        """Bisect segments until the 3-D chord error <= tol and scaled length <= max_len.
+
+        Raises BudgetExceeded when the loops need more than ``max_points`` samples."""
         srf = self.ts.surface
         for k in range(len(self.pieces)):
             f = self.fracs[k]
@@ -226,6 +108,11 @@ class _Boundary:
                 if not np.any(bad):
                     break
                 f = np.sort(np.concatenate([f, 0.5 * (a[bad] + b[bad])]))
+                if len(f) > max_points:
+                    raise BudgetExceeded(
+                        f"sampling trim curve {k} to tol {tol / 0.9:.3g} needs more than "
+                        f"{max_points} points; use a larger tolerance or triangle budget"
+                    )
             self.fracs[k] = f
 
     def split(self, piece: NDArray[np.int64], seg: NDArray[np.int64]) -> None:
@@ -382,6 +269,7 @@ def tessellate_trimmed(
     max_angle: float | None = None,
     min_angle: float = np.radians(20.0),
     max_iter: int = 60,
+    max_triangles: int = DEFAULT_MAX_TRIANGLES,
 ) -> Tessellation:
     """Tessellate a trimmed surface to chordal tolerance ``tol`` (see the module docstring).
 
@@ -389,6 +277,11 @@ def tessellate_trimmed(
     per triangle and whose mesh has normals and (u, v) uvs. ``min_angle`` (radians) is the
     smallest triangle angle sought in the scaled parameter plane (Ruppert's bound makes 20
     degrees safe; smaller input angles between trim pieces may keep smaller ones there).
+
+    The work is planned first (:func:`~envshade.geom.tess_budget.plan`: control net, tolerance
+    floors, triangle estimate against ``max_triangles``) and bounded while refining (raises
+    :class:`~envshade.geom.tess_budget.BudgetExceeded`). Loops that leave the domain are
+    clipped to it first (:func:`clip_to_domain`).
     """
     srf = ts.surface
     if srf.dim != 3:
@@ -396,14 +289,77 @@ def tessellate_trimmed(
     if not ts.loops:
         from .tessellate import tessellate_surfaces
 
-        return tessellate_surfaces([srf], tol, max_angle)
-    us, vs = refine_grids([srf], tol, max_angle)[0]
+        return tessellate_surfaces([srf], tol, max_angle, max_triangles=max_triangles)
+    frac = region_fraction(ts)
+    plan([srf], tol, max_angle, max_triangles, [frac])
+    if crosses_domain(ts):
+        ts = clip_to_domain(ts, tol)
+    return _refine_trimmed(ts, tol, max_angle, min_angle, max_iter, max_triangles, frac)
+
+
+def clip_to_domain(ts: TrimmedSurface, tol: float) -> TrimmedSurface:
+    """The trimmed region intersected with the surface's domain, as polyline loops.
+
+    The loops are sampled as the tessellator samples them (3-D chords within tol / 2 of the
+    surface curve), their region (the points inside an odd number of loops, which is where the
+    winding number is positive for validly nested loops) is intersected with the domain
+    rectangle by shapely, and the parts' exteriors (counter-clockwise) and holes (clockwise)
+    become polyline loops. Raises EnvshadeError when nothing of the region is left or the
+    clipped loops are not valid.
+    """
+    from functools import reduce
+
+    from shapely.geometry.polygon import orient
+
+    srf = ts.surface
+    (a0, a1), (b0, b1) = srf.domain
+    bnd = _Boundary(ts, np.array([1.0 / (a1 - a0), 1.0 / (b1 - b0)]))
+    bnd.refine(0.5 * tol, 1.0 / 16.0, max_points=DEFAULT_MAX_TRIANGLES)
+    raw = np.concatenate(
+        [_piece_eval(p, f[:-1]) for p, f in zip(bnd.pieces, bnd.fracs, strict=True)]
+    )
+    loop = np.concatenate([np.full(len(f) - 1, bnd.loop_of[k]) for k, f in enumerate(bnd.fracs)])
+    polys = [shapely.polygons(raw[loop == li]) for li in range(len(ts.loops))]
+    region = reduce(shapely.symmetric_difference, polys)
+    region = shapely.intersection(region, shapely.box(a0, b0, a1, b1))
+    size = max(a1 - a0, b1 - b0)
+    region = shapely.remove_repeated_points(region, 1e-10 * size)
+    loops: list[TrimLoop] = []
+    where = f"clipping the trim loops to the domain [{a0:g}, {a1:g}] x [{b0:g}, {b1:g}]"
+    try:
+        for part in shapely.get_parts(region):
+            if not isinstance(part, shapely.Polygon) or part.area <= 1e-12 * size * size:
+                continue  # lines and points where a loop only touches the domain
+            part = orient(part, 1.0)
+            loops.append(TrimLoop([np.asarray(part.exterior.coords)]))
+            loops += [TrimLoop([np.asarray(r.coords)]) for r in part.interiors]
+        if not loops:
+            raise EnvshadeError("nothing of the trimmed region is inside the domain")
+        return TrimmedSurface(srf, tuple(loops))
+    except EnvshadeError as exc:
+        raise EnvshadeError(f"{where}: {exc}") from None
+
+
+def _refine_trimmed(
+    ts: TrimmedSurface,
+    tol: float,
+    max_angle: float | None,
+    min_angle: float,
+    max_iter: int,
+    max_triangles: int,
+    frac: float,
+) -> Tessellation:
+    """The constrained Delaunay refinement of :func:`tessellate_trimmed` (valid loops inside
+    the domain)."""
+    srf = ts.surface
+    max_cells = int(max_triangles / (2.0 * max(frac, 0.05)))
+    us, vs = refine_grids([srf], tol, max_angle, max_cells=max_cells)[0]
     scale = np.array([(len(us) - 1) / (us[-1] - us[0]), (len(vs) - 1) / (vs[-1] - vs[0])])
     # Never coarser than the trims need: at least 8 grid spacings across the loops' extent.
     ext = np.ptp(np.concatenate([lp.polyline(64) for lp in ts.loops]), axis=0)
     scale = np.maximum(scale, 8.0 / np.maximum(ext, 1e-300))
     bnd = _Boundary(ts, scale)
-    bnd.refine(0.9 * tol, 1.0)
+    bnd.refine(0.9 * tol, 1.0, max_points=max_triangles)
     uu, vv = np.meshgrid(us, vs, indexing="ij")
     grid = np.stack([uu.ravel(), vv.ravel()], -1)
     target = 0.9 * tol
@@ -425,6 +381,12 @@ def tessellate_trimmed(
             enc |= dist < 0.3 * near[nearest]
         interior = interior[~enc]
         allp = np.concatenate([buv, interior])
+        if len(allp) > max_triangles // 2:
+            raise BudgetExceeded(
+                f"refining a trimmed surface to tol {tol:.3g} reached {len(allp)} points "
+                f"(about {2 * len(allp)} triangles), more than the budget of {max_triangles}, "
+                "before meeting the tolerance; use a larger tolerance or triangle budget"
+            )
         xy = allp * scale
         dl = Delaunay(xy)
         simp = dl.simplices.astype(np.int64)
@@ -507,22 +469,51 @@ def tessellate_all(
     surfaces: Sequence[TrimmedSurface | NurbsSurface],
     tol: float,
     max_angle: float | None = None,
+    max_triangles: int = DEFAULT_MAX_TRIANGLES,
+    names: Names = PYTHON,
 ) -> Tessellation:
     """Tessellate a model: untrimmed surfaces together (crack-free across shared edges, see
     :func:`~envshade.geom.tessellate.tessellate_surfaces`), trimmed ones one by one; one mesh.
+
+    The whole model is planned first (:func:`~envshade.geom.tess_budget.plan`, messages naming
+    the options as ``names`` says). Raises EnvshadeError when the result misses ``tol`` (the
+    measured chordal error is larger) or has no triangles: nothing half-done comes back.
     """
     items = [s if isinstance(s, TrimmedSurface) else TrimmedSurface(s) for s in surfaces]
     if not items:
         raise EnvshadeError("nothing to tessellate: no surfaces")
+    for i, t in enumerate(items):
+        if t.surface.dim != 3:
+            raise EnvshadeError(
+                f"surfaces[{i}]: must be 3-D to tessellate, got dim {t.surface.dim}"
+            )
+    fractions = [region_fraction(t) for t in items]
+    plan([t.surface for t in items], tol, max_angle, max_triangles, fractions, names)
     plain = [t.surface for t in items if not t.loops]
     parts: list[Tessellation] = []
     if plain:
         from .tessellate import tessellate_surfaces
 
-        parts.append(tessellate_surfaces(plain, tol, max_angle))
-    parts += [tessellate_trimmed(t, tol, max_angle) for t in items if t.loops]
-    if len(parts) == 1:
-        return parts[0]
+        parts.append(tessellate_surfaces(plain, tol, max_angle, max_triangles=max_triangles))
+    for i, t in enumerate(items):
+        if t.loops:
+            try:
+                parts.append(tessellate_trimmed(t, tol, max_angle, max_triangles=max_triangles))
+            except EnvshadeError as exc:
+                raise type(exc)(f"surfaces[{i}]: {exc}") from None
+    res = parts[0] if len(parts) == 1 else _merge(parts)
+    if res.mesh.n_faces == 0:
+        raise EnvshadeError("the tessellation has no triangles (the trimmed regions are empty)")
+    if not res.chordal_error <= tol:
+        raise EnvshadeError(
+            f"cannot meet {names.show(names.tol, tol)}: the measured chordal error is "
+            f"{res.chordal_error:.3g} (refinement stopped at its limits); use a larger tolerance"
+        )
+    return res
+
+
+def _merge(parts: Sequence[Tessellation]) -> Tessellation:
+    """One Tessellation from several (meshes concatenated, worst errors kept)."""
     verts, faces, nrms, uvs, grids = [], [], [], [], []
     base = 0
     for pt in parts:

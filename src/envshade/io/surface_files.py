@@ -41,22 +41,33 @@ def default_tolerance(model: SurfaceModel, fraction: float = 1e-3) -> float:
 
 
 def tessellate_file(
-    path: str | os.PathLike[str], tol: float | None = None, max_angle_deg: float | None = None
+    path: str | os.PathLike[str],
+    tol: float | None = None,
+    max_angle_deg: float | None = None,
+    max_triangles: int | None = None,
 ) -> tuple[Tessellation, float, SurfaceModel]:
     """Read and tessellate a surface file: (result, tolerance used, model).
 
     tol : chordal tolerance in model units (default :func:`default_tolerance`);
-    max_angle_deg : optional normal tolerance in degrees.
+    max_angle_deg : optional normal tolerance in degrees; max_triangles : triangle budget
+    (default :data:`envshade.geom.tess_budget.DEFAULT_MAX_TRIANGLES`). Messages name the
+    command-line options (``--tol`` ...); see :func:`envshade.geom.trim.tessellate_all`.
     """
+    from ..geom.tess_budget import CLI, DEFAULT_MAX_TRIANGLES, check_control_nets
     from ..geom.trim import tessellate_all
 
     if tol is not None and not (math.isfinite(tol) and tol > 0):
         raise EnvshadeError(f"--tol must be a positive number, got {tol:g}")
     if max_angle_deg is not None and not 0 < max_angle_deg < 180:
         raise EnvshadeError(f"--max-angle must lie in (0, 180) degrees, got {max_angle_deg:g}")
+    if max_triangles is not None and max_triangles < 1:
+        raise EnvshadeError(f"--max-triangles must be at least 1, got {max_triangles}")
     model = read_surface_model(path)
     if not model.surfaces:
         raise EnvshadeError(f"{path}: holds curves only; nothing to tessellate")
+    check_control_nets([t.surface for t in model.surfaces])  # before sizes are computed
     t_eff = tol if tol is not None else default_tolerance(model)
     ang = None if max_angle_deg is None else math.radians(max_angle_deg)
-    return tessellate_all(model.surfaces, t_eff, ang), t_eff, model
+    budget = DEFAULT_MAX_TRIANGLES if max_triangles is None else max_triangles
+    res = tessellate_all(model.surfaces, t_eff, ang, budget, CLI)
+    return res, t_eff, model

@@ -165,7 +165,10 @@ def _surface(d: Any, where: str) -> TrimmedSurface:
             loops.append(TrimLoop(pieces))
         except EnvshadeError as exc:
             raise _Bad(lw, str(exc)) from None
-    return TrimmedSurface(srf, tuple(loops))
+    try:
+        return TrimmedSurface(srf, tuple(loops))
+    except EnvshadeError as exc:
+        raise _Bad(f"{where}.trims", str(exc)) from None
 
 
 def model_from_dict(doc: Any) -> SurfaceModel:
