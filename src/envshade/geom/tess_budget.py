@@ -273,7 +273,13 @@ def plan(
                 f"{what} needs about {est:.3g} triangles, more than the budget of "
                 f"{max_triangles:.3g} ({names.max_triangles}); {hint}"
             )
-        check_memory(float(est) * BYTES_PER_TRIANGLE, f"{what} (about {est:.3g} triangles)")
+        fit = _tol_that_fits(demands, tol, max_angle, fractions, cap)
+        check_memory(
+            float(est) * BYTES_PER_TRIANGLE,
+            f"{what} (about {est:.3g} triangles)",
+            option=names.tol if fit is not None else None,
+            largest=None if fit is None else float(_up(fit)),
+        )
     return est
 
 
