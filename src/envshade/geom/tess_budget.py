@@ -139,9 +139,9 @@ def tolerance_floor(surfaces: Sequence[NurbsSurface]) -> float:
 
 
 def _samples(knots: F64, degree: int) -> F64:
-    """Sample parameters: every knot span cut into up to 8 pieces (at most ~512 in all)."""
+    """Sample parameters: every knot span cut into 2 to 8 pieces (~512 in all when spans allow)."""
     kn = np.unique(knots[degree : len(knots) - degree])
-    m = max(1, min(8, 512 // max(len(kn) - 1, 1)))
+    m = max(2, min(8, 512 // max(len(kn) - 1, 1)))
     f = np.arange(m) / m
     return np.concatenate([(kn[:-1, None] + np.diff(kn)[:, None] * f).ravel(), kn[-1:]])
 
@@ -165,19 +165,41 @@ class _Demand:
     spans_v: int
 
 
+def _at_samples(sd: F64, t: F64, knots: F64, axis: int) -> F64:
+    """Second differences at interior samples (len(t) - 2 along ``axis``) placed at all samples,
+    zero at knots (where they straddle a span boundary)."""
+    shape = list(sd.shape)
+    shape[axis] = 1
+    out = np.concatenate([np.zeros(shape), sd, np.zeros(shape)], axis=axis)
+    at_knot = np.isin(t, knots)
+    idx = [slice(None)] * out.ndim
+    idx[axis] = at_knot
+    out[tuple(idx)] = 0.0
+    return out
+
+
 def _demand(s: NurbsSurface, need_turn: bool) -> _Demand:
     us, vs = _samples(s.knots_u, s.degree_u), _samples(s.knots_v, s.degree_v)
+    hu, hv = np.diff(us), np.diff(vs)
     with np.errstate(all="ignore"):
-        d = s.grid_derivatives(us, vs, 2)
-    a = np.linalg.norm(d[2, 0], axis=-1)
-    b = np.linalg.norm(d[0, 2], axis=-1)
-    c = np.linalg.norm(d[1, 1], axis=-1)
+        p = s.evaluate_grid(us, vs)  # (nu, nv, 3)
+        # Second derivatives by second differences (exact for quadratics), at the samples.
+        du = np.diff(p, axis=0) / hu[:, None, None]
+        dv = np.diff(p, axis=1) / hv[None, :, None]
+        a = np.linalg.norm(np.diff(du, axis=0), axis=-1) / (0.5 * (hu[1:] + hu[:-1]))[:, None]
+        b = np.linalg.norm(np.diff(dv, axis=1), axis=-1) / (0.5 * (hv[1:] + hv[:-1]))[None, :]
+        c = np.linalg.norm(np.diff(du, axis=1), axis=-1) / hv[None, :]  # (nu-1, nv-1) cells
+    # At knots the parametrisation may have a corner (double knots of circles): second
+    # differences there measure the jump, not the curvature, so interior samples only.
+    a = _at_samples(np.nan_to_num(a), us, s.knots_u, 0)
+    b = _at_samples(np.nan_to_num(b), vs, s.knots_v, 1)
+    c = np.nan_to_num(c)
     # The largest second derivative over each interval (both ends) and across the other
     # direction: the grid is rectilinear, so a column is as fine as its worst cell needs.
-    au = np.maximum(a[1:], a[:-1]).max(axis=1) + np.maximum(c[1:], c[:-1]).max(axis=1)
-    bv = np.maximum(b[:, 1:], b[:, :-1]).max(axis=0) + np.maximum(c[:, 1:], c[:, :-1]).max(axis=0)
-    chord_u = np.diff(us) * np.sqrt(np.nan_to_num(au) / 7.2)  # 7.2 = 8 x the 0.9 tol target
-    chord_v = np.diff(vs) * np.sqrt(np.nan_to_num(bv) / 7.2)
+    au = np.maximum(a[1:], a[:-1]).max(axis=1) + c.max(axis=1)
+    bv = np.maximum(b[:, 1:], b[:, :-1]).max(axis=0) + c.max(axis=0)
+    chord_u = hu * np.sqrt(au / 7.2)  # 7.2 = 8 x the 0.9 tol target
+    chord_v = hv * np.sqrt(bv / 7.2)
     turn_u, turn_v = np.zeros(len(us) - 1), np.zeros(len(vs) - 1)
     if need_turn:
         n = surface_normals_grid(s, us, vs)  # collapsed edges (poles) get their limit
@@ -195,7 +217,7 @@ def _intervals(chord: F64, turn: F64, spans: int, tol: float, max_angle: float |
     need = 1.6 * chord / math.sqrt(tol)
     if max_angle is not None:
         need = np.maximum(need, 2.0 * turn / max_angle)
-    return max(float(np.ceil(need).sum()), 2.0 * spans)
+    return max(math.ceil(float(need.sum())), 2.0 * spans)
 
 
 def estimate_triangles(
@@ -296,7 +318,9 @@ def _tol_that_fits(
     fractions: Sequence[float] | None,
     cap: int,
 ) -> float | None:
-    """The smallest tolerance >= ``tol`` whose estimate fits ``cap`` (None: none does)."""
+    """The smallest tolerance >= ``tol`` whose estimate fits half of ``cap`` (the estimate is
+    within 2x of the refiner's counts, so the value named does fit); None: none does."""
+    cap = cap // 2
     lo, hi = math.log(tol), math.log(tol) + 60.0
     if _total(demands, tol, max_angle, fractions) <= cap:
         return tol
@@ -322,6 +346,6 @@ def _what_fits(
     if fit is not None:
         return f"{names.tol}{names.sep}{_up(fit)} fits"
     a = max_angle if max_angle is not None else ANGLE_FLOOR
-    while a < math.pi and _total(demands, tol, a, fractions) > cap:
+    while a < math.pi and _total(demands, tol, a, fractions) > cap // 2:
         a *= 1.25
     return f"{names.show(names.max_angle, a)} fits"

@@ -45,7 +45,7 @@ from .chordal import (
 from .mesh import Mesh
 from .nurbs import NurbsSurface
 from .patches import weld_close
-from .seams import _Classes, _edge_extras, _edge_pairs, _patch_mesh, _shared_edges
+from .seams import _Classes, _edge_extras, _edge_pairs, _patch_mesh, _PatchMesh, _shared_edges
 from .tess_budget import DEFAULT_MAX_TRIANGLES, BudgetExceeded, plan
 
 __all__ = [
@@ -92,6 +92,18 @@ def _dedupe(x: F64, eps: float = 1e-12) -> F64:
     x = x[keep]
     x[0], x[-1] = 0.0, 1.0
     return x
+
+
+def _check_cells(intervals: Sequence[int], tol: float, max_cells: int) -> None:
+    """Raise BudgetExceeded when grids of these intervals per direction (u, v, u, v, ...)
+    hold more than ``max_cells`` cells."""
+    cells = sum(intervals[i] * intervals[i + 1] for i in range(0, len(intervals), 2))
+    if cells > max_cells:
+        raise BudgetExceeded(
+            f"refining to tol {tol:.3g} reached {cells} grid cells, more than the budget of "
+            f"{max_cells} (2 triangles each), before meeting the tolerance; use a larger "
+            "tolerance or triangle budget"
+        )
 
 
 def refine_grids(
@@ -168,15 +180,7 @@ def refine_grids(
         if not grew:
             break
         if max_cells is not None:
-            cells = sum(
-                (len(own(2 * i)) - 1) * (len(own(2 * i + 1)) - 1) for i in range(len(surfs))
-            )
-            if cells > max_cells:
-                raise BudgetExceeded(
-                    f"refining to tol {tol:.3g} reached {cells} grid cells, more than the budget "
-                    f"of {max_cells} (2 triangles each), before meeting the tolerance; use a "
-                    "larger tolerance or triangle budget"
-                )
+            _check_cells([len(own(i)) - 1 for i in range(nn)], tol, max_cells)
 
     return [(params(2 * si), params(2 * si + 1)) for si in range(len(surfs))]
 
@@ -258,6 +262,17 @@ def tessellate_surfaces(
             grew = True
         if not grew:
             break
+    return _assemble(surfs, grids, parts, measure, match_tol)
+
+
+def _assemble(
+    surfs: Sequence[NurbsSurface],
+    grids: list[tuple[F64, F64]],
+    parts: Sequence[_PatchMesh],
+    measure: int,
+    match_tol: float,
+) -> Tessellation:
+    """Weld the patch meshes into one and measure the achieved chordal error and normal angle."""
     pts_all, nrm_all, uv_all, tri_all = [], [], [], []
     err = 0.0
     ang = 0.0

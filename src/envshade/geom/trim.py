@@ -381,34 +381,19 @@ def _refine_trimmed(
             enc |= dist < 0.3 * near[nearest]
         interior = interior[~enc]
         allp = np.concatenate([buv, interior])
-        if len(allp) > max_triangles // 2:
-            raise BudgetExceeded(
-                f"refining a trimmed surface to tol {tol:.3g} reached {len(allp)} points "
-                f"(about {2 * len(allp)} triangles), more than the budget of {max_triangles}, "
-                "before meeting the tolerance; use a larger tolerance or triangle budget"
-            )
+        _check_points(len(allp), tol, max_triangles)
         xy = allp * scale
         dl = Delaunay(xy)
         simp = dl.simplices.astype(np.int64)
         # Conformity: every boundary segment must be an edge of the triangulation.
         npt = len(allp)
-        ed = np.sort(np.concatenate([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [2, 0]]]), axis=1)
-        ekey = ed[:, 0] * npt + ed[:, 1]
-        sk = np.sort(segs, axis=1)
-        skey = sk[:, 0] * npt + sk[:, 1]
-        missing = ~np.isin(skey, ekey)
+        skey, missing = _missing_segments(simp, segs, npt)
         if np.any(missing):
             bnd.split(seg_piece[missing], seg_local[missing])
             continue
         inside_simp = _label_regions(dl, simp, skey, xy / scale, polys)
         tri = simp[inside_simp]
-        # Orientation: counter-clockwise in (u, v).
-        p = xy[tri]
-        area = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 2, 0] - p[:, 0, 0]) * (
-            p[:, 1, 1] - p[:, 0, 1]
-        )
-        tri = np.where((area < 0)[:, None], tri[:, [0, 2, 1]], tri)
-        tri = tri[np.abs(area) > 1e-14]
+        tri = _counter_clockwise(tri, xy)
         # Quality and chordal error.
         pts3 = srf.evaluate(allp[:, 0], allp[:, 1])
         err = cache.errors(allp, pts3, tri)
@@ -431,22 +416,61 @@ def _refine_trimmed(
         ok = inside & ~enc
         new = cand[ok]
         if len(new):  # keep inserted points apart (half the local circumradius)
-            r = rr[bad][ok]
-            order = np.argsort(-r)
-            new, r = new[order], r[order]
-            # Of two candidates closer than half the larger circumradius, drop the one with
-            # the smaller radius (it comes back in a later round if still needed).
-            pairs = cKDTree(new).query_pairs(0.5 * float(r[0]), output_type="ndarray")
-            if len(pairs):
-                lo, hi = pairs.min(axis=1), pairs.max(axis=1)  # sorted: lo has the larger r
-                close = np.linalg.norm(new[lo] - new[hi], axis=1) < 0.5 * r[lo]
-                taken = np.ones(len(new), bool)
-                taken[hi[close]] = False
-            else:
-                taken = np.ones(len(new), bool)
-            interior = np.concatenate([interior, new[taken] / scale])
+            interior = np.concatenate([interior, _spread(new, rr[bad][ok]) / scale])
         if not len(new) and not len(split_seg):
             break
+    return _trimmed_result(srf, allp, tri, (us, vs))
+
+
+def _check_points(n: int, tol: float, max_triangles: int) -> None:
+    """Raise BudgetExceeded when the mesh's points imply more than ``max_triangles``."""
+    if n > max_triangles // 2:
+        raise BudgetExceeded(
+            f"refining a trimmed surface to tol {tol:.3g} reached {n} points (about {2 * n} "
+            f"triangles), more than the budget of {max_triangles}, before meeting the "
+            "tolerance; use a larger tolerance or triangle budget"
+        )
+
+
+def _missing_segments(
+    simp: NDArray[np.int64], segs: NDArray[np.int64], npt: int
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Keys of the boundary segments and which of them are not edges of the triangulation."""
+    ed = np.sort(np.concatenate([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [2, 0]]]), axis=1)
+    ekey = ed[:, 0] * npt + ed[:, 1]
+    sk = np.sort(segs, axis=1)
+    skey = sk[:, 0] * npt + sk[:, 1]
+    return skey, ~np.isin(skey, ekey)
+
+
+def _counter_clockwise(tri: NDArray[np.int64], xy: F64) -> NDArray[np.int64]:
+    """Triangles turned counter-clockwise in (u, v); degenerate ones dropped."""
+    p = xy[tri]
+    area = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 2, 0] - p[:, 0, 0]) * (
+        p[:, 1, 1] - p[:, 0, 1]
+    )
+    tri = np.where((area < 0)[:, None], tri[:, [0, 2, 1]], tri)
+    return tri[np.abs(area) > 1e-14]
+
+
+def _spread(new: F64, r: F64) -> F64:
+    """Candidate points kept apart: of two closer than half the larger circumradius, the one
+    with the smaller radius is dropped (it comes back in a later round if still needed)."""
+    order = np.argsort(-r)
+    new, r = new[order], r[order]
+    pairs = cKDTree(new).query_pairs(0.5 * float(r[0]), output_type="ndarray")
+    taken = np.ones(len(new), bool)
+    if len(pairs):
+        lo, hi = pairs.min(axis=1), pairs.max(axis=1)  # sorted: lo has the larger r
+        close = np.linalg.norm(new[lo] - new[hi], axis=1) < 0.5 * r[lo]
+        taken[hi[close]] = False
+    return new[taken]
+
+
+def _trimmed_result(
+    srf: NurbsSurface, allp: F64, tri: NDArray[np.int64], grid: tuple[F64, F64]
+) -> Tessellation:
+    """The mesh of the used points, its measured chordal error (12-grid) and normal angle."""
     pts3 = srf.evaluate(allp[:, 0], allp[:, 1])
     err = triangle_chordal_error(srf, allp, pts3, tri, 12) if len(tri) else np.zeros(1)
     used = np.unique(tri)
@@ -455,7 +479,7 @@ def _refine_trimmed(
     nrm = srf.normals(allp[used, 0], allp[used, 1])
     mesh = Mesh(pts3[used], remap[tri], normals=nrm, uvs=allp[used])
     nang = float(_edge_normal_angles(nrm, remap[tri]).max(initial=0.0))
-    return Tessellation(mesh, float(err.max(initial=0.0)), nang, [(us, vs)])
+    return Tessellation(mesh, float(err.max(initial=0.0)), nang, [grid])
 
 
 def _edge_normal_angles(nrm: F64, tri: NDArray[np.int64]) -> F64:
