@@ -171,11 +171,8 @@ def _at_samples(sd: F64, t: F64, knots: F64, axis: int) -> F64:
     shape = list(sd.shape)
     shape[axis] = 1
     out = np.concatenate([np.zeros(shape), sd, np.zeros(shape)], axis=axis)
-    at_knot = np.isin(t, knots)
-    idx = [slice(None)] * out.ndim
-    idx[axis] = at_knot
-    out[tuple(idx)] = 0.0
-    return out
+    keep = ~np.isin(t, knots)
+    return out * (keep[:, None] if axis == 0 else keep[None, :])
 
 
 def _demand(s: NurbsSurface, need_turn: bool) -> _Demand:
@@ -295,12 +292,12 @@ def plan(
                 f"{what} needs about {est:.3g} triangles, more than the budget of "
                 f"{max_triangles:.3g} ({names.max_triangles}); {hint}"
             )
-        fit = _tol_that_fits(demands, tol, max_angle, fractions, cap)
+        room = _tol_that_fits(demands, tol, max_angle, fractions, cap)
         check_memory(
             float(est) * BYTES_PER_TRIANGLE,
             f"{what} (about {est:.3g} triangles)",
-            option=names.tol if fit is not None else None,
-            largest=None if fit is None else float(_up(fit)),
+            option=names.tol if room is not None else None,
+            largest=None if room is None else float(_up(room)),
         )
     return est
 
