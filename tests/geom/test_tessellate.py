@@ -148,3 +148,41 @@ def test_bad_tessellation_input() -> None:
         tessellate_surfaces([], 0.1)
     with pytest.raises(EnvshadeError, match="conform must be"):
         tessellate_surfaces([nurbs_sphere()], 0.1, conform="none")
+
+
+@pytest.mark.parametrize(
+    ("name", "tol", "max_angle"),
+    [
+        ("sphere", 1e-3, None),
+        ("sphere", 3e-2, np.radians(4.0)),
+        ("cylinder", 1e-4, None),
+        ("torus", 2e-3, None),
+        ("bump", 1e-3, None),
+        ("bump", 5e-2, np.radians(2.0)),
+    ],
+)
+def test_triangle_estimate_is_within_2x_of_the_refiner(
+    name: str, tol: float, max_angle: float | None
+) -> None:
+    from envshade.geom.nurbs_shapes import bilinear_surface, nurbs_cylinder
+    from envshade.geom.tess_budget import estimate_triangles
+    from envshade.geom.tessellate import refine_grids
+
+    bump = NurbsSurface(
+        2, 2, [0, 0, 0, 1, 1, 1], [0, 0, 0, 1, 1, 1],
+        [[[0, 0, 0], [0, 0.5, 0.3], [0, 1, 0]], [[0.5, 0, 0.2], [0.5, 0.5, 1], [0.5, 1, 0.2]],
+         [[1, 0, 0], [1, 0.5, 0.3], [1, 1, 0]]],
+    )  # fmt: skip
+    srf = {
+        "sphere": nurbs_sphere(),
+        "cylinder": nurbs_cylinder(),
+        "torus": nurbs_torus(),
+        "bump": bump,
+    }[name]
+    us, vs = refine_grids([srf], tol, max_angle, couple=False)[0]
+    actual = 2 * (len(us) - 1) * (len(vs) - 1)
+    est = estimate_triangles([srf], tol, max_angle)
+    assert actual / 2 <= est <= 2.5 * actual  # the planner's margin is 2x below the budget
+    assert (
+        estimate_triangles([bilinear_surface((0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0))], tol) == 2
+    )

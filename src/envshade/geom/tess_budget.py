@@ -202,8 +202,9 @@ def _demand(s: NurbsSurface, need_turn: bool) -> _Demand:
         n = surface_normals_grid(s, us, vs)  # collapsed edges (poles) get their limit
         turn_u = np.nan_to_num(_angles(n[1:], n[:-1])).max(axis=1)
         turn_v = np.nan_to_num(_angles(n[:, 1:], n[:, :-1])).max(axis=0)
-    nk_u = len(np.unique(s.knots_u)) - 1
-    nk_v = len(np.unique(s.knots_v)) - 1
+    # The refiner starts from the knot spans, halved in curved directions.
+    nk_u = (len(np.unique(s.knots_u)) - 1) * (2 if s.degree_u > 1 else 1)
+    nk_v = (len(np.unique(s.knots_v)) - 1) * (2 if s.degree_v > 1 else 1)
     return _Demand(chord_u, turn_u, chord_v, turn_v, max(nk_u, 1), max(nk_v, 1))
 
 
@@ -214,7 +215,7 @@ def _intervals(chord: F64, turn: F64, spans: int, tol: float, max_angle: float |
     need = 1.6 * chord / math.sqrt(tol)
     if max_angle is not None:
         need = np.maximum(need, 2.0 * turn / max_angle)
-    return max(math.ceil(float(need.sum())), 2.0 * spans)
+    return max(math.ceil(float(need.sum())), float(spans))
 
 
 def estimate_triangles(
