@@ -146,3 +146,43 @@ def test_trimmed_normal_angle_bound() -> None:
         c = np.einsum("tx,tx->t", n[:, a], n[:, b])
         assert np.arccos(np.clip(c, -1, 1)).max() <= lim + 1e-9
     assert res.chordal_error <= 0.05
+
+
+def test_island_in_a_hole_and_loops_crossing_the_domain_edge() -> None:
+    from envshade.geom.trim import clip_to_domain
+    from envshade.geom.trim_loops import crosses_domain, region_fraction
+
+    outer = TrimLoop([nurbs_circle(0.45, C)])
+    hole = TrimLoop([nurbs_circle(0.3, C).reverse()])
+    island = TrimLoop([nurbs_circle(0.1, C)])
+    ts = TrimmedSurface(SQUARE, (outer, hole, island))
+    assert not crosses_domain(ts)
+    res = tessellate_all([ts], 1e-4)
+    want = np.pi * (0.45**2 - 0.3**2 + 0.1**2)
+    assert want - 2 * np.pi * (0.45 + 0.3 + 0.1) * 1e-4 <= mesh_area(res.mesh) <= want
+    assert region_fraction(ts) == pytest.approx(want, rel=1e-2)
+    # Two outer loops, one crossing the corner (0, 0): clipped to its quarter disc.
+    corner = TrimLoop([nurbs_circle(0.2, (0.0, 0.0))])
+    inner = TrimLoop([nurbs_circle(0.1, (0.6, 0.6))])
+    ts = TrimmedSurface(SQUARE, (corner, inner))
+    assert crosses_domain(ts)
+    clipped = clip_to_domain(ts, 1e-4)
+    assert len(clipped.loops) == 2 and all(lp.is_outer for lp in clipped.loops)
+    got = mesh_area(tessellate_all([ts], 1e-4).mesh)
+    want = np.pi * 0.04 / 4 + np.pi * 0.01
+    assert want - 2 * np.pi * 0.3 * 1e-4 <= got <= want + 1e-12
+
+
+def test_hostile_but_valid_loops_finish_within_tolerance() -> None:
+    # A 400-vertex star with 2-degree spikes and a sliver 1e-4 wide: valid, so bounded.
+    k = 200
+    t = np.linspace(0, 2 * np.pi, 2 * k, endpoint=False)
+    r = np.where(np.arange(2 * k) % 2 == 0, 0.45, 0.4)
+    star = np.stack([0.5 + r * np.cos(t), 0.5 + r * np.sin(t)], -1)
+    sliver = np.array([[0.05, 0.02], [0.95, 0.02], [0.95, 0.0201], [0.05, 0.0201], [0.05, 0.02]])
+    ts = TrimmedSurface(SQUARE, (TrimLoop([np.vstack([star, star[:1]])]), TrimLoop([sliver])))
+    res = tessellate_all([ts], 1e-3)
+    x, y = star[:, 0], star[:, 1]
+    want = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) + 0.9 * 1e-4
+    assert mesh_area(res.mesh) == pytest.approx(want, rel=1e-9)
+    assert res.chordal_error <= 1e-3

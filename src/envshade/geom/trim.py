@@ -24,7 +24,9 @@ surface (:func:`~envshade.geom.tessellate.refine_grids`) has unit spacing on ave
 4. Triangles with an angle below ``min_angle`` (default 20 degrees, in the scaled parameter
    plane) or a chordal error above 0.9 tol get their circumcentre inserted, or, when that would
    encroach upon a boundary segment, the segment is split instead; steps 3-4 repeat (the
-   errors of unchanged triangles are cached between rounds).
+   errors of unchanged triangles are cached between rounds). Angles are not chased in
+   triangles smaller than ``QUALITY_FLOOR`` grid spacings (near sharp corners of a trim the
+   refinement would cascade), and the point count is bounded by the triangle budget.
 
 The result has per-vertex normals and (u, v) uvs.
 """
@@ -64,6 +66,10 @@ __all__ = [
 ]
 
 F64 = NDArray[np.float64]
+
+#: Circumradius (in grid spacings of the scaled parameter plane) below which triangles are
+#: refined for chordal error and normals only, not for their angles.
+QUALITY_FLOOR = 0.02
 
 
 # --------------------------------------------------------------------------------------------
@@ -400,7 +406,9 @@ def _refine_trimmed(
         ang = min_angles(xy[tri])
         cc, rr = _circumcentres(xy[tri])
         small = rr < 1e-7 * float(np.max(scale * np.array([us[-1] - us[0], vs[-1] - vs[0]])))
-        bad = (err > target) | (ang < min_angle)
+        # Angle quality is not chased below QUALITY_FLOOR grid spacings: near small input
+        # angles (spikes of a trim) Ruppert's refinement would cascade without end.
+        bad = (err > target) | ((ang < min_angle) & (rr >= QUALITY_FLOOR))
         if max_angle is not None:
             bad |= _edge_normal_angles(srf.normals(allp[:, 0], allp[:, 1]), tri) > max_angle
         bad &= ~small
