@@ -195,6 +195,8 @@ def tessellate_surfaces(
     weld_tol: float | None = None,
     conform: str = "edges",
     max_triangles: int = DEFAULT_MAX_TRIANGLES,
+    *,
+    planned: bool = False,
 ) -> Tessellation:
     """Tessellate untrimmed 3-D surfaces into one welded, crack-free triangle mesh.
 
@@ -214,7 +216,9 @@ def tessellate_surfaces(
 
     The work is planned first (:func:`~envshade.geom.tess_budget.plan`): bad control nets,
     ``tol`` below 1e-6 x the model's size, ``max_angle`` below 0.1 degrees and an estimate over
-    ``max_triangles`` (or the memory budget) are refused before any refinement.
+    ``max_triangles`` (or the memory budget) are refused before any refinement (``planned``:
+    the caller has planned these surfaces already, as :func:`~envshade.geom.trim.tessellate_all`
+    does).
     """
     surfs = list(surfaces)
     if not surfs:
@@ -222,7 +226,8 @@ def tessellate_surfaces(
     for s in surfs:
         if s.dim != 3:
             raise EnvshadeError(f"surfaces must be 3-D to tessellate, got dim {s.dim}")
-    plan(surfs, tol, max_angle, max_triangles)
+    if not planned:
+        plan(surfs, tol, max_angle, max_triangles)
     max_cells = max_triangles // 2
     allpts = np.concatenate([s.control_points.reshape(-1, 3) for s in surfs])
     scale = max(float(np.ptp(allpts, axis=0).max()), 1e-300)

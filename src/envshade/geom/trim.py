@@ -276,6 +276,8 @@ def tessellate_trimmed(
     min_angle: float = np.radians(20.0),
     max_iter: int = 60,
     max_triangles: int = DEFAULT_MAX_TRIANGLES,
+    *,
+    planned: bool = False,
 ) -> Tessellation:
     """Tessellate a trimmed surface to chordal tolerance ``tol`` (see the module docstring).
 
@@ -287,7 +289,7 @@ def tessellate_trimmed(
     The work is planned first (:func:`~envshade.geom.tess_budget.plan`: control net, tolerance
     floors, triangle estimate against ``max_triangles``) and bounded while refining (raises
     :class:`~envshade.geom.tess_budget.BudgetExceeded`). Loops that leave the domain are
-    clipped to it first (:func:`clip_to_domain`).
+    clipped to it first (:func:`clip_to_domain`). ``planned``: the caller has planned it.
     """
     srf = ts.surface
     if srf.dim != 3:
@@ -295,9 +297,12 @@ def tessellate_trimmed(
     if not ts.loops:
         from .tessellate import tessellate_surfaces
 
-        return tessellate_surfaces([srf], tol, max_angle, max_triangles=max_triangles)
+        return tessellate_surfaces(
+            [srf], tol, max_angle, max_triangles=max_triangles, planned=planned
+        )
     frac = region_fraction(ts)
-    plan([srf], tol, max_angle, max_triangles, [frac])
+    if not planned:
+        plan([srf], tol, max_angle, max_triangles, [frac])
     if crosses_domain(ts):
         ts = clip_to_domain(ts, tol)
     return _refine_trimmed(ts, tol, max_angle, min_angle, max_iter, max_triangles, frac)
@@ -526,11 +531,15 @@ def tessellate_all(
     if plain:
         from .tessellate import tessellate_surfaces
 
-        parts.append(tessellate_surfaces(plain, tol, max_angle, max_triangles=max_triangles))
+        parts.append(
+            tessellate_surfaces(plain, tol, max_angle, max_triangles=max_triangles, planned=True)
+        )
     for i, t in enumerate(items):
         if t.loops:
             try:
-                parts.append(tessellate_trimmed(t, tol, max_angle, max_triangles=max_triangles))
+                parts.append(
+                    tessellate_trimmed(t, tol, max_angle, max_triangles=max_triangles, planned=True)
+                )
             except EnvshadeError as exc:
                 raise type(exc)(f"surfaces[{i}]: {exc}") from None
     res = parts[0] if len(parts) == 1 else _merge(parts)
