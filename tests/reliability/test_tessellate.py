@@ -112,3 +112,22 @@ def test_tolerance_not_met_within_the_budget_exits_2_and_writes_nothing(tmp_path
         "tessellate", str(src), "-o", str(out), "--tol", "1e-4", "--max-triangles", "30000"
     )
     refused(r, out, "before meeting the tolerance")
+
+
+@pytest.mark.parametrize(("budget", "angle"), [(1, None), (1000, 0.5), (100_000, 0.5)])
+def test_every_budget_refusal_names_a_value_that_fits(budget: int, angle: float | None) -> None:
+    from envshade.geom.tess_budget import CLI
+
+    srf, tol = nurbs_sphere(), 1e-2
+    ang = None if angle is None else np.radians(angle)
+    with pytest.raises(EnvshadeError) as exc:
+        plan([srf], tol, ang, budget, names=CLI)
+    m = re.search(r"; --(tol|max-angle|max-triangles) (\S+) fits$", str(exc.value))
+    assert m, str(exc.value)
+    value = float(m.group(2))
+    if m.group(1) == "tol":
+        assert plan([srf], value, ang, budget) <= budget
+    elif m.group(1) == "max-angle":
+        assert plan([srf], tol, np.radians(value), budget) <= budget
+    else:
+        assert plan([srf], tol, ang, int(value)) <= value

@@ -343,7 +343,11 @@ def _what_fits(
     fit = _tol_that_fits(demands, tol, max_angle, fractions, cap)
     if fit is not None:
         return f"{names.tol}{names.sep}{_up(fit)} fits"
-    a = max_angle if max_angle is not None else ANGLE_FLOOR
-    while a < math.pi and _total(demands, tol, a, fractions) > cap // 2:
-        a *= 1.25
-    return f"{names.show(names.max_angle, a)} fits"
+    if max_angle is not None:
+        a = max_angle
+        while a < math.pi and _total(demands, tol, a, fractions) > cap // 2:
+            a *= 1.25
+        if a < math.pi:
+            return f"{names.show(names.max_angle, a)} fits"
+    need = 2 * _total(demands, tol, max_angle, fractions)
+    return f"{names.max_triangles}{names.sep}{need} fits"
