@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 #: Address-space limit of the child process: a blow-up fails the test instead of the machine.
-MEMORY_LIMIT = 4 * 2**30
+MEMORY_LIMIT = 6 * 2**30
 TIME_LIMIT = 60
 
 
@@ -19,7 +19,9 @@ def _limit() -> None:  # pragma: no cover (runs in the child)
 
 def envshade(*args: str) -> subprocess.CompletedProcess[str]:
     """Run the command line under the time and memory limits (a hang raises TimeoutExpired)."""
-    env = dict(os.environ, ENVSHADE_MAX_MEMORY="2G")
+    # One BLAS thread: thread buffers would count against the address-space limit on big
+    # machines; the budget the command plans with is well inside the limit.
+    env = dict(os.environ, ENVSHADE_MAX_MEMORY="2G", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     return subprocess.run(
         [sys.executable, "-m", "envshade.cli", *args],
         capture_output=True,
