@@ -121,3 +121,16 @@ def test_tessellate_3dm(tmp_path: Path) -> None:
     bad.write_text("nope")
     r = run("tessellate", str(bad), "-o", str(tmp_path / "x.obj"))
     assert r.returncode == 2 and "not a readable Rhino .3dm file" in r.stderr
+
+
+def test_max_triangles_bounds_the_mesh(tmp_path: Path) -> None:
+    src = write_surfaces(tmp_path / "s.json", [nurbs_sphere()])
+    out = tmp_path / "s.obj"
+    r = run("tessellate", str(src), "-o", str(out), "--tol", "0.01", "--max-triangles", "20000")
+    assert r.returncode == 0, r.stderr
+    assert 0 < read_mesh(out).n_faces <= 20000
+    out.unlink()
+    r = run("tessellate", str(src), "-o", str(out), "--tol", "0.01", "--max-triangles", "500")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "(--max-triangles); --tol" in r.stderr and "fits" in r.stderr
+    assert not out.exists()
