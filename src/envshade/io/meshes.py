@@ -1,9 +1,11 @@
 """Mesh files: Wavefront OBJ (own reader/writer) and PLY (through plyfile). Polygons are kept.
 
-OBJ: ``v``, ``vt``, ``vn`` and ``f`` records with any polygon size, 1-based or negative
-indices; per-corner uv/normal indices are reduced to per-vertex values (first corner wins).
-Other records are ignored. PLY: ascii or binary, vertex x/y/z (+ nx/ny/nz, s/t or u/v),
-face ``vertex_indices`` (or ``vertex_index``) lists.
+Reading (with one-line errors naming the file, and the line for OBJ):
+OBJ (:mod:`.objparse`): ``v``, ``vt``, ``vn`` and ``f`` records with any polygon size, all
+four corner forms, 1-based or negative (relative) indices; per-corner uv/normal indices are
+reduced to per-vertex values (first corner wins); unknown records are errors.
+PLY (:mod:`.plyparse`): ascii or binary, vertex x/y/z (+ nx/ny/nz, s/t or u/v), face
+``vertex_indices`` (or ``vertex_index``) lists; other properties and elements are skipped.
 """
 
 from __future__ import annotations
@@ -13,11 +15,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ..errors import EnvshadeError
 from ..geom import Mesh
+from ..limits import check_memory
 from .atomic import atomic_path
+from .objparse import parse_obj
+from .plyparse import parse_ply
 from .textfiles import read_text
 
 __all__ = [
@@ -54,61 +58,22 @@ def write_mesh(path: str | os.PathLike[str], mesh: Mesh) -> Path:
     raise EnvshadeError(f"{p}: unsupported mesh format {ext or '(none)'}; use .obj or .ply")
 
 
-def _floats(lines: list[str], p: Path, what: str, ncol: int) -> NDArray[np.float64]:
-    if not lines:
-        return np.zeros((0, ncol))
-    try:
-        rows = [ln.split()[1 : 1 + ncol] for ln in lines]
-        return np.array(rows, dtype=np.float64)
-    except ValueError as exc:
-        raise EnvshadeError(f"{p}: malformed '{what}' record ({exc})") from exc
-
-
 def read_obj(path: str | os.PathLike[str]) -> Mesh:
-    """Read a Wavefront OBJ file into a polygon Mesh (quads stay quads)."""
+    """Read a Wavefront OBJ file into a polygon Mesh (quads stay quads).
+
+    All four corner forms (``v``, ``v/vt``, ``v//vn``, ``v/vt/vn``), negative (relative)
+    indices; see :mod:`envshade.io.objparse` for what is read, skipped and refused.
+    """
     p = Path(path)
-    text = read_text(p)
-    recs: dict[str, list[str]] = {"v": [], "vt": [], "vn": [], "f": []}
-    for ln in text.splitlines():
-        tag = ln.split(None, 1)[0] if ln.strip() else ""
-        if tag in recs:
-            recs[tag].append(ln)
-    v = _floats(recs["v"], p, "v", 3)
-    vt = _floats(recs["vt"], p, "vt", 2)
-    vn = _floats(recs["vn"], p, "vn", 3)
-    if len(v) == 0:
-        raise EnvshadeError(f"{p}: no vertices ('v' records)")
-    n = len(v)
-    faces: list[list[int]] = []
-    uv_of = np.full(n, -1, dtype=np.int64)
-    nrm_of = np.full(n, -1, dtype=np.int64)
-    for k, ln in enumerate(recs["f"]):
-        corners = ln.split()[1:]
-        if len(corners) < 3:
-            raise EnvshadeError(f"{p}: face {k} has fewer than 3 corners")
-        face = []
-        for c in corners:
-            parts = c.split("/")
-            try:
-                vi = int(parts[0])
-                ti = int(parts[1]) if len(parts) > 1 and parts[1] else 0
-                ni = int(parts[2]) if len(parts) > 2 and parts[2] else 0
-            except ValueError as exc:
-                raise EnvshadeError(f"{p}: face {k}: bad corner {c!r}") from exc
-            vi = vi - 1 if vi > 0 else n + vi
-            if not 0 <= vi < n:
-                raise EnvshadeError(f"{p}: face {k} refers to vertex {parts[0]} of {n}")
-            if ti and uv_of[vi] < 0:
-                uv_of[vi] = ti - 1 if ti > 0 else len(vt) + ti
-            if ni and nrm_of[vi] < 0:
-                nrm_of[vi] = ni - 1 if ni > 0 else len(vn) + ni
-            face.append(vi)
-        faces.append(face)
-    if not faces:
-        raise EnvshadeError(f"{p}: no faces ('f' records)")
-    uvs = vt[uv_of] if len(vt) and np.all(uv_of >= 0) else None
-    nrm = vn[nrm_of] if len(vn) and np.all(nrm_of >= 0) else None
-    return Mesh(v, faces, normals=nrm, uvs=uvs)
+    v, idx, sizes, nrm, uvs = parse_obj(read_text(p, errors="replace"), p)
+    return Mesh(v, _split_faces(idx, sizes), normals=nrm, uvs=uvs)
+
+
+def _split_faces(idx: np.ndarray, sizes: np.ndarray) -> np.ndarray | list[np.ndarray]:
+    """Flat corner indices and face sizes -> an (m, k) array or a list of index arrays."""
+    if sizes.min() == sizes.max():
+        return idx.reshape(len(sizes), -1)
+    return np.split(idx, np.cumsum(sizes)[:-1])
 
 
 @dataclass
@@ -126,10 +91,65 @@ class ObjTags:
     boundary: str | None = None
 
 
+#: OpenSubdiv shape tags envshade reads; the others of that notation (hole, creasemethod,
+#: facevarying..., smoothtriangles) and any other name are refused.
+TAG_NAMES = ("crease", "corner", "interpolateboundary")
+_BOUNDARY = {1: "edge-and-corner", 2: "edge-only"}
+
+
+def _tag_record(parts: list[str], where: str) -> tuple[list[int], list[float], int]:
+    """``t NAME ni/nf/ns ...`` -> (ints, floats, number of strings), counts checked."""
+    try:
+        counts = [int(c) for c in parts[2].split("/")]
+    except ValueError:
+        raise EnvshadeError(f"{where}: malformed tag counts {parts[2][:40]!r}") from None
+    if not 1 <= len(counts) <= 3 or min(counts) < 0:
+        raise EnvshadeError(f"{where}: malformed tag counts {parts[2][:40]!r}")
+    ni, nf, ns = (counts + [0, 0])[:3]
+    vals = parts[3:]
+    if len(vals) != ni + nf + ns:
+        raise EnvshadeError(
+            f"{where}: tag {parts[1]!r} declares {ni} ints, {nf} floats and {ns} strings "
+            f"but has {len(vals)} values"
+        )
+    try:
+        ints = [int(x) for x in vals[:ni]]
+        floats = [float(x) for x in vals[ni : ni + nf]]
+    except ValueError:
+        raise EnvshadeError(f"{where}: malformed tag {' '.join(parts)[:80]!r}") from None
+    if not all(np.isfinite(floats)) or any(x < 0 for x in floats):
+        raise EnvshadeError(f"{where}: tag {parts[1]!r}: sharpness must be finite and >= 0")
+    return ints, floats, ns
+
+
+def _apply_tag(tags: ObjTags, name: str, ints: list[int], floats: list[float], where: str) -> None:
+    ni, nf = len(ints), len(floats)
+    if name == "crease":
+        if ni < 2 or nf not in (1, ni - 1):
+            raise EnvshadeError(f"{where}: crease needs a vertex chain and sharpness")
+        for k in range(ni - 1):
+            tags.creases[(ints[k], ints[k + 1])] = floats[k if nf > 1 else 0]
+    elif name == "corner":
+        if ni < 1 or nf not in (1, ni):
+            raise EnvshadeError(f"{where}: corner needs vertices and sharpness")
+        for k in range(ni):
+            tags.corners[ints[k]] = floats[k if nf > 1 else 0]
+    else:  # interpolateboundary
+        if ni != 1 or nf or ints[0] not in _BOUNDARY:
+            raise EnvshadeError(
+                f"{where}: interpolateboundary takes one int: 1 (edge-and-corner) or 2 (edge-only)"
+            )
+        tags.boundary = _BOUNDARY[ints[0]]
+
+
 def read_obj_tags(path: str | os.PathLike[str]) -> ObjTags:
-    """Read the ``t`` (tag) records of an OBJ file; unknown tag names are ignored."""
+    """Read the ``t`` (tag) records of an OBJ file (OpenSubdiv's shape notation).
+
+    ``crease``, ``corner`` and ``interpolateboundary`` are read; any other tag name, a count
+    that does not match the values, or a vertex outside the file's vertices is an error.
+    """
     p = Path(path)
-    text = read_text(p)
+    text = read_text(p, errors="replace")
     tags = ObjTags()
     n_vertices = 0
     for lineno, ln in enumerate(text.splitlines(), 1):
@@ -138,30 +158,20 @@ def read_obj_tags(path: str | os.PathLike[str]) -> ObjTags:
             continue
         if parts[0] == "v":
             n_vertices += 1
-        if parts[0] != "t" or len(parts) < 3:
+        if parts[0] != "t":
             continue
+        where = f"{p}:{lineno}"
+        if len(parts) < 3:
+            raise EnvshadeError(f"{where}: malformed tag {ln.strip()[:80]!r} (t NAME ni/nf/ns ...)")
         name = parts[1]
-        try:
-            counts = [int(c) for c in parts[2].split("/")]
-            ni, nf = counts[0], counts[1] if len(counts) > 1 else 0
-            ints = [int(x) for x in parts[3 : 3 + ni]]
-            floats = [float(x) for x in parts[3 + ni : 3 + ni + nf]]
-        except (ValueError, IndexError) as exc:
-            raise EnvshadeError(f"{p}:{lineno}: malformed tag {ln.strip()!r}") from exc
-        if len(ints) != ni or len(floats) != nf:
-            raise EnvshadeError(f"{p}:{lineno}: tag {name!r} declares {ni} ints and {nf} floats")
-        if name == "crease":
-            if ni < 2 or nf not in (1, ni - 1):
-                raise EnvshadeError(f"{p}:{lineno}: crease needs a vertex chain and sharpness")
-            for k in range(ni - 1):
-                tags.creases[(ints[k], ints[k + 1])] = floats[k if nf > 1 else 0]
-        elif name == "corner":
-            if ni < 1 or nf not in (1, ni):
-                raise EnvshadeError(f"{p}:{lineno}: corner needs vertices and sharpness")
-            for k in range(ni):
-                tags.corners[ints[k]] = floats[k if nf > 1 else 0]
-        elif name == "interpolateboundary" and ni >= 1:
-            tags.boundary = {1: "edge-and-corner", 2: "edge-only"}.get(ints[0])
+        if name not in TAG_NAMES:
+            raise EnvshadeError(
+                f"{where}: unsupported tag {name[:40]!r} (envshade reads {', '.join(TAG_NAMES)})"
+            )
+        ints, floats, ns = _tag_record(parts, where)
+        if ns:
+            raise EnvshadeError(f"{where}: tag {name!r} takes no string values")
+        _apply_tag(tags, name, ints, floats, where)
     for a, b in tags.creases:
         if not (0 <= a < n_vertices and 0 <= b < n_vertices):
             raise EnvshadeError(
@@ -203,29 +213,22 @@ def write_obj(path: str | os.PathLike[str], mesh: Mesh) -> Path:
 
 
 def read_ply(path: str | os.PathLike[str]) -> Mesh:
-    """Read a PLY file (ascii or binary) into a polygon Mesh."""
-    from plyfile import PlyData
+    """Read a PLY file (ascii or binary) into a polygon Mesh.
 
+    See :mod:`envshade.io.plyparse` for the property names read and what is refused.
+    """
     p = Path(path)
+    if p.is_dir():
+        raise EnvshadeError(f"{p}: is a directory, not a file")
     try:
-        ply = PlyData.read(str(p))
-        vert = ply["vertex"].data
-        face = ply["face"].data
-    except Exception as exc:  # plyfile raises several unrelated types for malformed files
-        raise EnvshadeError(f"{p}: not a readable PLY mesh ({exc})") from exc
-    names = vert.dtype.names or ()
-    v = np.stack([vert["x"], vert["y"], vert["z"]], axis=1).astype(np.float64)
-    nrm = None
-    if {"nx", "ny", "nz"} <= set(names):
-        nrm = np.stack([vert["nx"], vert["ny"], vert["nz"]], axis=1).astype(np.float64)
-    uvs = None
-    for a, b in (("s", "t"), ("u", "v"), ("texture_u", "texture_v")):
-        if {a, b} <= set(names):
-            uvs = np.stack([vert[a], vert[b]], axis=1).astype(np.float64)
-            break
-    fname = "vertex_indices" if "vertex_indices" in (face.dtype.names or ()) else "vertex_index"
-    lists = face[fname]
-    return Mesh(v, [np.asarray(f, dtype=np.int64) for f in lists], normals=nrm, uvs=uvs)
+        check_memory(16 * p.stat().st_size, f"reading {p}")
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise EnvshadeError(f"{p}: no such file") from None
+    except OSError as exc:
+        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
+    v, idx, sizes, nrm, uvs = parse_ply(data, p)
+    return Mesh(v, _split_faces(idx, sizes), normals=nrm, uvs=uvs)
 
 
 def write_ply(path: str | os.PathLike[str], mesh: Mesh, binary: bool = True) -> Path:

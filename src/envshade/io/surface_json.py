@@ -1,14 +1,17 @@
 """The envshade surface JSON format: NURBS curves, surfaces and trim loops (docs/surface-json.md).
 
 Reading validates everything and raises EnvshadeError with one line that names the file and
-the field, e.g. ``model.json: surfaces[0].knots_u: must be non-decreasing (...)``. Writing is
-atomic (temporary file, then rename).
+the field, e.g. ``model.json: surfaces[0].knots_u: must be non-decreasing (...)``: a document
+nested deeper than :data:`MAX_DEPTH`, an unknown field, a boolean where a number belongs, NaN/Inf
+(count and first index) and coordinates beyond :data:`MAX_COORD` are refused like any other
+schema error. Writing is atomic (temporary file, then rename).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import nonfinite_message
 from ..errors import EnvshadeError
 from ..geom.nurbs import NurbsCurve, NurbsSurface
 from ..geom.trim import TrimLoop, TrimmedSurface
@@ -26,6 +30,26 @@ __all__ = ["SurfaceModel", "read_surfaces", "write_surfaces", "model_from_dict",
 
 FORMAT = "envshade-surfaces"
 VERSION = 1
+#: Deepest nesting of lists and objects read (a valid file needs 7: surfaces, a surface, trims,
+#: a loop, a piece, points, a point); deeper input is refused before it is parsed.
+MAX_DEPTH = 32
+#: Largest magnitude of a coordinate or knot (beyond it, squares and sums lose all precision).
+MAX_COORD = 1e15
+#: Weights lie in [1 / MAX_WEIGHT_RATIO, MAX_WEIGHT_RATIO].
+MAX_WEIGHT_RATIO = 1e12
+
+#: The fields each kind of object may hold (anything else is an error).
+_ALLOWED = {
+    "document": frozenset({"format", "version", "surfaces", "curves"}),
+    "nurbs surface": frozenset(
+        {"type", "degree_u", "degree_v", "knots_u", "knots_v", "control_points", "weights", "trims"}
+    ),
+    "bezier surface": frozenset({"type", "control_points", "weights", "trims"}),
+    "nurbs curve": frozenset({"type", "degree", "knots", "control_points", "weights"}),
+    "polyline": frozenset({"type", "points"}),
+}
+_STRING = re.compile(r'"(?:[^"\\\n]|\\.)*"')
+_LITERAL = re.compile(r"\b(?:true|false)\b")
 
 
 @dataclass
@@ -78,17 +102,43 @@ def _int(obj: dict[str, Any], key: str, where: str) -> int:
     return v
 
 
-def _array(value: Any, where: str, ndim: int, last: int | None = None) -> np.ndarray:
+def _keys(d: dict[str, Any], kind: str, where: str) -> None:
+    bad = sorted(str(k) for k in set(d) - _ALLOWED[kind])
+    if bad:
+        raise _Bad(
+            f"{where}.{bad[0]}" if where != "document" else bad[0],
+            f"unknown field in a {kind} (allowed: {', '.join(sorted(_ALLOWED[kind]))})",
+        )
+
+
+def _array(
+    value: Any, where: str, ndim: int, last: int | None = None, bound: float = MAX_COORD
+) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=np.float64)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, OverflowError):
         raise _Bad(where, "must be a (nested) list of numbers of equal lengths") from None
     if a.ndim != ndim or (last is not None and a.shape[-1] != last) or 0 in a.shape:
         want = f"{ndim}-level nested list" + (f" ending in {last} numbers" if last else "")
         raise _Bad(where, f"must be a {want}, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise _Bad(where, "must contain finite numbers only")
+    msg = nonfinite_message(where, a)
+    if msg:
+        raise _Bad(where, msg.replace(f" in {where}", ""))
+    if np.abs(a).max() > bound:
+        first = tuple(int(i) for i in np.unravel_index(int(np.argmax(np.abs(a) > bound)), a.shape))
+        raise _Bad(where, f"values must lie within ±{bound:g} (index {first}: {a[first]:g})")
     return a
+
+
+def _weights(value: Any, where: str, ndim: int) -> np.ndarray | None:
+    if value is None:
+        return None
+    w = _array(value, where, ndim, bound=MAX_WEIGHT_RATIO)
+    lo = 1.0 / MAX_WEIGHT_RATIO
+    if np.any((w > 0) & (w < lo)):
+        first = tuple(int(i) for i in np.argwhere((w > 0) & (w < lo))[0])
+        raise _Bad(where, f"weights must be at least {lo:g} (index {first}: {w[first]:g})")
+    return w
 
 
 def _obj(value: Any, where: str) -> dict[str, Any]:
@@ -102,11 +152,11 @@ def _curve(d: Any, where: str, dim: int | None = None) -> NurbsCurve:
     kind = d.get("type", "nurbs")
     if kind != "nurbs":
         raise _Bad(f"{where}.type", f"unknown curve type {kind!r} (expected 'nurbs')")
+    _keys(d, "nurbs curve", where)
     deg = _int(d, "degree", where)
     kn = _array(_get(d, "knots", where), f"{where}.knots", 1)
     cp = _array(_get(d, "control_points", where), f"{where}.control_points", 2, dim)
-    w = d.get("weights")
-    wa = None if w is None else _array(w, f"{where}.weights", 1)
+    wa = _weights(d.get("weights"), f"{where}.weights", 1)
     try:
         return NurbsCurve(deg, kn, cp, wa)
     except EnvshadeError as exc:
@@ -117,6 +167,7 @@ def _piece(d: Any, where: str) -> NurbsCurve | np.ndarray:
     d = _obj(d, where)
     kind = d.get("type", "nurbs")
     if kind == "polyline":
+        _keys(d, "polyline", where)
         return _array(_get(d, "points", where), f"{where}.points", 2, 2)
     if kind == "nurbs":
         return _curve(d, where, 2)
@@ -126,21 +177,21 @@ def _piece(d: Any, where: str) -> NurbsCurve | np.ndarray:
 def _surface(d: Any, where: str) -> TrimmedSurface:
     d = _obj(d, where)
     kind = d.get("type", "nurbs")
+    if kind in ("nurbs", "bezier"):
+        _keys(d, f"{kind} surface", where)
     if kind == "nurbs":
         pu, pv = _int(d, "degree_u", where), _int(d, "degree_v", where)
         ku = _array(_get(d, "knots_u", where), f"{where}.knots_u", 1)
         kv = _array(_get(d, "knots_v", where), f"{where}.knots_v", 1)
         cp = _array(_get(d, "control_points", where), f"{where}.control_points", 3, 3)
-        w = d.get("weights")
-        wa = None if w is None else _array(w, f"{where}.weights", 2)
+        wa = _weights(d.get("weights"), f"{where}.weights", 2)
         try:
             srf = NurbsSurface(pu, pv, ku, kv, cp, wa)
         except EnvshadeError as exc:
             raise _wrap(where, exc) from None
     elif kind == "bezier":
         cp = _array(_get(d, "control_points", where), f"{where}.control_points", 3, 3)
-        w = d.get("weights")
-        wa = None if w is None else _array(w, f"{where}.weights", 2)
+        wa = _weights(d.get("weights"), f"{where}.weights", 2)
         p, q = cp.shape[0] - 1, cp.shape[1] - 1
         if p < 1 or q < 1:
             raise _Bad(f"{where}.control_points", "a Bézier patch needs at least 2 x 2 points")
@@ -171,6 +222,7 @@ def _surface(d: Any, where: str) -> TrimmedSurface:
 def model_from_dict(doc: Any) -> SurfaceModel:
     """Validate a parsed document and build the model (errors name the JSON path)."""
     doc = _obj(doc, "document")
+    _keys(doc, "document", "document")
     fmt = doc.get("format", FORMAT)
     if fmt != FORMAT:
         raise _Bad("format", f"must be {FORMAT!r}, got {fmt!r}")
@@ -192,16 +244,52 @@ def model_from_dict(doc: Any) -> SurfaceModel:
     return model
 
 
+def _check_depth(text: str, p: Path) -> None:
+    """Refuse nesting deeper than MAX_DEPTH before parsing (json recurses once per level)."""
+    bare = _STRING.sub('""', text).encode("utf-8", "replace")  # brackets in strings do not count
+    b = np.frombuffer(bare, np.uint8)
+    step = (b == ord("[")).astype(np.int32) + (b == ord("{")) - (b == ord("]")) - (b == ord("}"))
+    depth = np.cumsum(step, dtype=np.int32)
+    if depth.size and depth.max() > MAX_DEPTH:
+        at = int(np.argmax(depth > MAX_DEPTH))
+        line = bare.count(b"\n", 0, at) + 1
+        raise EnvshadeError(
+            f"{p}: JSON nested deeper than {MAX_DEPTH} levels (at line {line}); "
+            "a surface file needs at most 7"
+        )
+
+
+def _find_bool(doc: Any, where: str = "") -> str | None:
+    """The JSON path of the first true/false in ``doc`` (no field of the format is boolean)."""
+    stack = [(doc, where)]
+    while stack:
+        v, w = stack.pop()
+        if isinstance(v, bool):
+            return w or "document"
+        if isinstance(v, dict):
+            stack.extend((x, f"{w}.{k}" if w else str(k)) for k, x in reversed(v.items()))
+        elif isinstance(v, list):
+            stack.extend((x, f"{w}[{i}]") for i, x in reversed(list(enumerate(v))))
+    return None
+
+
 def read_surfaces(path: str | os.PathLike[str]) -> SurfaceModel:
     """Read a surface JSON file; one-line EnvshadeError naming the file and field on bad input."""
     p = Path(path)
     text = read_text(p)
+    _check_depth(text, p)
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise EnvshadeError(
             f"{p}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}"
         ) from None
+    except (ValueError, RecursionError) as exc:  # an integer of over 4300 digits, say
+        raise EnvshadeError(f"{p}: malformed JSON ({' '.join(str(exc).split())[:120]})") from None
+    if _LITERAL.search(_STRING.sub('""', text)):
+        where = _find_bool(doc)
+        if where is not None:
+            raise EnvshadeError(f"{p}: {where}: true/false is not a number")
     try:
         return model_from_dict(doc)
     except _Bad as exc:

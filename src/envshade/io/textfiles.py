@@ -8,10 +8,18 @@ from pathlib import Path
 from ..errors import EnvshadeError
 
 
-def read_text(path: str | os.PathLike[str]) -> str:
-    """The file's text; EnvshadeError "PATH: cannot read (...)" if it cannot be read or decoded."""
+def read_text(path: str | os.PathLike[str], errors: str = "strict") -> str:
+    """The file's UTF-8 text; EnvshadeError "PATH: cannot read (...)" if it cannot be read.
+
+    errors : how undecodable bytes are handled (``"strict"``: an error; ``"replace"``: U+FFFD,
+             for formats whose non-ASCII text is only names and comments).
+    """
     p = Path(path)
+    if p.is_dir():
+        raise EnvshadeError(f"{p}: is a directory, not a file")
     try:
-        return p.read_text()
+        return p.read_text(encoding="utf-8", errors=errors)
+    except FileNotFoundError:
+        raise EnvshadeError(f"{p}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
