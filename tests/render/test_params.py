@@ -57,7 +57,7 @@ def test_resolve_params() -> None:
         resolve_params("mirror", {"albedo": 1})
     with pytest.raises(EnvshadeError, match="nearest, linear"):
         resolve_params("toon", {"ramp_filter": "cubic"})
-    with pytest.raises(EnvshadeError, match="1..256"):
+    with pytest.raises(EnvshadeError, match="must be >= 1 and <= 256, got 300"):
         resolve_params("lights", {"lights": 300})
 
 

@@ -120,6 +120,13 @@ def register(app: typer.Typer) -> None:
         supersample: Annotated[
             int, typer.Option(help="Toon only: off-line CPU shading at N x N supersampling")
         ] = 0,
+        allow_outside_paths: Annotated[
+            bool,
+            typer.Option(
+                "--allow-outside-paths",
+                help="Let a scene file name files outside its own folder",
+            ),
+        ] = False,
     ) -> None:
         """Render a model (or a scene file) with one of the GLSL shaders."""
         import numpy as np
@@ -164,7 +171,7 @@ def register(app: typer.Typer) -> None:
         if background.strip().lower() != "env":
             bg = parse_color(background, "--background")
         if scene is not None:
-            sc = load_scene(scene, detail)
+            sc = load_scene(scene, detail, allow_outside_paths=allow_outside_paths)
             env_map = load_environment(env) if env != "studio" else sc.env
         else:
             if shader not in SHADERS:

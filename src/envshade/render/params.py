@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import as_float, as_int
 from ..errors import EnvshadeError
 
 __all__ = ["SHADERS", "SHADER_PARAMS", "Param", "resolve_params", "parse_color", "parse_ramp"]
@@ -21,45 +22,54 @@ SHADERS = ("mirror", "glass", "diffuse", "sh", "lights", "pbr", "toon")
 
 @dataclass(frozen=True)
 class Param:
-    """kind: float | int | color | dir | ramp | choice:a/b;  help: one line."""
+    """kind: float | int | color | dir | ramp | choice:a/b;  help: one line.
+
+    lo, hi : the closed range of a float or int parameter (None: unbounded on that side).
+    """
 
     kind: str
     default: Any
     help: str = ""
+    lo: float | None = None
+    hi: float | None = None
 
 
 _COMMON = {
-    "outline": Param("float", 0.0, "inverted-hull outline width in pixels (0: off)"),
+    "outline": Param("float", 0.0, "inverted-hull outline width in pixels (0: off)", 0, 64),
     "outline_color": Param("color", (0.0, 0.0, 0.0), "outline colour"),
-    "edges": Param("float", 0.0, "screen-space edge width in pixels (0: off)"),
+    "edges": Param("float", 0.0, "screen-space edge width in pixels (0: off)", 0, 64),
     "edge_color": Param("color", (0.0, 0.0, 0.0), "screen-space edge colour"),
-    "edge_depth": Param("float", 0.05, "relative depth jump that makes an edge"),
-    "edge_normal": Param("float", 0.4, "1 - cos of the normal bend that makes an edge"),
-    "dynamic": Param("float", 0.0, "mirror/glass, 1: see the other objects via a dynamic cube map"),
-    "cube_size": Param("int", 256, "face size of the dynamic cube map"),
+    "edge_depth": Param("float", 0.05, "relative depth jump that makes an edge", 0, 1e6),
+    "edge_normal": Param("float", 0.4, "1 - cos of the normal bend that makes an edge", 0, 2),
+    "dynamic": Param(
+        "float", 0.0, "mirror/glass, 1: see the other objects via a dynamic cube map", 0, 1
+    ),
+    "cube_size": Param("int", 256, "face size of the dynamic cube map", 1, 4096),
 }
 
 SHADER_PARAMS: dict[str, dict[str, Param]] = {
     "mirror": {
         "tint": Param("color", (1.0, 1.0, 1.0), "colour multiplying the reflection"),
-        "fresnel": Param("float", 0.0, "blend of Schlick Fresnel (0: perfect mirror, 1: full)"),
-        "f0": Param("float", 0.04, "reflectance at normal incidence for the Fresnel term"),
+        "fresnel": Param(
+            "float", 0.0, "blend of Schlick Fresnel (0: perfect mirror, 1: full)", 0, 1
+        ),
+        "f0": Param("float", 0.04, "reflectance at normal incidence for the Fresnel term", 0, 1),
     },
     "glass": {
-        "ior": Param("float", 1.5, "index of refraction (green channel)"),
-        "dispersion": Param("float", 0.02, "index step per channel: red ior-d, blue ior+d"),
+        "ior": Param("float", 1.5, "index of refraction (green channel)", 0.01, 100),
+        "dispersion": Param("float", 0.02, "index step per channel: red ior-d, blue ior+d", -1, 1),
         "tint": Param("color", (1.0, 1.0, 1.0), "colour of the refracted light"),
     },
     "diffuse": {"albedo": Param("color", (0.8, 0.8, 0.8), "diffuse reflectance")},
     "sh": {"albedo": Param("color", (0.8, 0.8, 0.8), "diffuse reflectance")},
     "lights": {
         "albedo": Param("color", (0.8, 0.8, 0.8), "diffuse reflectance"),
-        "lights": Param("int", 16, "number of median-cut lights (1..256)"),
+        "lights": Param("int", 16, "number of median-cut lights (1..256)", 1, 256),
     },
     "pbr": {
         "albedo": Param("color", (0.95, 0.64, 0.54), "base colour"),
-        "roughness": Param("float", 0.3, "GGX roughness in [0, 1]"),
-        "metalness": Param("float", 1.0, "metalness in [0, 1]"),
+        "roughness": Param("float", 0.3, "GGX roughness in [0, 1]", 0, 1),
+        "metalness": Param("float", 1.0, "metalness in [0, 1]", 0, 1),
     },
     "toon": {
         "color": Param("color", (0.85, 0.3, 0.15), "base colour of the default diffuse ramp"),
@@ -67,7 +77,7 @@ SHADER_PARAMS: dict[str, dict[str, Param]] = {
         "specular_ramp": Param("ramp", None, "specular ramp (default: a white highlight)"),
         "edge_ramp": Param("ramp", None, "silhouette ramp over n.v (default: dark below 0.2)"),
         "ramp_filter": Param("choice:nearest/linear", "nearest", "ramp texture filtering"),
-        "shininess": Param("float", 40.0, "exponent of n.h for the specular ramp"),
+        "shininess": Param("float", 40.0, "exponent of n.h for the specular ramp", 0, 1e4),
         "light": Param("dir", "env", "light direction x,y,z or 'env' (brightest direction)"),
     },
 }
@@ -77,7 +87,7 @@ _TOON_DEFAULTS = {"outline": 2.0}
 for _name, _spec in SHADER_PARAMS.items():
     for _k, _p in _COMMON.items():
         d = _TOON_DEFAULTS.get(_k, _p.default) if _name == "toon" else _p.default
-        _spec[_k] = Param(_p.kind, d, _p.help)
+        _spec[_k] = Param(_p.kind, d, _p.help, _p.lo, _p.hi)
 
 _NAMED = {
     "black": (0.0, 0.0, 0.0),
@@ -162,16 +172,22 @@ def parse_ramp(value: Any, what: str = "ramp") -> np.ndarray:
         raise EnvshadeError(f"{what}: cannot read the ramp {value!r} ({exc})") from None
 
 
+def _opt_int(x: float | None) -> int | None:
+    return None if x is None else int(x)
+
+
 def _convert(shader: str, name: str, p: Param, value: Any) -> Any:
     what = f"shader {shader!r} parameter {name!r}"
     if p.kind == "float" or p.kind == "int":
+        if isinstance(value, bool | np.bool_):  # TOML true/false are not numbers
+            raise EnvshadeError(f"{what}: expected a number, got {str(value).lower()}")
         try:
-            v = float(value)
+            v = float(value)  # numbers, and strings from the command line
         except (TypeError, ValueError):
             raise EnvshadeError(f"{what}: expected a number, got {value!r}") from None
-        if not np.isfinite(v):
-            raise EnvshadeError(f"{what}: expected a finite number, got {value!r}")
-        return int(round(v)) if p.kind == "int" else v
+        if p.kind == "int":
+            return as_int(what, v, lo=_opt_int(p.lo), hi=_opt_int(p.hi))
+        return as_float(what, v, lo=p.lo, hi=p.hi)
     if p.kind == "color":
         return parse_color(value, what)
     if p.kind == "ramp":
@@ -207,10 +223,6 @@ def resolve_params(shader: str, params: dict[str, Any] | None = None) -> dict[st
                 f"unknown parameter {k!r} for shader {shader!r}: use one of {', '.join(spec)}"
             )
         out[k] = _convert(shader, k, spec[k], v)
-    if shader == "lights" and not 1 <= out["lights"] <= 256:
-        raise EnvshadeError(f"shader 'lights' parameter 'lights': 1..256, got {out['lights']}")
-    if shader == "pbr" and not (0.0 <= out["roughness"] <= 1.0 and 0 <= out["metalness"] <= 1):
-        raise EnvshadeError("shader 'pbr': roughness and metalness must lie in [0, 1]")
     return out
 
 

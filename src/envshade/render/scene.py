@@ -19,6 +19,12 @@ A scene file is TOML::
     [object.params]
     tint = [1.0, 0.9, 0.8]
     dynamic = 1                # mirror/glass: reflect the other objects (dynamic cube map)
+
+Every key is checked against :data:`SCENE_KEYS` (and shader parameters against
+:data:`~envshade.render.params.SHADER_PARAMS`): unknown keys, booleans or strings where numbers
+belong, NaN/Inf and values out of range are errors naming the file and the key. File paths
+(the map, models, ramp images) are relative to the scene file and must stay inside its folder,
+symlinks resolved, unless ``allow_outside_paths`` (``--allow-outside-paths``) is given.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_float
 from ..envmap import EnvMap
 from ..errors import EnvshadeError
 from ..geom import Mesh, teapot, torus, uv_sphere
@@ -43,6 +50,9 @@ __all__ = [
     "SceneObject",
     "Scene",
     "load_scene",
+    "scene_path",
+    "SCENE_KEYS",
+    "Key",
     "load_model",
     "load_environment",
     "transform_matrix",
@@ -253,92 +263,200 @@ def fit_camera(
     return orbit_camera(azimuth, elevation, float(distance), target=t, fov_y=fov_y)
 
 
-def _vec(v: Any, n: int, what: str, path: Path) -> NDArray[np.float64]:
+@dataclass(frozen=True)
+class Key:
+    """What one scene-file key may hold.
+
+    kind : ``float`` (a finite number in [lo, hi], ``lo_open``: strictly above lo), ``vec3``
+           (3 finite numbers, each in [lo, hi]), ``scale`` (one number or 3, each in [lo, hi]),
+           ``str``, ``path`` (a string naming a file, relative to the scene file), ``table``.
+    """
+
+    kind: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+
+#: Every key a scene file may hold, by section; anything else is an error. Ranges: angles in
+#: degrees; the camera's distance must be positive; scales are positive (a mirror image would
+#: turn the faces inside out), within 1e-6..1e6.
+SCENE_KEYS: dict[str, dict[str, Key]] = {
+    "environment": {"map": Key("path")},
+    "camera": {
+        "azimuth": Key("float", -360.0, 360.0),
+        "elevation": Key("float", -90.0, 90.0),
+        "distance": Key("float", 0.0, 1e12, lo_open=True),
+        "fov": Key("float", 0.0, 179.0, lo_open=True, hi_open=True),
+        "target": Key("vec3", -1e12, 1e12),
+    },
+    "object": {
+        "model": Key("path"),
+        "shader": Key("str"),
+        "name": Key("str"),
+        "translate": Key("vec3", -1e12, 1e12),
+        "rotate": Key("vec3", -360.0, 360.0),
+        "scale": Key("scale", 1e-6, 1e6),
+        "params": Key("table"),
+    },
+}
+#: Names that are not files, per path key.
+_NAMES = {"map": ("studio", "sky"), "model": MODELS}
+
+
+@dataclass(frozen=True)
+class _Ctx:
+    """The scene file being read: its path (for messages), folder and path policy."""
+
+    path: Path
+    base: Path
+    allow_outside: bool
+
+    def fail(self, what: str) -> EnvshadeError:
+        return EnvshadeError(f"{self.path}: {what}")
+
+
+def scene_path(value: str, ctx: _Ctx, what: str) -> Path:
+    """``value`` relative to the scene's folder; it must stay inside that folder after
+    symlinks are resolved (absolute paths and ``..`` included) unless outside paths are allowed.
+    """
+    full = ctx.base / value
+    if ctx.allow_outside:
+        return full
+    root = ctx.base.resolve()
     try:
-        a = np.asarray(v, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise EnvshadeError(f"{path}: {what} must be numbers, got {v!r}") from None
-    if a.size == 1 and n == 3 and what.endswith("scale"):
-        a = np.repeat(a, 3)
-    if a.size != n or not np.all(np.isfinite(a)):
-        raise EnvshadeError(f"{path}: {what} needs {n} finite numbers, got {v!r}")
-    return a
+        real = full.resolve()
+    except (OSError, RuntimeError) as exc:  # a symlink loop
+        raise ctx.fail(f"{what} {value!r}: cannot resolve ({exc})") from None
+    if not real.is_relative_to(root):
+        raise ctx.fail(
+            f"{what} {value!r} leads outside the scene's folder {root} (to {real}); "
+            "pass --allow-outside-paths to allow it"
+        )
+    return full
 
 
-def load_scene(path: str | Path, detail: int = 16) -> Scene:
-    """Read a scene TOML file (see the module docstring); paths are relative to the file."""
+def _check_value(key: Key, value: Any, what: str, ctx: _Ctx) -> Any:
+    """The checked (and converted) value of one key."""
+    if key.kind in ("str", "path"):
+        if not isinstance(value, str):
+            raise ctx.fail(f"{what} must be a string, got {value!r}")
+        return value
+    if key.kind == "table":
+        if not isinstance(value, dict):
+            raise ctx.fail(f"{what} must be a table")
+        return value
+
+    def num(name: str, x: Any) -> float:
+        return as_float(name, x, lo=key.lo, hi=key.hi, lo_open=key.lo_open, hi_open=key.hi_open)
+
+    try:
+        if key.kind == "float":
+            return num(what, value)
+        items = value if isinstance(value, list) else [value]
+        if key.kind == "scale" and len(items) == 1:
+            items = items * 3
+        if len(items) != 3:
+            raise EnvshadeError(f"{what} needs 3 numbers, got {value!r}")
+        return np.array([num(f"{what}[{i}]", x) for i, x in enumerate(items)])
+    except (EnvshadeError, TypeError) as exc:
+        raise ctx.fail(str(exc)) from None
+
+
+def _section(table: Any, section: str, what: str, ctx: _Ctx) -> dict[str, Any]:
+    """A table's keys checked against SCENE_KEYS[section]; returns the converted values."""
+    if not isinstance(table, dict):
+        raise ctx.fail(f"{what} must be a table")
+    spec = SCENE_KEYS[section]
+    bad = sorted(set(table) - set(spec))
+    if bad:
+        raise ctx.fail(f"{what}: unknown key(s) {', '.join(bad)} (allowed: {', '.join(spec)})")
+    return {k: _check_value(spec[k], v, f"{what} {k}", ctx) for k, v in table.items()}
+
+
+def _ramp_paths(params: dict[str, Any], shader: str, what: str, ctx: _Ctx) -> dict[str, Any]:
+    """Ramp parameters that name an image file: relative to the scene, inside its folder."""
+    from ..io.images import IMAGE_EXTENSIONS
+    from .params import SHADER_PARAMS
+
+    out = dict(params)
+    for k, v in params.items():
+        spec = SHADER_PARAMS.get(shader, {}).get(k)
+        if spec is not None and spec.kind == "ramp" and isinstance(v, str):
+            if Path(v).suffix.lower() in IMAGE_EXTENSIONS:
+                out[k] = str(scene_path(v, ctx, f"{what} params {k}"))
+    return out
+
+
+def _load_object(o: Any, k: int, ctx: _Ctx, scene: Scene, detail: int) -> None:
+    where = f"[[object]] {k + 1}"
+    vals = _section(o, "object", where, ctx)
+    if "model" not in vals:
+        raise ctx.fail(f"{where} has no 'model'")
+    model = vals["model"]
+    src = model if model in MODELS else scene_path(model, ctx, f"{where} model")
+    try:
+        mesh = load_model(src, detail)
+    except EnvshadeError as exc:
+        raise ctx.fail(f"{where}: {exc}") from None
+    shader = vals.get("shader", "mirror")
+    if shader not in SHADERS:
+        raise ctx.fail(f"{where}: unknown shader {shader!r}: use one of {', '.join(SHADERS)}")
+    params = _ramp_paths(vals.get("params", {}), shader, where, ctx)
+    m = transform_matrix(
+        vals.get("translate", np.zeros(3)), vals.get("rotate", np.zeros(3)), vals.get("scale", 1.0)
+    )
+    try:
+        scene.add(mesh, shader, params, m, vals.get("name", model))
+    except EnvshadeError as exc:
+        raise ctx.fail(f"{where}: {exc}") from None
+
+
+def load_scene(path: str | Path, detail: int = 16, *, allow_outside_paths: bool = False) -> Scene:
+    """Read a scene TOML file (see the module docstring and :data:`SCENE_KEYS`).
+
+    Every key is checked (unknown keys, booleans or strings for numbers, NaN/Inf and values out
+    of range are one-line errors naming the file and the key). Paths are relative to the scene
+    file and must stay inside its folder (symlinks resolved) unless ``allow_outside_paths``.
+    """
     p = Path(path)
     try:
-        doc = tomllib.loads(p.read_text())
+        doc = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise EnvshadeError(f"{p}: no such scene file") from None
+    except IsADirectoryError:
+        raise EnvshadeError(f"{p}: is a directory, not a scene file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
     except tomllib.TOMLDecodeError as exc:
-        raise EnvshadeError(f"{p}: malformed TOML ({exc})") from exc
-    known = {"environment", "camera", "object"}
-    extra = set(doc) - known
+        raise EnvshadeError(f"{p}: malformed TOML ({' '.join(str(exc).split())})") from None
+    ctx = _Ctx(p, p.parent, allow_outside_paths)
+    extra = set(doc) - set(SCENE_KEYS)
     if extra:
-        raise EnvshadeError(f"{p}: unknown section(s) {', '.join(sorted(extra))}")
-    base = p.parent
-    env_sec = doc.get("environment", {})
-    if not isinstance(env_sec, dict):
-        raise EnvshadeError(f"{p}: [environment] must be a table")
-    env_spec = env_sec.get("map", "studio")
-    if env_spec not in ("studio", "sky"):
-        env_spec = base / str(env_spec)
-    env = load_environment(env_spec)
+        raise ctx.fail(
+            f"unknown section(s) {', '.join(sorted(extra))} (allowed: {', '.join(SCENE_KEYS)})"
+        )
+    env = _section(doc.get("environment", {}), "environment", "[environment]", ctx)
+    cam = _section(doc.get("camera", {}), "camera", "[camera]", ctx) if "camera" in doc else None
     objs = doc.get("object", [])
     if not isinstance(objs, list) or not objs:
-        raise EnvshadeError(f"{p}: needs at least one [[object]] table")
-    scene = Scene(env=env)
+        raise ctx.fail("needs at least one [[object]] table")
+    env_spec: str | Path = env.get("map", "studio")
+    if env_spec not in _NAMES["map"]:
+        env_spec = scene_path(str(env_spec), ctx, "[environment] map")
+    try:
+        scene = Scene(env=load_environment(env_spec))
+    except EnvshadeError as exc:
+        raise ctx.fail(f"[environment] map: {exc}") from None
     for k, o in enumerate(objs):
-        where = f"object {k + 1}"
-        if not isinstance(o, dict):
-            raise EnvshadeError(f"{p}: {where} must be a table")
-        bad = set(o) - {"model", "shader", "translate", "rotate", "scale", "params", "name"}
-        if bad:
-            raise EnvshadeError(f"{p}: {where}: unknown key(s) {', '.join(sorted(bad))}")
-        if "model" not in o:
-            raise EnvshadeError(f"{p}: {where} has no 'model'")
-        model = str(o["model"])
-        try:
-            mesh = load_model(model if model in MODELS else base / model, detail)
-        except EnvshadeError as exc:
-            raise EnvshadeError(f"{p}: {where}: {exc}") from None
-        shader = str(o.get("shader", "mirror"))
-        if shader not in SHADERS:
-            raise EnvshadeError(
-                f"{p}: {where}: unknown shader {shader!r}: use one of {', '.join(SHADERS)}"
-            )
-        params = o.get("params", {})
-        if not isinstance(params, dict):
-            raise EnvshadeError(f"{p}: {where}: 'params' must be a table")
-        m = transform_matrix(
-            _vec(o.get("translate", [0, 0, 0]), 3, f"{where} translate", p),
-            _vec(o.get("rotate", [0, 0, 0]), 3, f"{where} rotate", p),
-            _vec(o.get("scale", 1.0), 3, f"{where} scale", p),
-        )
-        try:
-            scene.add(mesh, shader, params, m, str(o.get("name", model)))
-        except EnvshadeError as exc:
-            raise EnvshadeError(f"{p}: {where}: {exc}") from None
-    cam = doc.get("camera")
+        _load_object(o, k, ctx, scene, detail)
     if cam is not None:
-        if not isinstance(cam, dict):
-            raise EnvshadeError(f"{p}: [camera] must be a table")
-        bad = set(cam) - {"azimuth", "elevation", "distance", "fov", "target"}
-        if bad:
-            raise EnvshadeError(f"{p}: [camera]: unknown key(s) {', '.join(sorted(bad))}")
-        try:
-            az = float(cam.get("azimuth", 25.0))
-            el = float(cam.get("elevation", 18.0))
-            dist = float(cam["distance"]) if "distance" in cam else None
-            fov = float(cam.get("fov", 40.0))
-        except (TypeError, ValueError):
-            raise EnvshadeError(f"{p}: [camera] values must be numbers") from None
-        tgt = _vec(cam["target"], 3, "camera target", p) if "target" in cam else None
         scene.camera = scene.framing_camera(
-            np.radians(az), np.radians(el), dist, np.radians(fov), tgt
+            np.radians(cam.get("azimuth", 25.0)),
+            np.radians(cam.get("elevation", 18.0)),
+            cam.get("distance"),
+            np.radians(cam.get("fov", 40.0)),
+            cam.get("target"),
         )
     return scene
