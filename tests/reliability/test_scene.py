@@ -3,6 +3,7 @@ not numbers), and paths relative to the scene file that stay inside its folder."
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -195,3 +196,25 @@ def test_paths_are_relative_to_the_scene_file_not_the_working_folder(
     assert sc.objects[0].mesh.face_sizes.tolist() == [4]
     ramp = sc.objects[0].material.resolved()["diffuse_ramp"]
     assert ramp.shape == (4, 3) and np.all(ramp > 0.5)  # the image, sRGB-decoded
+
+
+def test_gltf_buffers_and_images_stay_inside_too(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import trimesh
+
+    folder = tmp_path / "scene"
+    folder.mkdir()
+    tm = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], process=False)
+    files = tm.export(file_type="gltf")  # {"model.gltf": ..., "gltf_buffer_<hash>.bin": ...}
+    for name, data in files.items():
+        (folder / name).write_bytes(data)
+    p = write_scene(folder, '[[object]]\nmodel = "model.gltf"\n')
+    assert load_scene(p, detail=2).objects[0].mesh.n_faces == 1  # a buffer beside it: fine
+    doc = json.loads((folder / "model.gltf").read_text())
+    (tmp_path / "outside.bin").write_bytes(b"\0" * 64)
+    doc["buffers"][0]["uri"] = "..%2Foutside.bin"  # percent-encoded '../'
+    (folder / "model.gltf").write_text(json.dumps(doc))
+    with pytest.raises(EnvshadeError, match=r"model.gltf'?: buffers uri '..%2Foutside.bin' leads"):
+        load_scene(p, detail=2)
+    assert "leads outside the scene's folder" in render_fails(capsys, p)

@@ -30,10 +30,12 @@ symlinks resolved, unless ``allow_outside_paths`` (``--allow-outside-paths``) is
 from __future__ import annotations
 
 import functools
+import json
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+from urllib.parse import unquote
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -322,8 +324,13 @@ def scene_path(value: str, ctx: _Ctx, what: str) -> Path:
     symlinks are resolved (absolute paths and ``..`` included) unless outside paths are allowed.
     """
     full = ctx.base / value
+    _inside(full, value, ctx, what)
+    return full
+
+
+def _inside(full: Path, value: str, ctx: _Ctx, what: str) -> None:
     if ctx.allow_outside:
-        return full
+        return
     root = ctx.base.resolve()
     try:
         real = full.resolve()
@@ -334,7 +341,23 @@ def scene_path(value: str, ctx: _Ctx, what: str) -> Path:
             f"{what} {value!r} leads outside the scene's folder {root} (to {real}); "
             "pass --allow-outside-paths to allow it"
         )
-    return full
+
+
+def _gltf_uris_inside(path: Path, ctx: _Ctx, what: str) -> None:
+    """A .gltf names its buffers and images by URI relative to itself: they must stay inside
+    the scene's folder too (embedded ``data:`` URIs are fine)."""
+    if ctx.allow_outside or path.suffix.lower() != ".gltf" or not path.is_file():
+        return
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return  # read_gltf reports the malformed file
+    for section in ("buffers", "images"):
+        items = doc.get(section) if isinstance(doc, dict) else None
+        for item in items if isinstance(items, list) else []:
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and not uri.startswith("data:"):
+                _inside(path.parent / unquote(uri), uri, ctx, f"{what} {section} uri")
 
 
 def _check_value(key: Key, value: Any, what: str, ctx: _Ctx) -> Any:
@@ -396,6 +419,8 @@ def _load_object(o: Any, k: int, ctx: _Ctx, scene: Scene, detail: int) -> None:
         raise ctx.fail(f"{where} has no 'model'")
     model = vals["model"]
     src = model if model in MODELS else scene_path(model, ctx, f"{where} model")
+    if isinstance(src, Path):
+        _gltf_uris_inside(src, ctx, f"{where} model {model!r}:")
     try:
         mesh = load_model(src, detail)
     except EnvshadeError as exc:
