@@ -3,7 +3,8 @@
 Every case is a file made by a Hypothesis strategy: near-valid structure with hostile values
 (NaN, huge and negative numbers, wrong counts, unknown names, garbage, truncation, deep
 nesting, paths leaving the folder). A reader may accept it or raise EnvshadeError; any other
-exception is a failure, printed with its input. Exit status 1 if there was one.
+exception, or a warning (it would be a second line on stderr), is a failure, printed with its
+input. Exit status 1 if there was one.
 
     python bench/fuzz.py                    # 10,000 cases per parser
     python bench/fuzz.py --cases 500 --parser obj --seed 3
@@ -23,6 +24,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -606,7 +608,9 @@ def fuzz(parser: str, cases: int, seed_value: int = 0) -> Result:
         def one(case: Any) -> None:
             res.cases += 1
             try:
-                check(case, folder)
+                with warnings.catch_warnings():  # a warning on stderr is a failure too
+                    warnings.simplefilter("error")
+                    check(case, folder)
                 res.accepted += 1
             except EnvshadeError:
                 res.refused += 1

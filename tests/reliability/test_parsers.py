@@ -128,9 +128,9 @@ def test_obj_undecodable_bytes_in_comments_are_fine(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "tag, message",
     [
-        ("t interpolateboundary 1/0/0 0", "interpolateboundary takes one int: 1"),
-        ("t interpolateboundary 1/0/0 3", "interpolateboundary takes one int"),
-        ("t interpolateboundary 0/0/0", "interpolateboundary takes one int"),
+        ("t interpolateboundary 1/0/0 0", "1 (edge-and-corner) or 2 (edge-only), got 0 (0, none"),
+        ("t interpolateboundary 1/0/0 3", "interpolateboundary takes one int, 1 (edge-and-corner)"),
+        ("t interpolateboundary 0/1/0 1.0", "got other values"),
         ("t interpolateboundary 1/0/0", "declares 1 ints, 0 floats and 0 strings but has 0"),
         ("t hole 1/0/0 0", "unsupported tag 'hole'"),
         ("t facevaryingpropagatecorners 1/0/0 1", "unsupported tag 'facevaryingpropagatecorners'"),
@@ -156,10 +156,15 @@ def test_unknown_or_bad_tags_are_errors(
 
 
 def test_interpolateboundary_is_read(tmp_path: Path) -> None:
+    """OpenSubdiv's shape notation (1 edge-and-corner, 2 edge-only, as its Hbr loader reads
+    them) and RenderMan's value-less form ("on": edge-and-corner), which was ignored."""
     p = tmp_path / "t.obj"
-    for k, name in ((1, "edge-and-corner"), (2, "edge-only")):
-        p.write_text(SQUARE + f"f 1 2 3 4\nt interpolateboundary 1/0/0 {k}\n")
+    for tag, name in (("1/0/0 1", "edge-and-corner"), ("1/0/0 2", "edge-only"),
+                      ("0/0/0", "edge-and-corner")):  # fmt: skip
+        p.write_text(SQUARE + f"f 1 2 3 4\nt interpolateboundary {tag}\n")
         assert read_obj_tags(p).boundary == name
+    p.write_text(SQUARE + "f 1 2 3 4\n")
+    assert read_obj_tags(p).boundary is None
 
 
 # -- PLY -------------------------------------------------------------------------------------

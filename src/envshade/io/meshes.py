@@ -83,7 +83,9 @@ class ObjTags:
     creases  : {(v0, v1): sharpness} from ``t crease 2/1/0 v0 v1 s`` (a longer int list is a
                chain of edges; one float for all of them or one per edge)
     corners  : {v: sharpness} from ``t corner 1/1/0 v s`` (several vertices likewise)
-    boundary : from ``t interpolateboundary 1/0/0 k`` (1 edge-and-corner, 2 edge-only), else None
+    boundary : from ``t interpolateboundary 1/0/0 k`` (OpenSubdiv's 1 edge-and-corner,
+               2 edge-only; ``0/0/0`` without a value is RenderMan's "on", edge-and-corner),
+               else None
     """
 
     creases: dict[tuple[int, int], float] = field(default_factory=dict)
@@ -134,12 +136,17 @@ def _apply_tag(tags: ObjTags, name: str, ints: list[int], floats: list[float], w
             raise EnvshadeError(f"{where}: corner needs vertices and sharpness")
         for k in range(ni):
             tags.corners[ints[k]] = floats[k if nf > 1 else 0]
-    else:  # interpolateboundary
-        if ni != 1 or nf or ints[0] not in _BOUNDARY:
+    else:  # interpolateboundary; no int: RenderMan's "on" (edge-and-corner)
+        if ni == 0 and nf == 0:
+            tags.boundary = _BOUNDARY[1]
+        elif ni != 1 or nf or ints[0] not in _BOUNDARY:
+            got = ints[0] if ni == 1 and not nf else "other values"
             raise EnvshadeError(
-                f"{where}: interpolateboundary takes one int: 1 (edge-and-corner) or 2 (edge-only)"
+                f"{where}: interpolateboundary takes one int, 1 (edge-and-corner) or "
+                f"2 (edge-only), got {got}" + (" (0, none, is not supported)" if got == 0 else "")
             )
-        tags.boundary = _BOUNDARY[ints[0]]
+        else:
+            tags.boundary = _BOUNDARY[ints[0]]
 
 
 def read_obj_tags(path: str | os.PathLike[str]) -> ObjTags:

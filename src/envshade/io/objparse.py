@@ -18,6 +18,8 @@ when every vertex used by a face has one.
 
 from __future__ import annotations
 
+import itertools
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,40 +42,51 @@ _NUMERIC = {"v": ((3, 4, 6, 7), 3), "vt": ((1, 2, 3), 2), "vn": ((3,), 3)}
 _KIND = {"v": "vertex (v)", "vt": "texture coordinate (vt)", "vn": "normal (vn)"}
 
 
+_COMMENT = re.compile(r"#[^\n\r]*")
+#: the index of a corner part that is absent ('' in 1//2 or 1/2): distinct from a literal 0
+ABSENT = -(2**62)
+
+
 @dataclass
 class _Records:
-    rows: dict[str, list[list[str]]] = field(default_factory=lambda: {k: [] for k in _NUMERIC})
-    lines: dict[str, list[int]] = field(default_factory=lambda: {k: [] for k in _NUMERIC})
+    rows: dict[str, list[list[str]]] = field(default_factory=dict)
+    lines: dict[str, list[int]] = field(default_factory=dict)
     corners: list[str] = field(default_factory=list)
-    sizes: list[int] = field(default_factory=list)
-    face_lines: list[int] = field(default_factory=list)
-    #: per face: how many v, vt, vn records precede it (for relative indices)
-    before: list[tuple[int, int, int]] = field(default_factory=list)
+    sizes: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    face_lines: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    #: (m, 3): how many v, vt, vn records precede each face (for relative indices)
+    before: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 3), np.int64))
 
 
 def _records(text: str, p: Path) -> _Records:
-    r = _Records()
-    rows, lines = r.rows, r.lines
-    for lineno, raw in enumerate(text.splitlines(), 1):
-        toks = raw.split("#", 1)[0].split()
-        if not toks:
-            continue
-        tag = toks[0]
-        if tag in rows:
-            rows[tag].append(toks[1:])
-            lines[tag].append(lineno)
-        elif tag == "f" or tag == "fo":
-            r.corners.extend(toks[1:])
-            r.sizes.append(len(toks) - 1)
-            r.face_lines.append(lineno)
-            r.before.append((len(rows["v"]), len(rows["vt"]), len(rows["vn"])))
-        elif tag in FREEFORM:
+    """The records grouped by tag, with their line numbers (one pass of str methods per line,
+    the grouping done by list comprehensions and NumPy)."""
+    if "#" in text:
+        text = _COMMENT.sub("", text)
+    heads = [ln.split() for ln in text.splitlines()]
+    tags = {h[0] for h in heads if h}
+    unknown = tags - SKIPPED - {"f", "fo", *_NUMERIC}
+    if unknown:
+        lineno, tag = next((i + 1, h[0]) for i, h in enumerate(heads) if h and h[0] in unknown)
+        if tag in FREEFORM:
             raise EnvshadeError(
                 f"{p}:{lineno}: free-form geometry ('{tag}') is not supported; "
                 "convert the curves and surfaces to polygons"
             )
-        elif tag not in SKIPPED:
-            raise EnvshadeError(f"{p}:{lineno}: unknown OBJ record {tag[:40]!r}")
+        raise EnvshadeError(f"{p}:{lineno}: unknown OBJ record {tag[:40]!r}")
+    r = _Records()
+    where = {}
+    for tag in _NUMERIC:
+        idx = [i for i, h in enumerate(heads) if h and h[0] == tag] if tag in tags else []
+        where[tag] = np.array(idx, np.int64)
+        r.lines[tag] = [i + 1 for i in idx]
+        r.rows[tag] = [heads[i] for i in idx]  # the tag, then the numbers
+    fidx = [i for i, h in enumerate(heads) if h and (h[0] == "f" or h[0] == "fo")]
+    r.sizes = np.fromiter((len(heads[i]) - 1 for i in fidx), np.int64, len(fidx))
+    r.corners = list(itertools.chain.from_iterable(heads[i][1:] for i in fidx))
+    face_at = np.array(fidx, np.int64)
+    r.face_lines = face_at + 1
+    r.before = np.stack([np.searchsorted(where[t], face_at) for t in _NUMERIC], axis=1)
     return r
 
 
@@ -83,7 +96,7 @@ def _numbers(r: _Records, tag: str, p: Path) -> NDArray[np.float64]:
     rows, lines = r.rows[tag], r.lines[tag]
     if not rows:
         return np.zeros((0, cols))
-    lens = np.fromiter(map(len, rows), np.int64, len(rows))
+    lens = np.fromiter(map(len, rows), np.int64, len(rows)) - 1  # rows start with the tag
     bad = ~np.isin(lens, counts)
     if bad.any():
         k = int(np.argmax(bad))
@@ -91,17 +104,18 @@ def _numbers(r: _Records, tag: str, p: Path) -> NDArray[np.float64]:
         raise EnvshadeError(f"{p}:{lines[k]}: '{tag}' needs {want} numbers, got {lens[k]}")
     width = max(int(lens.max()), cols)
     if int(lens.min()) != width:
-        rows = [row + ["0"] * (width - len(row)) for row in rows]
+        rows = [row + ["0"] * (width - len(row) + 1) for row in rows]
     try:
-        a = np.array(rows, dtype=np.float64)
+        flat = itertools.chain.from_iterable(row[1:] for row in rows)
+        a = np.fromiter(map(float, flat), np.float64, len(rows) * width).reshape(-1, width)
     except ValueError:
         for row, ln in zip(rows, lines, strict=True):
-            for x in row:
+            for x in row[1:]:
                 try:
                     float(x)
                 except ValueError:
                     raise EnvshadeError(f"{p}:{ln}: '{tag}': {x[:40]!r} is not a number") from None
-        raise  # pragma: no cover - numpy and float() agree on what is a number
+        raise  # pragma: no cover - the loop finds what float() refused
     bad2 = ~np.isfinite(a)
     if bad2.any():
         n = int(np.count_nonzero(bad2))
@@ -113,22 +127,44 @@ def _numbers(r: _Records, tag: str, p: Path) -> NDArray[np.float64]:
     return np.ascontiguousarray(a[:, :cols])
 
 
-def _corner_ints(strs: list[str], r: _Records, face_of: NDArray[np.int64], p: Path) -> NDArray:
-    """Corner index strings ('' = absent -> 0) as int64, with the line of a malformed one."""
-    try:
-        return np.array([s or "0" for s in strs]).astype(np.int64)
-    except (ValueError, OverflowError):
-        for k, s in enumerate(strs):
+def _corner_table(r: _Records, face_of: NDArray[np.int64], p: Path) -> NDArray[np.int64]:
+    """(k, 3) v, vt, vn index of every corner (ABSENT where a part is missing).
+
+    Fast path: every corner has the same form, so the joined text splits into k * parts ints.
+    Otherwise (mixed forms, malformed corners) corner by corner, naming the line of a bad one.
+    """
+    k = len(r.corners)
+    joined = " ".join(r.corners).replace("//", f"/{ABSENT}/")
+    slashes = joined.count("/")
+    if slashes % k == 0 and slashes // k <= 2:
+        parts = slashes // k + 1
+        nums = joined.replace("/", " ").split()
+        fixed = joined.split(" ")
+        per = np.fromiter(map(str.count, fixed, itertools.repeat("/")), np.int64, len(fixed))
+        if len(nums) == k * parts and len(fixed) == k and np.all(per == parts - 1):
             try:
-                ok = not s or abs(int(s)) < 2**62
-            except ValueError:
-                ok = False
-            if not ok:
-                ln = r.face_lines[int(face_of[k])]
-                raise EnvshadeError(
-                    f"{p}:{ln}: bad face corner {r.corners[k][:40]!r} (an index is not an integer)"
-                ) from None
-        raise  # pragma: no cover
+                a = np.array(list(map(int, nums)), np.int64).reshape(k, parts)
+            except (ValueError, OverflowError):
+                pass
+            else:
+                out = np.full((k, 3), ABSENT, np.int64)
+                out[:, :parts] = a
+                return out
+    split = [c.split("/") for c in r.corners]
+    out = np.full((k, 3), ABSENT, np.int64)
+    for c, sp in enumerate(split):
+        try:
+            if len(sp) > 3 or not sp[0]:
+                raise ValueError
+            for j, x in enumerate(sp):
+                if x:
+                    out[c, j] = int(x)
+        except (ValueError, OverflowError):
+            raise EnvshadeError(
+                f"{p}:{r.face_lines[int(face_of[c])]}: bad face corner {r.corners[c][:40]!r} "
+                "(use v, v/vt, v//vn or v/vt/vn with integer indices)"
+            ) from None
+    return out
 
 
 def _resolve(
@@ -143,7 +179,7 @@ def _resolve(
     """Indices ``raw[sel]`` of kind ``col`` (0 v, 1 vt, 2 vn), 1-based or negative-relative,
     -> 0-based, every one in range (else an error naming the line, the corner and the index)."""
     raw = raw[sel]
-    before = np.array([b[col] for b in r.before], np.int64)[face_of[sel]]
+    before = r.before[face_of[sel], col]
     idx = np.where(raw > 0, raw - 1, before + raw)
     bad = (raw == 0) | (idx < 0) | (idx >= total)
     if bad.any():
@@ -194,33 +230,23 @@ def parse_obj(
     v, vt, vn = (_numbers(r, t, p) for t in ("v", "vt", "vn"))
     if len(v) == 0:
         raise EnvshadeError(f"{p}: no vertices ('v' records)")
-    if not r.sizes:
+    if not r.sizes.size:
         raise EnvshadeError(f"{p}: no faces ('f' records); envshade reads polygon meshes")
-    sizes = np.array(r.sizes, np.int64)
+    sizes = r.sizes
     if sizes.min() < 3:
         k = int(np.argmax(sizes < 3))
         raise EnvshadeError(f"{p}:{r.face_lines[k]}: a face needs 3 corners, got {sizes[k]}")
     face_of = np.repeat(np.arange(len(sizes)), sizes)
-    split = [c.split("/") for c in r.corners]
-    nparts = np.fromiter(map(len, split), np.int64, len(split))
-    empty_v = np.fromiter((not s[0] for s in split), bool, len(split))
-    bad = (nparts > 3) | empty_v
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise EnvshadeError(
-            f"{p}:{r.face_lines[int(face_of[k])]}: bad face corner {r.corners[k][:40]!r} "
-            "(use v, v/vt, v//vn or v/vt/vn)"
-        )
-    cols = [[s[j] if len(s) > j else "" for s in split] for j in range(3)]
-    raw = [_corner_ints(c, r, face_of, p) for c in cols]
-    vidx = _resolve(raw[0], np.arange(len(split)), 0, len(v), r, face_of, p)
-    has_t, has_n = raw[1] != 0, raw[2] != 0
+    raw = _corner_table(r, face_of, p)
+    every = np.arange(len(raw))
+    vidx = _resolve(raw[:, 0], every, 0, len(v), r, face_of, p)
+    has_t, has_n = raw[:, 1] != ABSENT, raw[:, 2] != ABSENT
     tidx = np.zeros_like(vidx)
     nidx = np.zeros_like(vidx)
     if has_t.any():
-        tidx[has_t] = _resolve(raw[1], np.flatnonzero(has_t), 1, len(vt), r, face_of, p)
+        tidx[has_t] = _resolve(raw[:, 1], np.flatnonzero(has_t), 1, len(vt), r, face_of, p)
     if has_n.any():
-        nidx[has_n] = _resolve(raw[2], np.flatnonzero(has_n), 2, len(vn), r, face_of, p)
+        nidx[has_n] = _resolve(raw[:, 2], np.flatnonzero(has_n), 2, len(vn), r, face_of, p)
     t_of = _per_vertex(vidx, tidx, has_t, len(v))
     n_of = _per_vertex(vidx, nidx, has_n, len(v))
     uvs = None if t_of is None else vt[t_of]

@@ -101,8 +101,17 @@ _NAMED = {
 }
 
 
-def parse_color(value: Any, what: str = "colour") -> tuple[float, float, float]:
-    """A linear RGB triple from (r, g, b), a grey float, 'r,g,b', '#rgb'/'#rrggbb' or a name."""
+#: Largest colour component (linear radiance scale) and direction component accepted.
+MAX_COLOR = 1e6
+
+
+def parse_color(
+    value: Any, what: str = "colour", lo: float = 0.0, hi: float = MAX_COLOR
+) -> tuple[float, float, float]:
+    """A linear RGB triple from (r, g, b), a grey float, 'r,g,b', '#rgb'/'#rrggbb' or a name.
+
+    Every component must be finite and in [lo, hi] (booleans are not numbers).
+    """
     if isinstance(value, str):
         s = value.strip().lower()
         if s in _NAMED:
@@ -121,14 +130,18 @@ def parse_color(value: Any, what: str = "colour") -> tuple[float, float, float]:
         parts = [value]
     else:
         parts = list(np.asarray(value).reshape(-1))
+    if any(isinstance(x, bool | np.bool_) for x in parts):
+        raise EnvshadeError(f"{what}: true/false is not a colour component, got {value!r}")
     try:
         vals = [float(p) for p in parts]
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise EnvshadeError(f"{what}: cannot read {value!r} as a colour") from None
     if len(vals) == 1:
         vals = vals * 3
     if len(vals) != 3 or not all(np.isfinite(vals)):
         raise EnvshadeError(f"{what}: a colour needs 3 finite numbers, got {value!r}")
+    if not all(lo <= x <= hi for x in vals):
+        raise EnvshadeError(f"{what}: components must lie in [{lo:g}, {hi:g}], got {value!r}")
     return (vals[0], vals[1], vals[2])
 
 
@@ -195,7 +208,7 @@ def _convert(shader: str, name: str, p: Param, value: Any) -> Any:
     if p.kind == "dir":
         if isinstance(value, str) and value.strip().lower() == "env":
             return "env"
-        d = np.asarray(parse_color(value, what), float)
+        d = np.asarray(parse_color(value, what, -MAX_COLOR, MAX_COLOR), float)
         if np.linalg.norm(d) == 0:
             raise EnvshadeError(f"{what}: the direction must not be zero")
         return tuple(float(x) for x in d / np.linalg.norm(d))
