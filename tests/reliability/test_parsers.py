@@ -56,6 +56,18 @@ def test_obj_index_forms(tmp_path: Path, faces: str, has_uv: bool, has_n: bool) 
         assert np.array_equal(m.uvs, [[0, 0], [1, 0], [1, 1], [0, 1]])  # type: ignore[arg-type]
 
 
+def test_obj_mixed_corner_forms(tmp_path: Path) -> None:
+    """Faces of different forms in one file (the corner-by-corner path): uvs and normals are
+    kept only when every vertex used has one."""
+    p = tmp_path / "m.obj"
+    p.write_text(SQUARE + UVS + NRMS + "f 1/1 2/2 3/3\nf 1//1 3//3 4//4\n")
+    m = read_obj(p)
+    assert [f.tolist() for f in m.faces] == [[0, 1, 2], [0, 2, 3]]
+    assert m.uvs is None and m.normals is None  # vertex 4 has no uv, vertex 2 no normal
+    p.write_text(SQUARE + UVS + "f 1/1 2/2 3/3\nf 1/4 3/3 4/4\n")
+    assert np.array_equal(read_obj(p).uvs, [[0, 0], [1, 0], [1, 1], [0, 1]])  # type: ignore[arg-type]
+
+
 def test_obj_relative_indices_count_from_the_face(tmp_path: Path) -> None:
     """-1 is the last vertex defined *before* the face, not the last of the file."""
     p = tmp_path / "r.obj"
@@ -84,6 +96,8 @@ def test_obj_vertex_colours_and_w_are_read(tmp_path: Path) -> None:
         ),
         (SQUARE + "f 1 2 -7\n", "q.obj:5: face corner '-7' refers to vertex (v) -7, but only 4"),
         (SQUARE + "f 0 1 2\n", "q.obj:5: face corner '0' refers to index 0"),
+        (SQUARE + UVS + "f 1/0 2/1 3/1\n", "q.obj:9: face corner '1/0' refers to index 0"),
+        (SQUARE + "f 1 2/1 3\n", "q.obj:5: face corner '2/1' refers to texture coordinate"),
         (SQUARE + "vn 0 0 1\nf 1//2 2//1 3//1\n", "q.obj:6: face corner '1//2' refers to normal"),
         (SQUARE + "f 1 2\n", "q.obj:5: a face needs 3 corners, got 2"),
         (SQUARE + "f 1/1/1/1 2 3\n", "q.obj:5: bad face corner '1/1/1/1'"),
@@ -403,3 +417,17 @@ def test_surface_json_schema_errors_name_the_json_path(
     out = tmp_path / "o.obj"
     assert message in cli_fails(capsys, "tessellate", str(p), "-o", str(out))
     assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["d.obj", "d.ply", "d.json"])
+def test_a_directory_is_a_directory(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
+    d = tmp_path / name
+    d.mkdir()
+    cmd = (
+        ["tessellate", str(d), "-o", str(tmp_path / "o.obj")]
+        if name.endswith("json")
+        else ["check", str(d)]
+    )
+    assert f"{d}: is a directory" in cli_fails(capsys, *cmd)
