@@ -40,47 +40,12 @@ from envshade.errors import EnvshadeError
 # generators below build the file from it: a few thousand cases a minute on a busy machine,
 # where one Hypothesis draw per token is ten times slower.
 
-EDGE_FLOATS = [
-    0.0,
-    -0.0,
-    1.0,
-    -1.0,
-    0.5,
-    1e308,
-    -1e308,
-    1e-300,
-    5e-324,
-    1e15,
-    2.0**53,
-    math.nan,
-    math.inf,
-    -math.inf,
-]
-JUNK = [
-    "",
-    "x",
-    "1.2.3",
-    "--1",
-    "1e",
-    "0x10",
-    "1_0",
-    "nan",
-    "inf",
-    "\u00e9",
-    "\x00",
-    "/",
-    "//",
-    "#",
-    "1/",
-    "/1",
-    "1//",
-    "1/2/3/4",
-    "\\",
-    "\ufffd",
-    "9" * 30,
-    "-" + "9" * 30,
-    "1e400",
-]
+EDGE_FLOATS = [0.0, -0.0, 1.0, -1.0, 0.5, 1e308, -1e308, 1e-300, 5e-324, 1e15, 2.0**53]
+EDGE_FLOATS += [math.nan, math.inf, -math.inf]
+JUNK = (
+    "x 1.2.3 --1 1e 0x10 1_0 nan inf \u00e9 \x00 / // # 1/ /1 1// 1/2/3/4 \\ \ufffd 1e400".split()
+)
+JUNK += ["", "9" * 30, "-" + "9" * 30]
 
 
 def rfloat(r: random.Random) -> float:
@@ -316,23 +281,8 @@ CURVE: dict[str, Any] = {
     "knots": [0, 0, 0, 1, 1, 1],
     "control_points": [[0, 0, 0], [1, 1, 0], [2, 0, 0]],
 }
-KEYS = [
-    "type",
-    "degree",
-    "degree_u",
-    "knots",
-    "knots_u",
-    "control_points",
-    "weights",
-    "trims",
-    "points",
-    "surfaces",
-    "curves",
-    "format",
-    "version",
-    "name",
-    "",
-]
+KEYS = "type degree degree_u knots knots_u control_points weights trims points surfaces".split()
+KEYS += ["curves", "format", "version", "name", ""]
 
 
 def rjson(r: random.Random, depth: int = 0) -> Any:
@@ -413,52 +363,14 @@ SCENE_NAMES = {
     "environment": ["map", "map", "layout", "exposure"],
     "camera": ["azimuth", "elevation", "distance", "fov", "target", "zoom"],
     "object": ["shader", "name", "translate", "rotate", "scale", "colour"],
-    "params": [
-        "tint",
-        "dynamic",
-        "cube_size",
-        "albedo",
-        "roughness",
-        "outline",
-        "diffuse_ramp",
-        "light",
-        "lights",
-        "ramp_filter",
-        "shine",
-        "ior",
-        "fresnel",
-        "edges",
-    ],
+    "params": "tint dynamic cube_size albedo roughness outline diffuse_ramp light lights "
+    "ramp_filter shine ior fresnel edges".split(),
 }
-STRINGS = [
-    "teapot",
-    "sphere",
-    "tri.obj",
-    "../tri.obj",
-    "/etc/passwd",
-    "studio",
-    "sky",
-    "mirror",
-    "toon",
-    "pbr",
-    "lights",
-    "glass",
-    "#ff8800",
-    "red",
-    "0,1,0",
-    "env",
-    "ramp.png",
-    "../ramp.png",
-    "missing.obj",
-    "linear",
-    "",
-    "0:red,1:blue",
-    "sub/../tri.obj",
-    "link.obj",
-    "loop.obj",
-    "tri.ply",
-    ".",
-]
+STRINGS = (
+    "teapot sphere tri.obj ../tri.obj /etc/passwd studio sky mirror toon pbr lights glass "
+    "#ff8800 red 0,1,0 env ramp.png ../ramp.png missing.obj linear 0:red,1:blue "
+    "sub/../tri.obj link.obj loop.obj tri.ply ."
+).split() + [""]
 
 
 def rtoml(r: random.Random, depth: int = 0) -> str:
