@@ -431,3 +431,17 @@ def test_a_directory_is_a_directory(
         else ["check", str(d)]
     )
     assert f"{d}: is a directory" in cli_fails(capsys, *cmd)
+
+
+@pytest.mark.parametrize(
+    "faces",
+    [[[0, 1, 2], [2, 3, 0], [0, 1, 4]], [[0, 1, 2], [1, 2, 3, 4], [0, 1, 4]], [[0, 1, 2, 3]]],
+)
+def test_binary_ply_faces_of_one_or_several_sizes(tmp_path: Path, faces: list[list[int]]) -> None:
+    """All faces of the first face's size are read in one block; a later face of another size
+    falls back to face-by-face reading, with the same result."""
+    from envshade.geom import Mesh
+    from envshade.io.meshes import write_ply
+
+    p = write_ply(tmp_path / "f.ply", Mesh(V, faces))
+    assert [f.tolist() for f in read_ply(p).faces] == faces

@@ -229,12 +229,11 @@ def read_ply(path: str | os.PathLike[str]) -> Mesh:
         raise EnvshadeError(f"{p}: is a directory, not a file")
     try:
         check_memory(16 * p.stat().st_size, f"reading {p}")
-        data = p.read_bytes()
     except FileNotFoundError:
         raise EnvshadeError(f"{p}: no such file") from None
     except OSError as exc:
         raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
-    v, idx, sizes, nrm, uvs = parse_ply(data, p)
+    v, idx, sizes, nrm, uvs = parse_ply(p)
     return Mesh(v, _split_faces(idx, sizes), normals=nrm, uvs=uvs)
 
 

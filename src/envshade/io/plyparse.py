@@ -29,15 +29,22 @@ FACE_LISTS = ("vertex_indices", "vertex_index")
 UV_NAMES = (("s", "t"), ("u", "v"), ("texture_u", "texture_v"))
 
 
-def _header(data: bytes, p: Path) -> Any:
+#: The header is read from at most this many first bytes of the file.
+MAX_HEADER = 1 << 20
+
+
+def _header(head: bytes, size: int, p: Path) -> tuple[Any, int]:
+    """The parsed header of a file of ``size`` bytes that starts with ``head``, and where it
+    ends; the element counts are checked against the bytes that follow, before anything is
+    allocated."""
     from plyfile import PlyData
 
-    bio = io.BytesIO(data)
+    bio = io.BytesIO(head)
     try:
-        ply = PlyData._parse_header(bio)  # the counts, checked before anything is allocated
+        ply = PlyData._parse_header(bio)
     except Exception as exc:  # plyfile raises PlyHeaderParseError, ValueError, KeyError ...
         raise EnvshadeError(f"{p}: not a PLY file or a malformed header ({_short(exc)})") from None
-    body = len(data) - bio.tell()
+    body = size - bio.tell()
     need = 0
     for el in ply.elements:
         need += el.count * sum(_min_bytes(pr, ply.text) for pr in el.properties)
@@ -46,7 +53,32 @@ def _header(data: bytes, p: Path) -> Any:
                 f"{p}: the header declares {el.count} '{el.name}' elements, "
                 f"more than the file's {body} bytes of data can hold"
             )
-    return ply
+    return ply, bio.tell()
+
+
+def _face_list_length(hdr: Any, header_end: int, p: Path) -> dict[str, dict[str, int]]:
+    """``known_list_len`` for plyfile when a binary face element's first list says k corners:
+    then all of it is memory-mapped in one go if every face has k (else plyfile refuses, and
+    the faces are read one by one). Empty when the guess does not apply."""
+    if hdr.text:
+        return {}
+    offset = header_end
+    for el in hdr.elements:
+        lists = [pr for pr in el.properties if hasattr(pr, "len_dtype")]
+        if el.name == "face":
+            if len(lists) != 1 or el.properties[0] is not lists[0] or el.count == 0:
+                return {}
+            dt = np.dtype(lists[0].len_dtype).newbyteorder(hdr.byte_order)
+            with p.open("rb") as fh:
+                fh.seek(offset)
+                raw = fh.read(dt.itemsize)
+            if len(raw) < dt.itemsize:
+                return {}
+            return {"face": {lists[0].name: int(np.frombuffer(raw, dt)[0])}}
+        if lists:
+            return {}
+        offset += el.count * np.dtype(el.dtype(hdr.byte_order)).itemsize
+    return {}
 
 
 def _min_bytes(prop: Any, text: bool) -> int:
@@ -93,11 +125,16 @@ def _faces(face: Any, n: int, p: Path) -> tuple[NDArray[np.int64], NDArray[np.in
     if np.dtype(props[name].val_dtype).kind not in "iu":
         raise EnvshadeError(f"{p}: face {name} must hold integers, not {props[name].val_dtype}")
     lists = face.data[name]
-    sizes = np.fromiter(map(len, lists), np.int64, len(lists))
+    if isinstance(lists, np.ndarray) and lists.ndim == 2:  # read as fixed-length lists
+        sizes = np.full(len(lists), lists.shape[1], np.int64)
+    else:
+        sizes = np.fromiter(map(len, lists), np.int64, len(lists))
     if sizes.size and sizes.min() < 3:
         k = int(np.argmax(sizes < 3))
         raise EnvshadeError(f"{p}: face {k} has {sizes[k]} corners (needs >= 3)")
-    if sizes.min() == sizes.max():
+    if isinstance(lists, np.ndarray) and lists.ndim == 2:
+        flat = lists.astype(np.int64).reshape(-1)
+    elif sizes.min() == sizes.max():
         flat = np.asarray(np.stack(list(lists)), np.int64).reshape(-1)
     else:
         flat = np.concatenate(list(lists)).astype(np.int64)
@@ -112,7 +149,7 @@ def _faces(face: Any, n: int, p: Path) -> tuple[NDArray[np.int64], NDArray[np.in
 
 
 def parse_ply(
-    data: bytes, p: Path
+    p: Path,
 ) -> tuple[
     NDArray[np.float64],
     NDArray[np.int64],
@@ -120,10 +157,18 @@ def parse_ply(
     NDArray[np.float64] | None,
     NDArray[np.float64] | None,
 ]:
-    """PLY bytes -> (vertices (n, 3), face_indices (k,), face_sizes (m,), normals, uvs)."""
+    """A PLY file -> (vertices (n, 3), face_indices (k,), face_sizes (m,), normals, uvs)."""
     from plyfile import PlyData
 
-    hdr = _header(data, p)
+    try:
+        size = p.stat().st_size
+        with p.open("rb") as fh:
+            head = fh.read(MAX_HEADER)
+    except FileNotFoundError:
+        raise EnvshadeError(f"{p}: no such file") from None
+    except OSError as exc:
+        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
+    hdr, header_end = _header(head, size, p)
     els = {el.name: el for el in hdr.elements}
     if "vertex" not in els:
         raise EnvshadeError(f"{p}: no 'vertex' element")
@@ -139,12 +184,18 @@ def parse_ply(
             f"{p}: the vertex element has no {', '.join(missing)} "
             f"(it has {', '.join(vnames) or 'no properties'})"
         )
-    try:
-        with warnings.catch_warnings():  # numpy's "loadtxt: input contained no data" (empty lists)
-            warnings.simplefilter("ignore")
-            ply = PlyData.read(io.BytesIO(data), mmap=False)
-    except Exception as exc:  # PlyElementParseError, ValueError, ... for a malformed body
-        raise EnvshadeError(f"{p}: malformed PLY data ({_short(exc)})") from None
+    ply = None
+    known = _face_list_length(hdr, header_end, p)
+    for attempt in ([known] if known else []) + [{}]:
+        try:
+            with warnings.catch_warnings():  # numpy's "loadtxt: input contained no data"
+                warnings.simplefilter("ignore")
+                ply = PlyData.read(str(p), mmap="c", known_list_len=attempt)
+            break
+        except Exception as exc:  # PlyElementParseError, ValueError, ... for a malformed body
+            if not attempt:
+                raise EnvshadeError(f"{p}: malformed PLY data ({_short(exc)})") from None
+    assert ply is not None
     vert = ply["vertex"].data
     v = _columns(vert, ("x", "y", "z"), p)
     _finite(v, "coordinates", p)
