@@ -276,6 +276,7 @@ BODY = "0 0 0\n1 0 0\n0 1 0\n"
         (VERTS + FACES, BODY + "3 0 1\n", "malformed PLY data"),
         (VERTS + FACES, "0 0 0\n1 x 0\n0 1 0\n3 0 1 2\n", "malformed PLY data"),
         (VERTS.replace("3", "1000000000000"), BODY, "declares 1000000000000 'vertex' elements"),
+        (VERTS.replace("3", "-2") + FACES, BODY + "3 0 1 2\n", "declares -2 'vertex' elements"),
         ("element face 1\nproperty list uchar int vertex_indices\n", "3 0 1 2\n", "no 'vertex'"),
         (
             VERTS + "element face 1\nproperty list uchar float vertex_indices\n",

@@ -47,6 +47,8 @@ def _header(head: bytes, size: int, p: Path) -> tuple[Any, int]:
     body = size - bio.tell()
     need = 0
     for el in ply.elements:
+        if el.count < 0:
+            raise EnvshadeError(f"{p}: the header declares {el.count} '{el.name}' elements")
         need += el.count * sum(_min_bytes(pr, ply.text) for pr in el.properties)
         if need > body + 1:  # + 1: the last ascii value needs no separator
             raise EnvshadeError(
