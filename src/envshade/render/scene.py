@@ -52,7 +52,6 @@ __all__ = [
     "SceneObject",
     "Scene",
     "load_scene",
-    "scene_path",
     "SCENE_KEYS",
     "Key",
     "load_model",
