@@ -56,9 +56,10 @@ def test_max_angle_below_the_floor_is_refused(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("weights", "words"),
     [
-        # Was: std::bad_alloc.
-        ([[1, 1, 1], [1, 1e-300, 1], [1, 1, 1]], ["surfaces[0] weights span 1e+300", "(1, 1)"]),
-        ([[1e300, 1, 1], [1, 1, 1], [1, 1, 1]], ["from 1 at (0, 1) to 1e+300 at (0, 0)"]),
+        # Was: std::bad_alloc. The surface-JSON reader refuses them, naming the JSON path (the
+        # library's own check, for surfaces built in Python: the test below).
+        ([[1, 1, 1], [1, 1e-300, 1], [1, 1, 1]], ["surfaces[0].weights", "(1, 1): 1e-300"]),
+        ([[1e300, 1, 1], [1, 1, 1], [1, 1, 1]], ["surfaces[0].weights", "(0, 0): 1e+300"]),
     ],
 )
 def test_extreme_weights_are_refused(
@@ -66,6 +67,21 @@ def test_extreme_weights_are_refused(
 ) -> None:
     src, out = write(tmp_path, dict(BUMP, weights=weights)), tmp_path / "o.obj"
     refused(envshade("tessellate", str(src), "-o", str(out)), out, *words)
+
+
+def test_library_refuses_extreme_nets_built_in_python() -> None:
+    from envshade.geom import NurbsSurface
+    from envshade.geom.tess_budget import check_control_nets
+
+    cp = np.array(BUMP["control_points"], float)
+    knots = [0, 0, 0, 1, 1, 1]
+    w = np.ones((3, 3))
+    w[1, 1] = 1e-300
+    with pytest.raises(EnvshadeError, match=r"surfaces\[0\] weights span"):
+        check_control_nets([NurbsSurface(2, 2, knots, knots, cp, weights=w)])
+    cp[1, 0, 0] = 1e308
+    with pytest.raises(EnvshadeError, match=r"beyond \+-1e\+100.*\(1, 0, 0\)"):
+        check_control_nets([NurbsSurface(2, 2, knots, knots, cp)])
 
 
 def test_huge_control_points_are_refused_with_count_and_location(tmp_path: Path) -> None:
@@ -76,8 +92,8 @@ def test_huge_control_points_are_refused_with_count_and_location(tmp_path: Path)
     refused(
         envshade("tessellate", str(src), "-o", str(out)),
         out,
-        "2 control-point coordinates of surfaces[0] beyond +-1e+100",
-        "first at index (1, 0, 0): 1e+308",
+        "surfaces[0].control_points",
+        "(1, 0, 0): 1e+308",
     )
 
 

@@ -36,10 +36,10 @@ SMALL = ("--size", "32x24")
         (("--camera", "0,10,0"), r"camera distance must be > 0"),
         (("--target", "nan,0,0"), r"--target 'nan,0,0': every number must be finite"),
         (("--fov", "inf"), r"--fov must be a finite number"),
-        (("--param", "cube_size=2.5"), r"'cube_size': expected a whole number, got '2.5'"),
-        (("--param", "cube_size=0"), r"'cube_size'.*1\.\.4096, got '?0"),
+        (("--param", "cube_size=2.5"), r"'cube_size' must be a whole number, got 2.5"),
+        (("--param", "cube_size=0"), r"'cube_size' must be >= 1 and <= 4096, got 0"),
         (("--shader", "glass", "--param", "ior=0"), r"'ior'.* got '?0"),
-        (("--param", "dynamic=inf"), r"'dynamic': expected a finite number"),
+        (("--param", "dynamic=inf"), r"'dynamic' must be a finite number"),
     ],
 )
 def test_render_option_values(tmp_path: Path, capsys, args: tuple[str, ...], match: str) -> None:
@@ -77,9 +77,7 @@ def test_nan_in_an_obj_vertex(tmp_path: Path, capsys, command: str) -> None:
         "check": ("check", src),
         "subdivide": ("subdivide", src, "-o", out),
     }[command]
-    refused(
-        capsys, *args, out=out, match=r"nan.obj: 1 non-finite value in mesh vertices .*\(1, 2\)"
-    )
+    refused(capsys, *args, out=out, match=r"nan.obj:2: 1 non-finite value .*line 2")
 
 
 def test_numbers_are_not_truncated_in_the_library() -> None:
@@ -99,9 +97,9 @@ def test_numbers_are_not_truncated_in_the_library() -> None:
         Mesh(np.eye(3) + 1j, [[0, 1, 2]])
     with pytest.raises(EnvshadeError, match="levels must be a whole number, got 1.5"):
         subdivide(torus(1.0, 0.35, 8, 6), levels=1.5)
-    with pytest.raises(EnvshadeError, match="expected a whole number"):
+    with pytest.raises(EnvshadeError, match="must be a whole number"):
         resolve_params("mirror", {"cube_size": 100.5})
-    with pytest.raises(EnvshadeError, match="expected a number, got True"):
+    with pytest.raises(EnvshadeError, match="expected a number, got true"):
         resolve_params("mirror", {"dynamic": True})
     with pytest.raises(EnvshadeError, match="camera eye"):
         Camera(eye=(0.0, float("nan"), 5.0))

@@ -169,6 +169,13 @@ def register(app: typer.Typer) -> None:
         supersample: Annotated[
             int, typer.Option(help="Toon only: off-line CPU shading at N x N supersampling")
         ] = 0,
+        allow_outside_paths: Annotated[
+            bool,
+            typer.Option(
+                "--allow-outside-paths",
+                help="Let a scene file name files outside its own folder",
+            ),
+        ] = False,
     ) -> None:
         """Render a model (or a scene file) with one of the GLSL shaders."""
         import numpy as np
@@ -225,7 +232,7 @@ def register(app: typer.Typer) -> None:
         if env_intensity is not None:
             env_gain = parse_env_intensity(env_intensity, "--env-intensity")
         if scene is not None:
-            sc = load_scene(scene, detail)
+            sc = load_scene(scene, detail, allow_outside_paths=allow_outside_paths)
             use_scene_env = env == "studio" and layout == "auto"
             env_map = sc.env if use_scene_env else load_environment(env, layout, option="--layout")
         else:

@@ -16,8 +16,9 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ...checks import as_float, as_int
 from ...errors import EnvshadeError
-from ..params import parse_color, parse_ramp
+from ..params import MAX_COLOR, parse_color, parse_ramp
 
 __all__ = ["Param", "Shader", "Binder", "TwinInputs", "COMMON"]
 
@@ -48,7 +49,7 @@ class Param:
         if self.kind == "dir":
             if isinstance(value, str) and value.strip().lower() == "env":
                 return "env"
-            d = np.asarray(parse_color(value, what), float)
+            d = np.asarray(parse_color(value, what, -MAX_COLOR, MAX_COLOR), float)
             if np.linalg.norm(d) == 0:
                 raise EnvshadeError(f"{what}: the direction must not be zero")
             return tuple(float(x) for x in d / np.linalg.norm(d))
@@ -61,20 +62,18 @@ class Param:
         raise AssertionError(self.kind)
 
     def _number(self, what: str, value: Any) -> float | int:
-        if isinstance(value, bool):
-            raise EnvshadeError(f"{what}: expected a number, got {value!r}")
+        """A finite number in range (envshade.checks' messages); CLI strings are parsed."""
+        if isinstance(value, bool | np.bool_):  # TOML true/false are not numbers
+            raise EnvshadeError(f"{what}: expected a number, got {str(value).lower()}")
         try:
-            v = float(value)
+            v = float(value)  # numbers, and strings from the command line
         except (TypeError, ValueError):
             raise EnvshadeError(f"{what}: expected a number, got {value!r}") from None
-        if not np.isfinite(v):
-            raise EnvshadeError(f"{what}: expected a finite number, got {value!r}")
-        if self.kind == "int" and v != round(v):
-            raise EnvshadeError(f"{what}: expected a whole number, got {value!r}")
-        low_bad = self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo)
-        if low_bad or (self.hi is not None and v > self.hi):
-            raise EnvshadeError(f"{what}: must lie in {self.range_text()}, got {value!r}")
-        return int(round(v)) if self.kind == "int" else v
+        if self.kind == "int":
+            lo = None if self.lo is None else int(np.ceil(self.lo + (1 if self.lo_open else 0)))
+            hi = None if self.hi is None else int(np.floor(self.hi))
+            return as_int(what, v, lo=lo, hi=hi)
+        return as_float(what, v, lo=self.lo, hi=self.hi, lo_open=self.lo_open)
 
     def range_text(self) -> str:
         lo = "-inf" if self.lo is None else f"{self.lo:g}"
