@@ -1,0 +1,234 @@
+"""Knot algorithms on "rows" (Piegl & Tiller chapter 5): control arrays (n, D), homogeneous.
+
+D may flatten a whole surface column, so one call treats every row of a surface at once.
+A5.1 knot insertion, A5.4 knot refinement, A5.6 Bézier decomposition (by refinement), A5.9
+degree elevation, splitting.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.special import comb
+
+from ..errors import EnvshadeError
+from .nurbs_basis import F64, find_span
+
+__all__ = [
+    "insert_knot_rows",
+    "refine_knots_rows",
+    "elevate_degree_rows",
+]
+
+
+def _multiplicity(knots: F64, u: float) -> int:
+    return int(np.count_nonzero(knots == u))
+
+
+def insert_knot_rows(degree: int, knots: F64, pw: F64, u: float, times: int = 1) -> tuple[F64, F64]:
+    """A5.1 CurveKnotIns: insert u ``times`` times. pw (n, D) homogeneous -> (knots', pw')."""
+    p = degree
+    n = len(pw) - 1
+    k = int(find_span(p, knots, np.array([u]))[0])
+    s = _multiplicity(knots, u)
+    r = int(times)
+    if r <= 0:
+        return knots.copy(), pw.copy()
+    if r + s > p:
+        raise EnvshadeError(
+            f"cannot insert knot {u:g} {r} times: multiplicity {s} + {r} exceeds degree {p}"
+        )
+    uq = np.concatenate([knots[: k + 1], np.full(r, u), knots[k + 1 :]])
+    qw = np.empty((n + r + 1,) + pw.shape[1:])
+    qw[: k - p + 1] = pw[: k - p + 1]
+    qw[k - s + r :] = pw[k - s :]
+    rw = pw[k - p : k - s + 1].copy()
+    big_l = k - p
+    for j in range(1, r + 1):
+        big_l = k - p + j
+        ii = np.arange(p - j - s + 1)
+        alpha = (u - knots[big_l + ii]) / (knots[ii + k + 1] - knots[big_l + ii])
+        sh = (-1,) + (1,) * (pw.ndim - 1)
+        alpha = alpha.reshape(sh)
+        rw[: p - j - s + 1] = alpha * rw[1 : p - j - s + 2] + (1.0 - alpha) * rw[: p - j - s + 1]
+        qw[big_l] = rw[0]
+        qw[k + r - j - s] = rw[p - j - s]
+    for i in range(big_l + 1, k - s):
+        qw[i] = rw[i - big_l]
+    return uq, qw
+
+
+def refine_knots_rows(degree: int, knots: F64, pw: F64, new: ArrayLike) -> tuple[F64, F64]:
+    """A5.4 RefineKnotVectCurve: insert all knots of ``new`` (any order) at once."""
+    x = np.sort(np.asarray(new, dtype=np.float64).ravel())
+    if x.size == 0:
+        return knots.copy(), pw.copy()
+    p = degree
+    n = len(pw) - 1
+    m = n + p + 1
+    r = len(x) - 1
+    a = int(find_span(p, knots, x[:1])[0])
+    b = int(find_span(p, knots, x[-1:])[0]) + 1
+    qw = np.zeros((n + r + 2,) + pw.shape[1:])
+    ub = np.zeros(m + r + 2)
+    qw[: a - p + 1] = pw[: a - p + 1]
+    qw[b + r : n + r + 2] = pw[b - 1 : n + 1]
+    ub[: a + 1] = knots[: a + 1]
+    ub[b + p + r + 1 :] = knots[b + p :]
+    i = b + p - 1
+    k = b + p + r
+    for j in range(r, -1, -1):
+        while x[j] <= knots[i] and i > a:
+            qw[k - p - 1] = pw[i - p - 1]
+            ub[k] = knots[i]
+            k -= 1
+            i -= 1
+        qw[k - p - 1] = qw[k - p]
+        for ll in range(1, p + 1):
+            ind = k - p + ll
+            alfa = ub[k + ll] - x[j]
+            if abs(alfa) == 0.0:
+                qw[ind - 1] = qw[ind]
+            else:
+                alfa = alfa / (ub[k + ll] - knots[i - p + ll])
+                qw[ind - 1] = alfa * qw[ind - 1] + (1.0 - alfa) * qw[ind]
+        ub[k] = x[j]
+        k -= 1
+    return ub, qw
+
+
+def elevate_degree_rows(degree: int, knots: F64, pw: F64, t: int = 1) -> tuple[F64, F64]:
+    """A5.9 DegreeElevateCurve: raise the degree by t. Returns (knots', pw') of degree p + t.
+
+    Each distinct knot's multiplicity grows by t; the curve is unchanged.
+    """
+    p = degree
+    if t <= 0:
+        return knots.copy(), pw.copy()
+    u = knots
+    n = len(pw) - 1
+    m = n + p + 1
+    ph = p + t
+    ph2 = ph // 2
+    bez = np.zeros((ph + 1, p + 1))
+    bez[0, 0] = bez[ph, p] = 1.0
+    for i in range(1, ph2 + 1):
+        inv = 1.0 / comb(ph, i, exact=True)
+        for j in range(max(0, i - t), min(p, i) + 1):
+            bez[i, j] = inv * comb(p, j, exact=True) * comb(t, i - j, exact=True)
+    for i in range(ph2 + 1, ph):
+        for j in range(max(0, i - t), min(p, i) + 1):
+            bez[i, j] = bez[ph - i, p - j]
+    n_seg = len(np.unique(u)) - 1
+    rest = pw.shape[1:]
+    qw = np.zeros((len(pw) + n_seg * t + t + 1,) + rest)  # generous; trimmed at the end
+    uh = np.zeros(len(knots) + (n_seg + 1) * t + 1)
+    bpts = np.zeros((p + 1,) + rest)
+    ebpts = np.zeros((ph + 1,) + rest)
+    nextb = np.zeros((max(p - 1, 1),) + rest)
+    alfs = np.zeros(max(p - 1, 1))
+    mh = ph
+    kind = ph + 1
+    r = -1
+    a = p
+    b = p + 1
+    cind = 1
+    ua = u[0]
+    qw[0] = pw[0]
+    uh[: ph + 1] = ua
+    bpts[:] = pw[: p + 1]
+    while b < m:
+        i = b
+        while b < m and u[b] == u[b + 1]:
+            b += 1
+        mul = b - i + 1
+        mh = mh + mul + t
+        ubv = u[b]
+        oldr = r
+        r = p - mul
+        lbz = (oldr + 2) // 2 if oldr > 0 else 1
+        rbz = ph - (r + 1) // 2 if r > 0 else ph
+        if r > 0:
+            numer = ubv - ua
+            for kk in range(p, mul, -1):
+                alfs[kk - mul - 1] = numer / (u[a + kk] - ua)
+            for j in range(1, r + 1):
+                save = r - j
+                s = mul + j
+                for kk in range(p, s - 1, -1):
+                    bpts[kk] = alfs[kk - s] * bpts[kk] + (1.0 - alfs[kk - s]) * bpts[kk - 1]
+                nextb[save] = bpts[p]
+        for i in range(lbz, ph + 1):
+            lo, hi = max(0, i - t), min(p, i)
+            ebpts[i] = np.tensordot(bez[i, lo : hi + 1], bpts[lo : hi + 1], axes=1)
+        if oldr > 1:
+            first = kind - 2
+            last = kind
+            den = ubv - ua
+            bet = (ubv - uh[kind - 1]) / den
+            for tr in range(1, oldr):
+                i = first
+                j = last
+                kj = j - kind + 1
+                while j - i > tr:
+                    if i < cind:
+                        alf = (ubv - uh[i]) / (ua - uh[i])
+                        qw[i] = alf * qw[i] + (1.0 - alf) * qw[i - 1]
+                    if j >= lbz:
+                        if j - tr <= kind - ph + oldr:
+                            gam = (ubv - uh[j - tr]) / den
+                            ebpts[kj] = gam * ebpts[kj] + (1.0 - gam) * ebpts[kj + 1]
+                        else:
+                            ebpts[kj] = bet * ebpts[kj] + (1.0 - bet) * ebpts[kj + 1]
+                    i += 1
+                    j -= 1
+                    kj -= 1
+                first -= 1
+                last += 1
+        if a != p:
+            for _ in range(ph - oldr):
+                uh[kind] = ua
+                kind += 1
+        for j in range(lbz, rbz + 1):
+            qw[cind] = ebpts[j]
+            cind += 1
+        if b < m:
+            for j in range(r):
+                bpts[j] = nextb[j]
+            for j in range(r, p + 1):
+                bpts[j] = pw[b - p + j]
+            a = b
+            b += 1
+            ua = ubv
+        else:
+            for i in range(ph + 1):
+                uh[kind + i] = ubv
+    nh = mh - ph - 1
+    return uh[: mh + 1].copy(), qw[: nh + 1].copy()
+
+
+def _decompose_rows(degree: int, knots: F64, pw: F64) -> tuple[F64, F64]:
+    """Bézier decomposition (A5.6 by refinement): breakpoints (s+1,) and segments (s, p+1, D)."""
+    p = degree
+    brk, counts = np.unique(knots, return_counts=True)
+    interior = brk[1:-1]
+    need = p - counts[1:-1]
+    x = np.repeat(interior, np.maximum(need, 0))
+    _, qw = refine_knots_rows(p, knots, pw, x)
+    n_seg = len(brk) - 1
+    idx = np.arange(n_seg)[:, None] * p + np.arange(p + 1)
+    return brk, qw[idx]
+
+
+def _split_rows(degree: int, knots: F64, pw: F64, u: float) -> tuple[tuple[F64, F64], ...]:
+    p = degree
+    if not knots[p] < u < knots[-p - 1]:
+        raise EnvshadeError(
+            f"split parameter {u:g} must lie inside the domain ({knots[p]:g}, {knots[-p - 1]:g})"
+        )
+    s = _multiplicity(knots, u)
+    kn, qw = insert_knot_rows(p, knots, pw, u, p - s) if s < p else (knots, pw)
+    k = int(np.flatnonzero(kn == u)[-1])
+    left = (np.concatenate([kn[: k + 1], [u]]), qw[: k - p + 1].copy())
+    right = (np.concatenate([[u], kn[k - p + 1 :]]), qw[k - p :].copy())
+    return left, right
