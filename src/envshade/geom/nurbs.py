@@ -2,11 +2,11 @@
 
 Follows Piegl & Tiller, "The NURBS Book" (2nd ed., 1997): A2.1 FindSpan, A2.2 BasisFuns,
 A2.3 DersBasisFuns, A3.1-A3.6 / A4.1-A4.4 points and (rational) derivatives, A5.1 knot
-insertion, A5.4 knot refinement, A5.6/A5.7 Bézier decomposition (through refinement), A5.9
-degree elevation. Every algorithm that takes parameters takes an array of them: the index
-logic of the book's loops depends only on the degree, so each loop runs over the degree while
-the arithmetic runs over all parameters at once (arrays of shape (n,)). No Python loop runs per
-point.
+insertion, A5.4 knot refinement, A5.8 knot removal, A5.6/A5.7 Bézier decomposition (through
+refinement), A5.9 degree elevation, chapter 9 fitting (in ``fitting``). Every algorithm that
+takes parameters takes an array of them: the index logic of the book's loops depends only on
+the degree, so each loop runs over the degree while the arithmetic runs over all parameters at
+once (arrays of shape (n,)). No Python loop runs per point.
 
 Representation: a curve of degree p has n control points P_i (n, dim), optional weights w_i > 0
 (n,), and a full clamped knot vector U of length n + p + 1 (first and last p + 1 knots equal).
@@ -21,7 +21,12 @@ checks), ``nurbs_knots`` (chapter 5 on control rows), ``nurbs_curve``, ``nurbs_s
 
 from .nurbs_basis import basis_funs, basis_matrix, ders_basis_funs, find_span, validate_knots
 from .nurbs_curve import NurbsCurve
-from .nurbs_knots import elevate_degree_rows, insert_knot_rows, refine_knots_rows
+from .nurbs_knots import (
+    elevate_degree_rows,
+    insert_knot_rows,
+    refine_knots_rows,
+    remove_knot_rows,
+)
 from .nurbs_surface import NurbsSurface
 
 __all__ = [
@@ -35,4 +40,5 @@ __all__ = [
     "insert_knot_rows",
     "refine_knots_rows",
     "elevate_degree_rows",
+    "remove_knot_rows",
 ]

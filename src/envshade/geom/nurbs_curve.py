@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import comb
 
+from ..checks import as_float, as_int
 from ..errors import EnvshadeError
 from .nurbs_basis import (
     F64,
@@ -30,6 +31,8 @@ from .nurbs_knots import (
     elevate_degree_rows,
     insert_knot_rows,
     refine_knots_rows,
+    removal_tolerance,
+    remove_knot_rows,
 )
 
 __all__ = ["NurbsCurve", "bernstein_to_power"]
@@ -316,6 +319,20 @@ class NurbsCurve(_ControlNet):
         _check_params(x, self._u, self._p, "new_knots")
         kn, pw = refine_knots_rows(self._p, self._u, self._pw, x)
         return self._new(kn, pw)
+
+    def remove_knot(self, u: float, times: int = 1, tol: float = 1e-9) -> tuple[NurbsCurve, int]:
+        """A5.8: knot u removed up to ``times`` times while the curve moves at most ``tol``.
+
+        ``tol`` is a Cartesian distance (converted to homogeneous space by eq. 5.30 for
+        rational curves). Returns (curve, removed): the curve with ``removed`` fewer knots and
+        control points (the same curve when removed == 0).
+        """
+        d = as_float("tol", tol, lo=0.0)
+        k = as_int("times", times, lo=1)
+        htol = removal_tolerance(d, self._pw, self.is_rational)
+        kn, pw, removed = remove_knot_rows(self._p, self._u, self._pw, float(u), k, htol,
+                                           self._pw.shape[1])  # fmt: skip
+        return (self._new(kn, pw) if removed else self), removed
 
     def elevate(self, times: int = 1) -> NurbsCurve:
         """A5.9: the same curve with its degree raised by ``times``."""

@@ -1,8 +1,8 @@
 """Knot algorithms on "rows" (Piegl & Tiller chapter 5): control arrays (n, D), homogeneous.
 
 D may flatten a whole surface column, so one call treats every row of a surface at once.
-A5.1 knot insertion, A5.4 knot refinement, A5.6 Bézier decomposition (by refinement), A5.9
-degree elevation, splitting.
+A5.1 knot insertion, A5.4 knot refinement, A5.8 knot removal, A5.6 Bézier decomposition (by
+refinement), A5.9 degree elevation, splitting.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ __all__ = [
     "insert_knot_rows",
     "refine_knots_rows",
     "elevate_degree_rows",
+    "remove_knot_rows",
+    "removal_tolerance",
 ]
 
 
@@ -232,3 +234,86 @@ def _split_rows(degree: int, knots: F64, pw: F64, u: float) -> tuple[tuple[F64, 
     left = (np.concatenate([kn[: k + 1], [u]]), qw[: k - p + 1].copy())
     right = (np.concatenate([[u], kn[k - p + 1 :]]), qw[k - p :].copy())
     return left, right
+
+
+def remove_knot_rows(
+    degree: int, knots: F64, pw: F64, u: float, times: int, tol: float, point_dim: int
+) -> tuple[F64, F64, int]:
+    """A5.8 RemoveCurveKnot: remove knot u up to ``times`` times where the curve moves <= tol.
+
+    pw (n, D) homogeneous rows; D is a multiple of ``point_dim`` (the homogeneous size of one
+    control point: a surface column is several points side by side), and the removal test
+    (eqs. 5.28-5.29) takes the largest distance over those points. ``tol`` is the tolerance in
+    homogeneous space (see :func:`removal_tolerance`). Returns (knots', pw', removed) with
+    removed <= times the number of removals done; each removal is attempted only after the
+    previous one succeeded, as in the book. A removal that would give a control point a
+    weight <= 0 is refused too.
+    """
+    p = degree
+    n = len(pw) - 1
+    s = _multiplicity(knots, u)
+    if s == 0:
+        raise EnvshadeError(f"knot {u:g} is not in the knot vector")
+    r = int(np.flatnonzero(knots == u)[-1])
+    num = min(int(times), s)
+    if r <= p or r >= n + 1:
+        raise EnvshadeError(f"knot {u:g} is an end knot of the domain and cannot be removed")
+    ord_ = p + 1
+    first, last = r - p, r - s
+    q = pw.copy()
+    temp = np.empty((2 * p + 1,) + pw.shape[1:])
+    shape = (len(pw[0]) // point_dim, point_dim)
+
+    def dist(a: F64, b: F64) -> float:
+        return float(np.linalg.norm((a - b).reshape(shape), axis=1).max())
+
+    t = 0
+    while t < num:
+        off = first - 1
+        temp[0], temp[last + 1 - off] = q[off], q[last + 1]
+        i, j, ii, jj = first, last, 1, last - off
+        while j - i > t:
+            alfi = (u - knots[i]) / (knots[i + ord_ + t] - knots[i])
+            alfj = (u - knots[j - t]) / (knots[j + ord_] - knots[j - t])
+            temp[ii] = (q[i] - (1.0 - alfi) * temp[ii - 1]) / alfi
+            temp[jj] = (q[j] - alfj * temp[jj + 1]) / (1.0 - alfj)
+            i, j, ii, jj = i + 1, j - 1, ii + 1, jj - 1
+        if j - i < t:
+            ok = dist(temp[ii - 1], temp[jj + 1]) <= tol
+        else:
+            alfi = (u - knots[i]) / (knots[i + ord_ + t] - knots[i])
+            ok = dist(q[i], alfi * temp[ii + t + 1] + (1.0 - alfi) * temp[ii - 1]) <= tol
+        built = np.r_[temp[1:ii], temp[jj + 1 : last + 1 - off]].reshape(-1, point_dim)
+        if not ok or np.any(built[:, -1] <= 0):  # a removal may not make weights negative
+            break
+        i, j = first, last
+        while j - i > t:
+            q[i], q[j] = temp[i - off], temp[j - off]
+            i, j = i + 1, j - 1
+        first, last = first - 1, last + 1
+        t += 1
+    if t == 0:
+        return knots.copy(), pw.copy(), 0
+    kn = np.delete(knots, np.arange(r - t + 1, r + 1))
+    j = (2 * r - s - p) // 2  # first control point out
+    i = j
+    for k in range(1, t):
+        if k % 2 == 1:
+            i += 1
+        else:
+            j -= 1
+    out = np.concatenate([q[:j], q[i + 1 :]])
+    return kn, out, t
+
+
+def removal_tolerance(tol: float, pw: F64, rational: bool) -> float:
+    """Homogeneous tolerance for a Cartesian one (eq. 5.30): d w_min / (1 + |P|_max).
+
+    Polynomial nets (all weights 1) use d itself: their homogeneous distances are Cartesian.
+    pw (..., dim + 1).
+    """
+    if not rational:
+        return float(tol)
+    w = pw[..., -1]
+    pts = pw[..., :-1] / w[..., None]
+    return float(tol) * float(w.min()) / (1.0 + float(np.linalg.norm(pts, axis=-1).max()))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..checks import as_float, as_int
 from ..errors import EnvshadeError
 from .nurbs_basis import (
     F64,
@@ -28,6 +29,8 @@ from .nurbs_knots import (
     elevate_degree_rows,
     insert_knot_rows,
     refine_knots_rows,
+    removal_tolerance,
+    remove_knot_rows,
 )
 
 __all__ = ["NurbsSurface"]
@@ -292,6 +295,21 @@ class NurbsSurface(_ControlNet):
         _check_params(x, kn, deg, "new_knots")
         k2, r2 = refine_knots_rows(deg, kn, rows, x)
         return self._from_rows(direction, k2, r2, deg)
+
+    def remove_knot(
+        self, t: float, times: int = 1, tol: float = 1e-9, direction: str = "u"
+    ) -> tuple[NurbsSurface, int]:
+        """A5.8 on every row of one direction: knot t removed up to ``times`` times while no
+        control row moves the surface more than ``tol`` (Cartesian; eq. 5.30 when rational).
+
+        Returns (surface, removed).
+        """
+        d = as_float("tol", tol, lo=0.0)
+        k = as_int("times", times, lo=1)
+        deg, kn, rows = self._rows(direction)
+        htol = removal_tolerance(d, self._pw, self.is_rational)
+        k2, r2, removed = remove_knot_rows(deg, kn, rows, float(t), k, htol, self._pw.shape[2])
+        return (self._from_rows(direction, k2, r2, deg) if removed else self), removed
 
     def elevate(self, times: int = 1, direction: str = "u") -> NurbsSurface:
         """A5.10 (DegreeElevateSurface): raise the degree in one direction."""
