@@ -210,16 +210,31 @@ def elevate_degree_rows(degree: int, knots: F64, pw: F64, t: int = 1) -> tuple[F
 
 
 def _decompose_rows(degree: int, knots: F64, pw: F64) -> tuple[F64, F64]:
-    """Bézier decomposition (A5.6 by refinement): breakpoints (s+1,) and segments (s, p+1, D)."""
+    """Bézier decomposition: breakpoints (s+1,) and segments (s, p+1, D), all segments at once.
+
+    Gives A5.6's result (DecomposeCurve: every interior knot raised to multiplicity p) through
+    blossoms instead of its sequential sweep: Bézier point j of the segment [a, b] is the
+    blossom f(a, ..., a, b, ..., b) (p - j a's, j b's; Ramshaw; Piegl & Tiller section 5.2), one
+    de Boor triangle with the arguments changing per level. The triangles of all segments run
+    together as array operations, so the cost has no Python loop over segments or knots.
+    """
     p = degree
-    brk, counts = np.unique(knots, return_counts=True)
-    interior = brk[1:-1]
-    need = p - counts[1:-1]
-    x = np.repeat(interior, np.maximum(need, 0))
-    _, qw = refine_knots_rows(p, knots, pw, x)
-    n_seg = len(brk) - 1
-    idx = np.arange(n_seg)[:, None] * p + np.arange(p + 1)
-    return brk, qw[idx]
+    brk = np.unique(knots)
+    a, b = brk[:-1], brk[1:]
+    k = np.searchsorted(knots, a, side="right") - 1  # span of each segment (s,)
+    base = pw[k[:, None] - p + np.arange(p + 1)]  # (s, p+1, D) local control points
+    extra = (1,) * (pw.ndim - 1)
+    out = np.empty((len(a), p + 1) + pw.shape[1:])
+    for j in range(p + 1):
+        d = base
+        for r in range(1, p + 1):
+            t = a if r <= p - j else b
+            g = k[:, None] - p + r + np.arange(p + 1 - r)  # global index i of d_i^r (s, p+1-r)
+            lo, hi = knots[g], knots[g + p + 1 - r]
+            al = ((t[:, None] - lo) / (hi - lo)).reshape(g.shape + extra)
+            d = (1.0 - al) * d[:, :-1] + al * d[:, 1:]
+        out[:, j] = d[:, 0]
+    return brk, out
 
 
 def _split_rows(degree: int, knots: F64, pw: F64, u: float) -> tuple[tuple[F64, F64], ...]:
