@@ -27,6 +27,13 @@ def register(app: typer.Typer) -> None:
             float | None,
             typer.Option("--max-angle", help="Normal tolerance between neighbours, degrees."),
         ] = None,
+        export: Annotated[
+            str | None,
+            typer.Option(
+                help="Also write the surfaces: a .3dm or .json path, or 3dm / json "
+                "(next to the mesh). SRC 'teapot': the Utah teapot's 32 patches."
+            ),
+        ] = None,
     ) -> None:
         """Tessellate surfaces adaptively to a chordal tolerance and write a triangle mesh."""
         from ..io.meshes import write_mesh
@@ -35,14 +42,24 @@ def register(app: typer.Typer) -> None:
         if out.suffix.lower() not in (".obj", ".ply"):
             raise EnvshadeError(f"{out}: unsupported mesh format {out.suffix or '(none)'}; "
                                 "use .obj or .ply")  # fmt: skip
+        from ._export import builtin_model, export_path
+
+        exp = export_path(export, out)
         t0 = time.perf_counter()
-        res, t_eff, model = tessellate_file(src, tol, max_angle)
+        res, t_eff, model = tessellate_file(src, tol, max_angle, builtin_model(src))
         dt = time.perf_counter() - t0
+        if exp is not None:  # refuse before writing anything
+            from ..io.surface_files import write_surface_model
+
+            write_surface_model(exp, model, check_only=True)
         write_mesh(out, res.mesh)
         typer.echo(
             f"wrote {out}: {res.mesh.n_vertices} vertices, {res.mesh.n_faces} triangles from "
             f"{len(model.surfaces)} surfaces in {dt:.2f} s"
         )
+        if exp is not None:
+            write_surface_model(exp, model)
+            typer.echo(f"wrote {exp}: {len(model.surfaces)} surfaces")
         line = f"chordal error {res.chordal_error:.3g} (tol {t_eff:.3g})"
         if max_angle is not None:
             line += f", max normal angle {math.degrees(res.max_normal_angle):.3g} deg"

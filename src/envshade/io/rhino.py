@@ -1,4 +1,5 @@
-"""Import NURBS surfaces, curves and trimmed Breps from Rhino .3dm files (optional extra).
+"""Rhino .3dm files (optional extra): import NURBS surfaces, curves, trimmed Breps; export
+untrimmed surfaces and curves (``write_3dm``).
 
 Needs ``rhino3dm`` (``pip install 'envshade[rhino]'``). Surfaces of any kind are converted with
 ``ToNurbsSurface``; control points are read as homogeneous Point4d (w x, w y, w z, w) and
@@ -16,6 +17,7 @@ Limitation: a trim that runs along the seam of a closed surface is ambiguous aft
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +31,14 @@ from ..geom.trim import TrimLoop, TrimmedSurface
 from .surface_json import SurfaceModel
 from .textfiles import require_file
 
-__all__ = ["read_3dm", "surface_from_rhino", "curve_from_rhino", "closest_parameters"]
+__all__ = [
+    "read_3dm",
+    "write_3dm",
+    "check_3dm_export",
+    "surface_from_rhino",
+    "curve_from_rhino",
+    "closest_parameters",
+]
 
 F64 = NDArray[np.float64]
 
@@ -258,3 +267,80 @@ def _flip_u(srf: NurbsSurface, loops: list[TrimLoop]) -> tuple[NurbsSurface, lis
                 pieces.append(pts)
         out.append(TrimLoop(pieces))
     return srf.reverse("u"), out
+
+
+def _surface_to_rhino(rh: Any, s: NurbsSurface) -> Any:
+    """A NurbsSurface as a rhino3dm NurbsSurface (homogeneous Point4d, Rhino's short knots)."""
+    h = s.homogeneous
+    nu, nv = h.shape[:2]
+    ns = rh.NurbsSurface.Create(3, s.is_rational, s.degree_u + 1, s.degree_v + 1, nu, nv)
+    for i in range(nu):
+        for j in range(nv):
+            ns.Points[i, j] = rh.Point4d(*(float(x) for x in h[i, j]))
+    for i, k in enumerate(s.knots_u[1:-1].tolist()):
+        ns.KnotsU[i] = k
+    for i, k in enumerate(s.knots_v[1:-1].tolist()):
+        ns.KnotsV[i] = k
+    return ns
+
+
+def _curve_to_rhino(rh: Any, c: NurbsCurve) -> Any:
+    h = c.homogeneous
+    nc = rh.NurbsCurve(3, c.is_rational, c.degree + 1, len(h))
+    for i in range(len(h)):
+        nc.Points[i] = rh.Point4d(*(float(x) for x in h[i]))
+    for i, k in enumerate(c.knots[1:-1].tolist()):
+        nc.Knots[i] = k
+    return nc
+
+
+def _plain(ts: TrimmedSurface | NurbsSurface) -> NurbsSurface:
+    return ts.surface if isinstance(ts, TrimmedSurface) else ts
+
+
+def check_3dm_export(
+    path: Path, surfaces: Sequence[TrimmedSurface | NurbsSurface], curves: Sequence[NurbsCurve]
+) -> None:
+    """EnvshadeError unless ``write_3dm`` can write these (rhino3dm present, untrimmed, 3-D)."""
+    _rhino(path)
+    for i, ts in enumerate(surfaces):
+        if isinstance(ts, TrimmedSurface) and ts.loops:
+            raise EnvshadeError(
+                f"{path}: surface {i} is trimmed; .3dm export writes untrimmed surfaces only"
+            )
+        if _plain(ts).dim != 3:
+            raise EnvshadeError(f"{path}: surface {i} is {_plain(ts).dim}-D; .3dm needs 3-D")
+    for i, c in enumerate(curves):
+        if c.dim != 3:
+            raise EnvshadeError(f"{path}: curve {i} is {c.dim}-D; .3dm needs 3-D")
+
+
+def write_3dm(
+    path: str | os.PathLike[str],
+    surfaces: Sequence[TrimmedSurface | NurbsSurface] | SurfaceModel,
+    curves: Sequence[NurbsCurve] = (),
+) -> Path:
+    """Write untrimmed 3-D NURBS surfaces (and curves) to a Rhino .3dm file, atomically.
+
+    Each surface becomes one NurbsSurface object, each curve one NurbsCurve; trimmed surfaces
+    are refused (rhino3dm's Python API cannot build a trimmed Brep from 2-D trims).
+    """
+    from .atomic import atomic_path
+
+    p = Path(path)
+    rh = _rhino(p)
+    if isinstance(surfaces, SurfaceModel):
+        srfs: Sequence[TrimmedSurface | NurbsSurface] = surfaces.surfaces
+        curves = surfaces.curves
+    else:
+        srfs = surfaces
+    check_3dm_export(p, srfs, curves)
+    f = rh.File3dm()
+    for ts in srfs:
+        f.Objects.AddSurface(_surface_to_rhino(rh, _plain(ts)))
+    for c in curves:
+        f.Objects.AddCurve(_curve_to_rhino(rh, c))
+    with atomic_path(p) as tmp:
+        if not f.Write(str(tmp), 0):
+            raise EnvshadeError(f"{p}: rhino3dm could not write the file")
+    return p

@@ -17,7 +17,12 @@ from ..geom.tessellate import Tessellation
 from .surface_json import SurfaceModel
 from .textfiles import require_file
 
-__all__ = ["read_surface_model", "default_tolerance", "tessellate_file"]
+__all__ = [
+    "read_surface_model",
+    "write_surface_model",
+    "default_tolerance",
+    "tessellate_file",
+]
 
 
 def read_surface_model(path: str | os.PathLike[str]) -> SurfaceModel:
@@ -37,6 +42,33 @@ def read_surface_model(path: str | os.PathLike[str]) -> SurfaceModel:
     raise EnvshadeError(f"{p}: unsupported surface format {ext or '(none)'}; use .json or .3dm")
 
 
+def write_surface_model(
+    path: str | os.PathLike[str], model: SurfaceModel, check_only: bool = False
+) -> Path:
+    """Write surfaces and curves as envshade .json or Rhino .3dm (by extension), atomically.
+
+    ``check_only``: raise what writing would refuse (format, rhino3dm, trims), write nothing.
+    """
+    p = Path(path)
+    ext = p.suffix.lower()
+    if check_only:
+        if ext == ".3dm":
+            from .rhino import check_3dm_export
+
+            check_3dm_export(p, model.surfaces, model.curves)
+        if ext in (".3dm", ".json"):
+            return p
+    if ext == ".json":
+        from .surface_json import write_surfaces
+
+        return write_surfaces(p, model)
+    if ext == ".3dm":
+        from .rhino import write_3dm
+
+        return write_3dm(p, model)
+    raise EnvshadeError(f"{p}: unsupported surface format {ext or '(none)'}; use .json or .3dm")
+
+
 def default_tolerance(model: SurfaceModel, fraction: float = 1e-3) -> float:
     """``fraction`` of the diagonal of the control points' bounding box (model units)."""
     pts = np.concatenate([t.surface.control_points.reshape(-1, 3) for t in model.surfaces])
@@ -44,12 +76,16 @@ def default_tolerance(model: SurfaceModel, fraction: float = 1e-3) -> float:
 
 
 def tessellate_file(
-    path: str | os.PathLike[str], tol: float | None = None, max_angle_deg: float | None = None
+    path: str | os.PathLike[str],
+    tol: float | None = None,
+    max_angle_deg: float | None = None,
+    model: SurfaceModel | None = None,
 ) -> tuple[Tessellation, float, SurfaceModel]:
     """Read and tessellate a surface file: (result, tolerance used, model).
 
     tol : chordal tolerance in model units (default :func:`default_tolerance`);
-    max_angle_deg : optional normal tolerance in degrees.
+    max_angle_deg : optional normal tolerance in degrees;
+    model : surfaces already in memory (then ``path`` only names them in messages).
     """
     from ..geom.trim import tessellate_all
 
@@ -57,7 +93,8 @@ def tessellate_file(
         raise EnvshadeError(f"--tol must be a positive number, got {tol:g}")
     if max_angle_deg is not None and not 0 < max_angle_deg < 180:
         raise EnvshadeError(f"--max-angle must lie in (0, 180) degrees, got {max_angle_deg:g}")
-    model = read_surface_model(path)
+    if model is None:
+        model = read_surface_model(path)
     if not model.surfaces:
         raise EnvshadeError(f"{path}: holds curves only; nothing to tessellate")
     t_eff = tol if tol is not None else default_tolerance(model)
