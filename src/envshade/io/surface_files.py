@@ -17,7 +17,12 @@ from ..geom.tessellate import Tessellation
 from .surface_json import SurfaceModel
 from .textfiles import require_file
 
-__all__ = ["read_surface_model", "default_tolerance", "tessellate_file"]
+__all__ = [
+    "read_surface_model",
+    "write_surface_model",
+    "default_tolerance",
+    "tessellate_file",
+]
 
 
 def read_surface_model(path: str | os.PathLike[str]) -> SurfaceModel:
@@ -37,6 +42,33 @@ def read_surface_model(path: str | os.PathLike[str]) -> SurfaceModel:
     raise EnvshadeError(f"{p}: unsupported surface format {ext or '(none)'}; use .json or .3dm")
 
 
+def write_surface_model(
+    path: str | os.PathLike[str], model: SurfaceModel, check_only: bool = False
+) -> Path:
+    """Write surfaces and curves as envshade .json or Rhino .3dm (by extension), atomically.
+
+    ``check_only``: raise what writing would refuse (format, rhino3dm, trims), write nothing.
+    """
+    p = Path(path)
+    ext = p.suffix.lower()
+    if check_only:
+        if ext == ".3dm":
+            from .rhino import check_3dm_export
+
+            check_3dm_export(p, model.surfaces, model.curves)
+        if ext in (".3dm", ".json"):
+            return p
+    if ext == ".json":
+        from .surface_json import write_surfaces
+
+        return write_surfaces(p, model)
+    if ext == ".3dm":
+        from .rhino import write_3dm
+
+        return write_3dm(p, model)
+    raise EnvshadeError(f"{p}: unsupported surface format {ext or '(none)'}; use .json or .3dm")
+
+
 def default_tolerance(model: SurfaceModel, fraction: float = 1e-3) -> float:
     """``fraction`` of the diagonal of the control points' bounding box (model units)."""
     pts = np.concatenate([t.surface.control_points.reshape(-1, 3) for t in model.surfaces])
@@ -48,6 +80,7 @@ def tessellate_file(
     tol: float | None = None,
     max_angle_deg: float | None = None,
     max_triangles: int | None = None,
+    model: SurfaceModel | None = None,
 ) -> tuple[Tessellation, float, SurfaceModel]:
     """Read and tessellate a surface file: (result, tolerance used, model).
 
@@ -55,6 +88,7 @@ def tessellate_file(
     max_angle_deg : optional normal tolerance in degrees; max_triangles : triangle budget
     (default :data:`envshade.geom.tess_budget.DEFAULT_MAX_TRIANGLES`). Messages name the
     command-line options (``--tol`` ...); see :func:`envshade.geom.trim.tessellate_all`.
+    model : surfaces already in memory (then ``path`` only names them in messages).
     """
     from ..geom.tess_budget import CLI, DEFAULT_MAX_TRIANGLES, check_control_nets
     from ..geom.trim import tessellate_all
@@ -65,7 +99,8 @@ def tessellate_file(
         raise EnvshadeError(f"--max-angle must lie in (0, 180) degrees, got {max_angle_deg:g}")
     if max_triangles is not None and max_triangles < 1:
         raise EnvshadeError(f"--max-triangles must be at least 1, got {max_triangles}")
-    model = read_surface_model(path)
+    if model is None:
+        model = read_surface_model(path)
     if not model.surfaces:
         raise EnvshadeError(f"{path}: holds curves only; nothing to tessellate")
     check_control_nets([t.surface for t in model.surfaces])  # before sizes are computed
