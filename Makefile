@@ -3,7 +3,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 CORE := src/envshade/conventions.py src/envshade/limits.py src/envshade/checks.py src/envshade/envmap src/envshade/light \
-        src/envshade/shade src/envshade/geom src/envshade/subdiv
+        src/envshade/shade src/envshade/geom src/envshade/subdiv \
+        src/envshade/capture
 # Debian/Ubuntu packages that give headless OpenGL through EGL (Mesa's llvmpipe on CPU-only machines).
 GL_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri
 LDCONFIG := $(shell command -v ldconfig 2>/dev/null || echo /sbin/ldconfig)

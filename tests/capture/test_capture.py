@@ -1,0 +1,146 @@
+"""envshade.capture on synthetic brackets of a mirror ball (tests/capture/synth.py)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from envshade import capture
+from envshade.envmap import convert, make_env
+from envshade.io import load_env
+
+from . import synth
+
+T = np.array([float(t) for t in synth.TIMES])
+
+
+@pytest.fixture(scope="module")
+def series():
+    sc = synth.scene("venice")
+    return sc, synth.photos(sc)
+
+
+@pytest.fixture(scope="module")
+def merged(series):
+    sc, imgs = series
+    g = capture.recover_response(imgs, T)
+    return g, capture.merge_exposures(imgs, T, g)
+
+
+def _scaled_error(est, true, mask):
+    ratio = est[mask] / true[mask]
+    s = np.median(ratio)
+    return np.abs(ratio / s - 1.0)
+
+
+def test_response_within_2_percent(merged):
+    g, _ = merged
+    z = np.arange(256)
+    true = synth.response_inverse(z / 255.0)
+    well = (z >= 20) & (z <= 235)
+    for c in range(3):
+        err = np.abs(np.exp(g[well, c] - np.mean(g[well, c] - np.log(true[well]))) / true[well] - 1)
+        assert err.max() < 0.02, (c, err.max())
+
+
+def test_merge_beats_opencv(series, merged):
+    sc, imgs = series
+    _, rad = merged
+    calib = cv2.createCalibrateDebevec().process(list(imgs), T.astype(np.float32))
+    peer = cv2.createMergeDebevec().process(list(imgs), T.astype(np.float32), calib)
+    ok = np.ones(sc.radiance.shape, bool)
+    ours = np.median(_scaled_error(rad, sc.radiance, ok))
+    theirs = np.median(_scaled_error(peer, sc.radiance, ok))
+    assert ours <= theirs, (ours, theirs)
+    assert ours < 0.02
+
+
+def test_find_ball_half_pixel(merged):
+    _, rad = merged
+    cx, cy, r = capture.find_ball(rad)
+    tx, ty, tr = synth.BALL
+    assert abs(cx - tx) < 0.5 and abs(cy - ty) < 0.5 and abs(r - tr) < 0.5, (cx, cy, r)
+
+
+def test_probe_matches_the_map(merged):
+    _, rad = merged
+    probe = capture.unwrap_ball(rad, capture.find_ball(rad))
+    est = convert(make_env("mirrorball", probe), "latlong", 48)
+    true = convert(synth.env("venice"), "latlong", 48)
+    dirs = est.directions().reshape(48, 96, 3)
+    far = dirs[..., 2] >= np.cos(np.radians(160.0))  # at least 20 degrees from -Z
+    mask = np.repeat(far[..., None], 3, axis=2)
+    err = np.median(_scaled_error(est.data[..., :3], true.data[..., :3], mask))
+    assert err < 0.05, err
+
+
+def test_alignment_finds_shifts(series):
+    _, imgs = series
+    moved = imgs.copy()
+    moved[1] = capture.shift_image(imgs[1], 3, -2)
+    moved[5] = capture.shift_image(imgs[5], -4, 1)
+    _, shifts = capture.align_exposures(moved, T)
+    assert shifts[1] == (-3, 2) and shifts[5] == (4, -1), shifts
+
+
+def test_standard_curves_and_bad_series():
+    s = capture.standard_response("srgb")
+    assert s.shape == (256, 3) and s[128, 0] == 0 and np.all(np.diff(s[:, 0]) > 0)
+    one = np.zeros((1, 4, 4, 3), np.uint8)
+    with pytest.raises(ValueError, match="at least two"):
+        capture.merge_exposures(one, [1.0], s)
+    with pytest.raises(ValueError, match="no mirror ball"):
+        capture.find_ball(np.full((120, 160, 3), 0.5, np.float32))
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "envshade.cli", *map(str, args)], capture_output=True, text=True
+    )
+
+
+def test_cli_end_to_end_and_response_reuse(series, tmp_path):
+    sc, imgs = series
+    paths = synth.write_photos(tmp_path, imgs[1:6], synth.TIMES[1:6])
+    out = tmp_path / "probe.exr"
+    r = _cli("capture", *paths, "-o", out, "--save-response", tmp_path / "g.csv", "-q")
+    assert r.returncode == 0, r.stderr
+    env = load_env(out)
+    assert env.layout == "mirrorball"
+    out2 = tmp_path / "p2.exr"
+    r = _cli("capture", *paths, "-o", out2, "--response", tmp_path / "g.csv", "--to", "latlong")
+    assert r.returncode == 0, r.stderr
+    assert load_env(out2).layout == "latlong"
+
+
+def test_cli_bad_input(series, tmp_path):
+    _, imgs = series
+    good = synth.write_photos(tmp_path, imgs[2:5], synth.TIMES[2:5], ext=".png")
+    (tmp_path / "small").mkdir()
+    small = synth.write_photos(tmp_path / "small", imgs[:1, :200, :300], synth.TIMES[:1])
+    (tmp_path / "noexif").mkdir()
+    noexif = synth.write_photos(tmp_path / "noexif", imgs[2:4], synth.TIMES[2:4], exif=False)
+    flat = (
+        np.full((3, 150, 200, 3), 0, np.uint8)
+        + np.array([40, 90, 160], np.uint8)[:, None, None, None]
+    )
+    (tmp_path / "flat").mkdir()
+    flat_paths = synth.write_photos(tmp_path / "flat", flat, synth.TIMES[2:5], ext=".png")
+    out = tmp_path / "probe.exr"
+    for args, what in [
+        ((*good[:2], *small), "one size"),
+        ((good[0],), "at least two"),
+        ((*flat_paths,), "no mirror ball"),
+        ((*noexif,), "ExposureTime"),
+    ]:
+        r = _cli("capture", *args, "-o", out)
+        assert r.returncode == 2, (what, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and what in lines[0], r.stderr
+        assert not out.exists()
+    r = _cli("capture", *noexif, "-o", out, "--exposures", "1/60,1/15", "--ball", "241,132,86")
+    assert r.returncode == 0, r.stderr
