@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import cv2
 import numpy as np
 import pytest
 
 from envshade import capture
+from envshade.cli.main import main
 from envshade.envmap import convert, make_env
 from envshade.io import load_env
 
@@ -97,27 +95,40 @@ def test_standard_curves_and_bad_series():
         capture.find_ball(np.full((120, 160, 3), 0.5, np.float32))
 
 
-def _cli(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "envshade.cli", *map(str, args)], capture_output=True, text=True
-    )
+class _Result:
+    def __init__(self, returncode: int, stdout: str, stderr: str) -> None:
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
 
 
-def test_cli_end_to_end_and_response_reuse(series, tmp_path):
+@pytest.fixture
+def cli(capsys):
+    def run(*args):
+        try:
+            main([str(a) for a in args])
+            code = 0
+        except SystemExit as exc:
+            code = int(exc.code or 0)
+        out = capsys.readouterr()
+        return _Result(code, out.out, out.err)
+
+    return run
+
+
+def test_cli_end_to_end_and_response_reuse(series, tmp_path, cli):
     sc, imgs = series
     paths = synth.write_photos(tmp_path, imgs[1:6], synth.TIMES[1:6])
     out = tmp_path / "probe.exr"
-    r = _cli("capture", *paths, "-o", out, "--save-response", tmp_path / "g.csv", "-q")
+    r = cli("capture", *paths, "-o", out, "--save-response", tmp_path / "g.csv", "-q")
     assert r.returncode == 0, r.stderr
     env = load_env(out)
     assert env.layout == "mirrorball"
     out2 = tmp_path / "p2.exr"
-    r = _cli("capture", *paths, "-o", out2, "--response", tmp_path / "g.csv", "--to", "latlong")
+    r = cli("capture", *paths, "-o", out2, "--response", tmp_path / "g.csv", "--to", "latlong")
     assert r.returncode == 0, r.stderr
     assert load_env(out2).layout == "latlong"
 
 
-def test_cli_bad_input(series, tmp_path):
+def test_cli_bad_input(series, tmp_path, cli):
     _, imgs = series
     good = synth.write_photos(tmp_path, imgs[2:5], synth.TIMES[2:5], ext=".png")
     (tmp_path / "small").mkdir()
@@ -137,10 +148,10 @@ def test_cli_bad_input(series, tmp_path):
         ((*flat_paths,), "no mirror ball"),
         ((*noexif,), "ExposureTime"),
     ]:
-        r = _cli("capture", *args, "-o", out)
+        r = cli("capture", *args, "-o", out)
         assert r.returncode == 2, (what, r.stderr)
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and what in lines[0], r.stderr
         assert not out.exists()
-    r = _cli("capture", *noexif, "-o", out, "--exposures", "1/60,1/15", "--ball", "241,132,86")
+    r = cli("capture", *noexif, "-o", out, "--exposures", "1/60,1/15", "--ball", "241,132,86")
     assert r.returncode == 0, r.stderr
