@@ -155,3 +155,21 @@ def test_cli_bad_input(series, tmp_path, cli):
         assert not out.exists()
     r = cli("capture", *noexif, "-o", out, "--exposures", "1/60,1/15", "--ball", "241,132,86")
     assert r.returncode == 0, r.stderr
+
+
+def test_two_views_fill_the_blind_spot(merged):
+    g, rad_a = merged
+    sc_b = synth.scene("venice", yaw=np.radians(90.0))
+    rad_b = capture.merge_exposures(synth.photos(sc_b, seed=1), T, g)
+    pa = capture.unwrap_ball(rad_a, capture.find_ball(rad_a))
+    pb = capture.unwrap_ball(rad_b, capture.find_ball(rad_b), size=pa.shape[0])
+    both = capture.merge_views(pa, pb, np.radians(90.0), height=48)
+    one = convert(make_env("mirrorball", pa), "latlong", 48)
+    true = convert(synth.env("venice"), "latlong", 48)
+    dirs = both.directions().reshape(48, 96, 3)
+    blind = np.repeat((dirs[..., 2] < np.cos(np.radians(160.0)))[..., None], 3, axis=2)
+    rest = ~blind
+    e_both = np.median(_scaled_error(both.data, true.data, blind))
+    e_one = np.median(_scaled_error(one.data, true.data, blind))
+    assert e_both < 0.05 and e_both < 0.5 * e_one, (e_both, e_one)
+    assert np.median(_scaled_error(both.data, true.data, rest)) < 0.05
