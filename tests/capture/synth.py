@@ -109,8 +109,10 @@ def photos(sc: Scene, times=TIMES, seed: int = 0, scale: float = 2.5) -> np.ndar
     return np.stack(out)
 
 
-def write_photos(folder: Path, imgs: np.ndarray, times=TIMES, ext: str = ".jpg", exif=True):
-    """Write the photos with EXIF ExposureTime (and FNumber, ISO); returns the paths."""
+def write_photos(folder: Path, imgs, times=TIMES, ext: str = ".jpg", exif=True, stops=None):
+    """Write the photos with EXIF ExposureTime, FNumber and ISO; returns the paths.
+
+    stops : optional (f_number, iso) per photo (default f/8, ISO 100)."""
     from PIL import Image, TiffImagePlugin
 
     paths = []
@@ -122,8 +124,9 @@ def write_photos(folder: Path, imgs: np.ndarray, times=TIMES, ext: str = ".jpg",
             ex = Image.Exif()
             ifd = ex.get_ifd(0x8769)
             ifd[33434] = TiffImagePlugin.IFDRational(t.numerator, t.denominator)
-            ifd[33437] = TiffImagePlugin.IFDRational(8, 1)
-            ifd[34855] = 100
+            f_number, iso = stops[k] if stops else (8, 100)
+            ifd[33437] = TiffImagePlugin.IFDRational(int(f_number * 10), 10)
+            ifd[34855] = iso
             kw["exif"] = ex.tobytes()
         if ext == ".jpg":
             kw["quality"] = 97

@@ -173,3 +173,32 @@ def test_two_views_fill_the_blind_spot(merged):
     e_one = np.median(_scaled_error(one.data, true.data, blind))
     assert e_both < 0.05 and e_both < 0.5 * e_one, (e_both, e_one)
     assert np.median(_scaled_error(both.data, true.data, rest)) < 0.05
+
+
+def test_exif_aperture_and_iso_give_relative_exposure(tmp_path):
+    from envshade.io.photos import read_photos
+
+    imgs = np.zeros((3, 8, 10, 3), np.uint8)
+    times = synth.TIMES[2:5]
+    paths = synth.write_photos(tmp_path, imgs, times, stops=[(8, 100), (5.6, 100), (8, 400)])
+    _, t = read_photos(paths)
+    want = [1 / 60, 1 / 15 * (8 / 5.6) ** 2, 1 / 4 * 4]
+    assert np.allclose(t, want, rtol=1e-9), t
+
+
+def test_cli_two_views(merged, tmp_path, cli):
+    _, rad_a = merged
+    sc_b = synth.scene("venice", yaw=np.radians(90.0))
+    sc_a = synth.scene("venice")
+    times = synth.TIMES[2:6]
+    pa = synth.write_photos(tmp_path, synth.photos(sc_a, times), times, ext=".png")
+    (tmp_path / "b").mkdir()
+    pb = synth.write_photos(tmp_path / "b", synth.photos(sc_b, times, seed=2), times, ext=".png")
+    out = tmp_path / "two.exr"
+    r = cli("capture", *pa, *pb, "-o", out, "--views", "90", "--to", "latlong", "--size", "48")
+    assert r.returncode == 0, r.stderr
+    env = load_env(out)
+    true = convert(synth.env("venice"), "latlong", 48)
+    assert np.median(_scaled_error(env.data, true.data, np.ones(env.data.shape, bool))) < 0.05
+    r = cli("capture", *pa, *pb[:3], "-o", tmp_path / "odd.exr", "--views", "90")
+    assert r.returncode == 2 and "two brackets" in r.stderr
