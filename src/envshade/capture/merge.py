@@ -47,12 +47,17 @@ def merge_exposures(
     wtab = hat_weights(np.arange(LEVELS), clip_low, clip_high).astype(np.float32)
     num = np.zeros((H, W, C), np.float32)
     den = np.zeros((H, W, C), np.float32)
-    cols = np.arange(C)
-    for j in range(P):  # (a loop over the few exposures; every pixel at once)
-        z = imgs[j]
-        w = wtab[z] * np.float32(t[j])
-        num += w * lin[z, cols] / np.float32(t[j])
-        den += w
+    # w(z) t_j * exp(g(z)) / t_j = w(z) exp(g(z)): per channel, one lookup by the uint8 value
+    wlin = np.ascontiguousarray((wtab[:, None] * lin).T)  # (C, 256)
+    step = max(1, 65536 // max(W * C, 1))  # rows per block (kept in cache)
+    for r0 in range(0, H, step):
+        rows = slice(r0, r0 + step)
+        for j in range(P):  # (loops over blocks, exposures and channels; never pixels)
+            wt = wtab * np.float32(t[j])
+            for c in range(C):
+                z = imgs[j, rows, :, c]
+                num[rows, :, c] += wlin[c][z]
+                den[rows, :, c] += wt[z]
     out = np.empty((H, W, C), np.float32)
     ok = den > 0
     out[ok] = num[ok] / den[ok]
@@ -61,6 +66,6 @@ def merge_exposures(
         bright = imgs[short] >= (LEVELS // 2)
         z = np.where(bright, imgs[short], imgs[long_])
         tt = np.where(bright, t[short], t[long_]).astype(np.float32)
-        fallback = lin[z, cols] / tt
+        fallback = lin[z, np.arange(C)] / tt
         out[~ok] = fallback[~ok]
     return out
