@@ -55,6 +55,10 @@ def test_merge_beats_opencv(series, merged):
     theirs = np.median(_scaled_error(peer, sc.radiance, ok))
     assert ours <= theirs, (ours, theirs)
     assert ours < 0.02
+    # the merge alone, both with envshade's curve
+    g, _ = merged
+    same = cv2.createMergeDebevec().process(list(imgs), T.astype(np.float32), np.exp(g)[:, None])
+    assert ours <= np.median(_scaled_error(same, sc.radiance, ok))
 
 
 def test_find_ball_half_pixel(merged):
