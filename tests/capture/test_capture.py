@@ -61,18 +61,34 @@ def test_merge_beats_opencv(series, merged):
     assert ours <= np.median(_scaled_error(same, sc.radiance, ok))
 
 
-def test_find_ball_half_pixel(merged):
-    _, rad = merged
+CASES = [("venice", synth.BALL), ("sunset", (118.6, 171.2, 61.3))]  # sunset: its sun clips
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[c[0] for c in CASES])
+def case(request, merged):
+    name, ball = request.param
+    if (name, ball) == CASES[0]:
+        return name, ball, merged[1]
+    imgs = synth.photos(synth.scene(name, ball=ball), seed=3)
+    return name, ball, capture.merge_exposures(imgs, T, capture.recover_response(imgs, T))
+
+
+def test_find_ball_half_pixel(case):
+    _, (tx, ty, tr), rad = case
     cx, cy, r = capture.find_ball(rad)
-    tx, ty, tr = synth.BALL
     assert abs(cx - tx) < 0.5 and abs(cy - ty) < 0.5 and abs(r - tr) < 0.5, (cx, cy, r)
+    # the detector alone is off by pixels: the rim fit is what makes it sub-pixel
+    hx, hy, hr = capture.find_ball(rad, refine=False)
+    assert max(abs(hx - tx), abs(hy - ty), abs(hr - tr)) > max(
+        abs(cx - tx), abs(cy - ty), abs(r - tr)
+    )
 
 
-def test_probe_matches_the_map(merged):
-    _, rad = merged
+def test_probe_matches_the_map(case):
+    name, _, rad = case
     probe = capture.unwrap_ball(rad, capture.find_ball(rad))
     est = convert(make_env("mirrorball", probe), "latlong", 48)
-    true = convert(synth.env("venice"), "latlong", 48)
+    true = convert(synth.env(name), "latlong", 48)
     dirs = est.directions().reshape(48, 96, 3)
     far = dirs[..., 2] >= np.cos(np.radians(160.0))  # at least 20 degrees from -Z
     mask = np.repeat(far[..., None], 3, axis=2)
