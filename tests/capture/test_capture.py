@@ -143,7 +143,17 @@ def test_cli_end_to_end_and_response_reuse(series, tmp_path, cli):
     env = load_env(out)
     assert env.layout == "mirrorball"
     out2 = tmp_path / "p2.exr"
-    r = cli("capture", *paths, "-o", out2, "--response", tmp_path / "g.csv", "--to", "latlong")
+    r = cli(
+        "capture",
+        *paths,
+        "-o",
+        out2,
+        "--response",
+        tmp_path / "g.csv",
+        "--to",
+        "latlong",
+        "--align",
+    )
     assert r.returncode == 0, r.stderr
     assert load_env(out2).layout == "latlong"
 
