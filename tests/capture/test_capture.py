@@ -183,6 +183,8 @@ def test_cli_bad_input(series, tmp_path, cli):
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and what in lines[0], r.stderr
         assert not out.exists()
+    r = cli("capture", *good, "-o", tmp_path / "probe.xyz", "--save-response", tmp_path / "g.json")
+    assert r.returncode == 2 and not (tmp_path / "g.json").exists(), r.stderr
     r = cli("capture", *noexif, "-o", out, "--exposures", "1/60,1/15", "--ball", "241,132,86")
     assert r.returncode == 0, r.stderr
 

@@ -61,7 +61,10 @@ def _probe(paths: list[Path], exposures: list[float] | None, opts: dict[str, Any
     capture.check_series(imgs, t)
     if opts["align"]:
         imgs, _ = capture.align_exposures(imgs, t)
-    g, method = _response(opts["response"], imgs, t)
+    if opts.get("g") is not None:  # (view B reuses view A's curve: one camera, one scale)
+        g, method = opts["g"], opts["method"]
+    else:
+        g, method = _response(opts["response"], imgs, t)
     rad = capture.merge_exposures(imgs, t, g)
     ball = opts["ball"] or capture.find_ball(rad)
     H, W = rad.shape[:2]
@@ -106,11 +109,13 @@ def register(app: typer.Typer) -> None:
         """Merge bracketed photos of a mirror ball into an HDR light probe."""
         from .. import capture as cap
         from ..envmap import convert, make_env
-        from ..io import save_env
+        from ..io import IMAGE_EXTENSIONS, save_env
         from ..io.photos import write_response
         from .envmaps import _check_layout
 
         layout = _check_layout(to, "--to")
+        if layout != "faces" and out.suffix.lower() not in IMAGE_EXTENSIONS:
+            raise EnvshadeError(f"{out}: use one of {', '.join(IMAGE_EXTENSIONS)}")
         if size is not None and size < 1:
             raise EnvshadeError(f"--size must be a positive integer, got {size}")
         if save_response is not None and save_response.suffix.lower() not in (".json", ".csv"):
@@ -129,15 +134,15 @@ def register(app: typer.Typer) -> None:
             half = len(photos) // 2
             ta, tb = (times[:half], times[half:]) if times else (None, None)
             pa, ba, g, method = _probe(photos[:half], ta, opts)
-            opts["size_probe"] = pa.shape[0]
+            opts.update(size_probe=pa.shape[0], g=g, method=method)
             pb, bb, _, _ = _probe(photos[half:], tb, opts)
             env = cap.merge_views(pa, pb, math.radians(views))
             balls = [ba, bb]
         target = "cube" if layout in ("hcross", "vcross", "hstrip", "vstrip", "faces") else layout
         res = convert(env, target, size)
+        paths = save_env(res, out, layout=layout)
         if save_response is not None:
             write_response(save_response, cap.response_record(g, method))
-        paths = save_env(res, out, layout=layout)
         for b in balls:
             typer.echo(f"ball at x={b[0]:.2f} y={b[1]:.2f} radius {b[2]:.2f} px")
         for p in paths:
