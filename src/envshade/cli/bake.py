@@ -15,6 +15,10 @@ def register(app: typer.Typer) -> None:
         source: Annotated[Path, typer.Argument(help="Input environment map (.hdr/.exr/...).")],
         out: Annotated[Path, typer.Option("-o", "--out", help="Output folder.")] = Path("bake"),
         sh: Annotated[int, typer.Option("--sh", help="SH order of sh.json.")] = 2,
+        sh_window: Annotated[
+            str,
+            typer.Option("--sh-window", help="SH window against ringing: none, hanning, lanczos."),
+        ] = "none",
         irradiance: Annotated[
             int, typer.Option("--irradiance", help="Irradiance cube face size (0: off).")
         ] = 32,
@@ -77,6 +81,8 @@ def register(app: typer.Typer) -> None:
             lut=lut,
             scale=scale,
             report=report,
+            specular_layout="latlong" if layout == "latlong" else "cube",
+            sh_window=sh_window,
         )
         try:
             opts.validate()

@@ -10,8 +10,8 @@ Cube maps are written in one of four layouts:
     Six files ``NAME_px``, ``_nx``, ``_py``, ``_ny``, ``_pz``, ``_nz``, each an OpenGL face
     with row 0 at t = 0 (what glTexImage2D uploads).
 ``latlong``
-    An equirectangular map of height 2 x face edge (conventions.py), resampled from the cube
-    with seamless bilinear filtering (irradiance: evaluated directly at lat-long normals).
+    An equirectangular map of height 2 x face edge (conventions.py); irradiance and specular
+    mips are evaluated directly at the lat-long texel centres.
 
 Every file is written atomically (temporary name, then rename); all results are computed
 before the first file is written, so a failure leaves no partial set of outputs behind.
@@ -57,7 +57,7 @@ def pack_cross(faces: NDArray, name: str) -> NDArray:
 
 
 def _write_cube(
-    out: Path, stem: str, cube: CubeMap, layout: str, fmt: str, latlong: EnvMap | None = None
+    out: Path, stem: str, cube: EnvMap, layout: str, fmt: str, latlong: EnvMap | None = None
 ) -> list[str]:
     """Write one cube map; returns the file names (relative to ``out``)."""
     if layout in ("hcross", "vcross"):
@@ -71,7 +71,10 @@ def _write_cube(
             write_image(out / name, cube.data[f])
             names.append(name)
         return names
-    ll = latlong if latlong is not None else cube_to_latlong(cube)
+    if latlong is None:
+        assert isinstance(cube, CubeMap)
+        latlong = cube_to_latlong(cube)
+    ll = latlong
     name = f"{stem}.{fmt}"
     write_image(out / name, ll.data)
     return [name]
@@ -137,7 +140,8 @@ def write_bake(
         )
     sizes = mip_sizes(opts.specular, opts.mip_count) if result.specular else []
     for k, cube in enumerate(result.specular):
-        names = _write_cube(out, f"specular_mip{k}", cube, layout, fmt)
+        ll = cube if isinstance(cube, LatLongMap) else None  # evaluated at lat-long centres
+        names = _write_cube(out, f"specular_mip{k}", cube, layout, fmt, ll)
         lobe: dict[str, object] = {"model": opts.model}
         if opts.model == "ggx":
             lobe["roughness"] = k / (opts.mip_count - 1) if opts.mip_count > 1 else 0.0

@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 from ..envmap import CubeMap, EnvMap
 from .irradiance import METHODS, SCALES, irradiance_map, relative_error
 from .median_cut import Lights, median_cut
-from .sh import sh_irradiance, sh_project
+from .sh import WINDOWS, sh_irradiance, sh_project
+from .specular import LAYOUTS as SPECULAR_LAYOUTS
 from .specular import MODELS, brdf_lut, prefilter_specular
 
 __all__ = ["BakeOptions", "Bake", "bake", "SH_CONVENTION"]
@@ -48,6 +49,10 @@ class BakeOptions:
     lut: int = 128
     scale: str = "radiance"
     report: bool = False
+    #: ``cube`` or ``latlong``: the layout the specular mips are evaluated in.
+    specular_layout: str = "cube"
+    #: SH window against ringing: none, hanning or lanczos (Sloan 2008).
+    sh_window: str = "none"
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad option."""
@@ -67,6 +72,15 @@ class BakeOptions:
             raise ValueError(f"--lights must be >= 0, got {self.lights}")
         if self.lut < 0:
             raise ValueError(f"--lut must be >= 0, got {self.lut}")
+        if self.specular_layout not in SPECULAR_LAYOUTS:
+            raise ValueError(
+                f"specular layout must be one of {', '.join(SPECULAR_LAYOUTS)}, "
+                f"got {self.specular_layout!r}"
+            )
+        if self.sh_window not in WINDOWS:
+            raise ValueError(
+                f"--sh-window must be one of {', '.join(WINDOWS)}, got {self.sh_window!r}"
+            )
         if self.scale not in SCALES:
             raise ValueError(f"--scale must be one of {', '.join(SCALES)}, got {self.scale!r}")
 
@@ -84,7 +98,7 @@ class Bake:
     options: BakeOptions
     sh: NDArray[np.float64] | None = None
     irradiance: CubeMap | None = None
-    specular: list[CubeMap] = field(default_factory=list)
+    specular: list[EnvMap] = field(default_factory=list)
     lights: Lights | None = None
     lut: NDArray[np.float32] | None = None
     #: With ``report``: {"sh": {"mean", "max"}, "fast": {...}} against brute force.
@@ -117,7 +131,7 @@ def bake(env: EnvMap, options: BakeOptions, progress: Progress | None = None) ->
 
     out = Bake(options)
     cb = step("spherical harmonics")
-    out.sh = sh_project(env, options.sh_order)
+    out.sh = sh_project(env, options.sh_order, options.sh_window)
     cb(1, 1)
     if options.irradiance:
         cb = step(f"irradiance ({options.method})")
@@ -128,7 +142,12 @@ def bake(env: EnvMap, options: BakeOptions, progress: Progress | None = None) ->
     if options.specular:
         cb = step(f"specular ({options.model})")
         out.specular = prefilter_specular(
-            env, options.specular, options.mip_count, options.model, progress=cb
+            env,
+            options.specular,
+            options.mip_count,
+            options.model,
+            progress=cb,
+            layout=options.specular_layout,
         )
     if options.lights:
         cb = step("median cut")

@@ -1,26 +1,31 @@
 """Prefiltered specular environment maps and the split-sum BRDF lookup table.
 
-``prefilter_specular`` builds a cube mip chain: mip k (face edge max(1, size >> k)) holds the
-environment convolved with a specular lobe,
+``prefilter_specular`` builds a mip chain: mip k (face edge max(1, size >> k); a lat-long of
+2 edge x 4 edge) holds the environment convolved with the lobe of :mod:`envshade.light.lobes`
+(GGX of roughness k / (mips - 1), or cmft's Phong / Blinn exponents), evaluated at the texel
+centres of the layout asked for (a lat-long is not resampled from a cube). GGX mip 0
+(roughness 0, a mirror) is the source texel that contains each texel centre.
 
-- ``ggx``: roughness r_k = k / (mips - 1), alpha = r_k^2, the split-sum approximation with
-  n = v = r (Karis 2013, "Real Shading in Unreal Engine 4"): mip k at direction n is
-  integral L(l) D(h) (n.l)+ dl / integral D(h) (n.l)+ dl, h = normalize(n + l). Mip 0
-  (roughness 0) is the source resampled to the cube (:func:`source_cube`), unfiltered.
-- ``phong``: (r.l)^e lobes and ``blinn``: (n.h)^(4 e) lobes weighted by (n.l)+, with cmft's
-  exponents e_k = 2^(10 g_k + 1), gloss g_k = 1 - k / (mips - 1) (2048 at mip 0, 2 at the last);
-  every mip, mip 0 included, is filtered (cmft parity).
+Method: the source is split in two.
 
-Filtered importance sampling (Krivanek & Colbert 2008, GPU Gems 3 ch. 20): the same
-Hammersley samples of the lobe are used for every texel; sample j, whose pdf in l is p_j, reads
-(bilinearly) the source cube's box-filtered mip level nearest to 0.5 log2(Omega_s / Omega_p),
-where Omega_s = 1 / (S p_j) and Omega_p = 4 pi / (6 size^2), so a few dozen samples give a smooth,
-firefly-free result. Estimates are normalised by their weights, so a constant environment is
-returned exactly (white furnace).
+- Bright texels of the source (luminance above 8 x the median and among the 16384 largest
+  luminance x solid angle products: the sun, lamps) are summed exactly for every output texel,
+  sum K(n.l) L dOmega / Z with Z the lobe's integral (:func:`~envshade.light.lobes.lobe_norm`).
+  For mip k they are first merged into the cells of a cube of about 2 pi / width cells per
+  face edge (width: :func:`~envshade.light.lobes.lobe_width`), each cell placed at its power
+  centroid, so the quadrature error of a cell is second order in (cell / lobe width); cells
+  farther than 0.25 rad (or 12 widths) from a tile of output texels are merged 4 x coarser.
+- The rest, of modest dynamic range, resampled once (``EnvMap.to_cube``) to a working cube
+  of 2 x ``size`` per face (no finer than the source's own detail), is filtered by importance
+  sampling (Krivanek & Colbert 2008, GPU Gems 3 ch. 20): the same Hammersley samples of the
+  lobe for every texel (two shifted patterns, more where they disagree); sample
+  j, of pdf p_j, reads bilinearly the level of the solid-angle-weighted mip chain
+  (``EnvMap.mips``) nearest to 0.5 log2(Omega_s / Omega_p), Omega_s = 1 / (S p_j),
+  Omega_p = 4 pi / (6 W^2); estimates are normalised by their weights.
 
-Seams: each mip of the source chain is stored with a one-texel border copied from the
-neighbouring faces, so bilinear taps never clamp at a face edge and the filtered result is
-continuous across edges in every mip.
+A constant environment is returned exactly (white furnace: nothing is bright, and the sampled
+estimate is normalised). Bilinear taps across a face edge read the neighbouring face through
+the cube layout's pad table (``envmap.layouts``), so mips are continuous across edges.
 """
 
 from __future__ import annotations
@@ -30,47 +35,360 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from ..conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
-from ..envmap import CubeMap, EnvMap, LatLongMap, cube_direction
-from ..envmap.latlong import sample_latlong
+from ..conventions import latlong_uv_to_dir, luminance
+from ..envmap import CubeMap, EnvMap, LatLongMap, cube_lookup
+from ..envmap.cube import cube_texel_directions
+from ..envmap.latlong import latlong_texel_directions
 from ._blas import single_blas
+from .lobes import (
+    MODELS,
+    ggx_reference,
+    hammersley,
+    lobe_alpha,
+    lobe_kernel,
+    lobe_norm,
+    lobe_reference,
+    lobe_samples,
+    lobe_width,
+    phong_exponent,
+)
 
 __all__ = [
     "MODELS",
+    "LAYOUTS",
     "prefilter_specular",
     "brdf_lut",
     "ggx_reference",
+    "lobe_reference",
     "hammersley",
     "mip_sizes",
     "cube_to_latlong",
-    "source_cube",
-    "lobe_reference",
     "phong_exponent",
 ]
 
-MODELS = ("ggx", "phong", "blinn")
+LAYOUTS = ("cube", "latlong")
 
 Progress = Callable[[int, int], None]
 
+#: Bright texels: luminance above this multiple of the median ...
+_BRIGHT_REL = 8.0
+#: ... and at most this many (the largest luminance x solid angle products).
+_BRIGHT_MAX = 16384
+#: (outputs x bright cells) elements per block of the exact sum (16 MiB of float32).
+_PAIRS = 1 << 22
+#: Added to every sample's level of detail.
+_LOD_BIAS = -0.5
+#: Coarsest level read: at least this many texels per face edge.
+_MIN_FACE = 8
+#: Normals x bright cells up to which the exact sum is one dense product.
+_DENSE = 1 << 24
+#: Bright cells per lobe width (times pi / 2 at a face centre)
+_CELLS = 2.0
+#: Distance (radians) beyond which bright cells are merged coarser (see _exact).
+_FAR = 0.25
+#: Relative gap between two sampled estimates above which a texel is refined ...
+_REFINE_TOL = 0.005
+#: ... (at most this share of the texels, the largest gaps first) ...
+_REFINE_SHARE = 0.08
+#: ... with this many more shifted sample patterns.
+_REFINE = 14
+#: Lookups per vectorised batch of the sampled part (bounds its temporaries).
+_ELEMENTS = 1 << 20
 
-def hammersley(n: int) -> NDArray[np.float64]:
-    """The n-point Hammersley set in [0, 1)^2: (i / n, radical inverse base 2 of i), (n, 2)."""
-    i = np.arange(n, dtype=np.uint64)
-    b = i.copy()
-    b = ((b & np.uint64(0x55555555)) << np.uint64(1)) | (
-        (b & np.uint64(0xAAAAAAAA)) >> np.uint64(1)
+
+def mip_sizes(size: int, mips: int) -> list[int]:
+    """Face edges of the chain: max(1, size >> k) for k < mips."""
+    return [max(1, int(size) >> k) for k in range(int(mips))]
+
+
+def _default_samples(k: int) -> int:
+    """Samples per estimate for mip k (two estimates are made): 32 at mips 0 and 1, 64 at
+    mips 2 and 3, 128 at 4 and 5, 256 beyond (the wide lobes of the small mips reach far,
+    and cost little)."""
+    return 32 if k < 2 else 64 if k < 4 else 128 if k < 6 else 256
+
+
+class _Chain:
+    """The working cube's mip chain (``EnvMap.mips``) with a one-texel border per face read
+    through the cube layout's pad table, all levels in one flat array per channel, so that a
+    lookup can read a different level for every element."""
+
+    def __init__(self, cube: CubeMap) -> None:
+        levels = cube.mips()
+        self.c = cube.channels
+        self.sizes = np.array([lv.size for lv in levels], dtype=np.intp)
+        self.top = max(0, int(np.count_nonzero(self.sizes >= _MIN_FACE)) - 1)
+        padded = []
+        for lv in levels:
+            shape = lv.plane_shape
+            table = lv.geometry.pad_table(shape)
+            table = np.where(table >= 0, table, lv.geometry.nearest_valid(shape))
+            padded.append(lv.flat()[table.reshape(-1)])
+        self.offsets = np.concatenate([[0], np.cumsum([p.shape[0] for p in padded])[:-1]])
+        flat = np.concatenate(padded, axis=0)
+        self.planes = [np.ascontiguousarray(flat[:, ch]) for ch in range(self.c)]
+
+    def sample(self, d: NDArray[np.float32], lod: NDArray) -> list[NDArray[np.float32]]:
+        """Bilinear lookup of directions (k, 3) at levels of detail (k,): one (k,) per channel.
+
+        The nearest level (no blend between two): the level of a sample depends only on its
+        pdf, the same for every texel, so this adds no spatial seams.
+        """
+        face, s, t = cube_lookup(d)
+        level = np.clip(np.rint(lod), 0, self.top).astype(np.intp)
+        n = self.sizes[level]
+        p = n + 2
+        x = s * n + 0.5
+        y = t * n + 0.5
+        x0 = np.clip(np.floor(x).astype(np.intp), 0, p - 2)
+        y0 = np.clip(np.floor(y).astype(np.intp), 0, p - 2)
+        fx = (x - x0).astype(np.float32)
+        fy = (y - y0).astype(np.float32)
+        i00 = self.offsets[level] + (face * p + y0) * p + x0
+        out = []
+        for plane in self.planes:
+            v00, v01 = np.take(plane, i00), np.take(plane, i00 + 1)
+            v10, v11 = np.take(plane, i00 + p), np.take(plane, i00 + p + 1)
+            top = v00 + fx * (v01 - v00)
+            bot = v10 + fx * (v11 - v10)
+            out.append(top + fy * (bot - top))
+        return out
+
+
+class _Bright:
+    """The bright texels of the source: flat indices (K,), directions (K, 3), L dOmega (K, C),
+    taken from the source itself (the texels, centres and solid angles the brute force sums)."""
+
+    def __init__(self, env: EnvMap) -> None:
+        flat = env.flat()
+        sa = env.solid_angles().reshape(-1)
+        lum = luminance(flat)
+        valid = sa > 0
+        median = float(np.median(lum[valid])) if valid.any() else 0.0
+        cand = np.flatnonzero((lum > _BRIGHT_REL * max(median, 0.0)) & valid)
+        if cand.size > _BRIGHT_MAX:
+            power = np.abs(lum[cand]) * sa[cand]
+            cand = cand[np.argpartition(power, -_BRIGHT_MAX)[-_BRIGHT_MAX:]]
+        self.index = cand
+        if isinstance(env, LatLongMap):
+            j, i = np.divmod(cand, env.width)
+            self.dirs = latlong_uv_to_dir((i + 0.5) / env.width, (j + 0.5) / env.height)
+        else:
+            self.dirs = env.directions().reshape(-1, 3)[cand]
+        self.weights = flat[cand].astype(np.float64) * sa[cand, None]
+
+    def __len__(self) -> int:
+        return int(self.index.size)
+
+    def cells(self, g: int) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+        """The texels merged into the cells of a g x g-per-face cube: sorted cell ids
+        (face g + row) g + column (M,), power centroids (M, 3), sums of L dOmega (M, C)."""
+        face, s, t = cube_lookup(self.dirs)
+        j = np.minimum((t * g).astype(np.intp), g - 1)
+        i = np.minimum((s * g).astype(np.intp), g - 1)
+        uniq, inv = np.unique((face * g + j) * g + i, return_inverse=True)
+        m = uniq.size
+        wl = np.abs(luminance(self.weights)) + 1e-300
+        cen = np.stack([np.bincount(inv, wl * self.dirs[:, a], m) for a in range(3)], axis=1)
+        cen = cen / np.linalg.norm(cen, axis=1, keepdims=True)
+        c = self.weights.shape[1]
+        sums = np.stack([np.bincount(inv, self.weights[:, ch], m) for ch in range(c)], axis=1)
+        return uniq, cen.astype(np.float64), sums.astype(np.float64)
+
+
+def _work_size(env: EnvMap, size: int) -> int:
+    """Face edge of the working cube: 2 size, but no finer than the source's own detail."""
+    native = env.size if isinstance(env, CubeMap) else max(1, env.height // 2)
+    w = int(size)
+    while w < 2 * size and 2 * w <= max(native, size):
+        w *= 2
+    return w
+
+
+def prefilter_specular(
+    env: EnvMap,
+    size: int = 256,
+    mips: int = 9,
+    model: str = "ggx",
+    samples: int | None = None,
+    progress: Progress | None = None,
+    layout: str = "cube",
+) -> list[EnvMap]:
+    """Prefiltered specular mip chain of ``env``: ``mips`` maps, face edges size >> k.
+
+    layout : ``cube`` (CubeMaps, (6, n, n, C)) or ``latlong`` (LatLongMaps, (2 n, 4 n, C)),
+    each evaluated at its own texel centres; ``samples`` per texel for the sampled part
+    (default: see _default_samples); ``progress(done, total)`` counts mips.
+    See the module docstring for the method.
+    """
+    if model not in MODELS:
+        raise ValueError(f"unknown specular model {model!r}: use one of {', '.join(MODELS)}")
+    if layout not in LAYOUTS:
+        raise ValueError(f"unknown specular layout {layout!r}: use one of {', '.join(LAYOUTS)}")
+    if size < 1 or mips < 1:
+        raise ValueError(f"need size >= 1 and mips >= 1, got size={size}, mips={mips}")
+    if size & (size - 1):
+        raise ValueError(f"specular size must be a power of two, got {size}")
+    with single_blas():
+        return _prefilter(env, int(size), int(mips), model, samples, progress, layout)
+
+
+def _prefilter(
+    env: EnvMap,
+    size: int,
+    mips: int,
+    model: str,
+    samples: int | None,
+    progress: Progress | None,
+    layout: str,
+) -> list[EnvMap]:
+    work_size = _work_size(env, size)
+    bright = _Bright(env)
+    rest = np.array(env.flat())
+    rest[bright.index] = 0.0
+    chain = _Chain(env.with_data(rest.reshape(env.data.shape)).to_cube(work_size))
+    omega_p = 4.0 * np.pi / (6.0 * work_size * work_size)
+    out: list[EnvMap] = []
+    for k, n in enumerate(mip_sizes(size, mips)):
+        if layout == "cube":
+            dirs = cube_texel_directions(n)
+            make: type[EnvMap] = CubeMap
+        else:
+            dirs = latlong_texel_directions(2 * n, 4 * n)
+            make = LatLongMap
+        flat = dirs.reshape(-1, 3)
+        vals: NDArray[np.floating]
+        if model == "ggx" and lobe_alpha(k, mips) == 0.0:
+            vals = env.sample(flat, "nearest")
+        else:
+            count = samples if samples is not None else _default_samples(k)
+            vals = _filtered(chain, bright, flat, model, k, mips, count, omega_p)
+        out.append(make(vals.reshape(dirs.shape[:-1] + (env.channels,)).astype(np.float32)))
+        if progress is not None:
+            progress(k + 1, mips)
+    return out
+
+
+def _cell_grid(width: float) -> int:
+    """Cells per cube-face edge about width / 2 wide at the face centre."""
+    return int(min(1 << 12, max(1, np.ceil(_CELLS * np.pi / max(width, 1e-9)))))
+
+
+def _exact(
+    bright: _Bright, nrm: NDArray[np.float64], model: str, k: int, mips: int
+) -> NDArray[np.float64]:
+    """sum K(n.l) L dOmega / Z over the bright cells at normals (N, 3) -> (N, C).
+
+    With many cells the normals are taken in tiles: cells farther than ``_FAR`` (or 12 lobe
+    widths) from a tile are merged four times coarser per edge (their kernel varies slowly
+    there; the error of a cell is second order in its size over its distance).
+    """
+    c = bright.weights.shape[1]
+    if not len(bright):
+        return np.zeros((nrm.shape[0], c))
+    width = lobe_width(model, k, mips)
+    g = _cell_grid(width)
+    z = lobe_norm(model, k, mips)
+    ids, cen, sums = bright.cells(g)
+    if cen.shape[0] * nrm.shape[0] <= _DENSE or g < 8:
+        return _kernel_sum(nrm, cen, sums / z, model, k, mips)
+    # Cells four times coarser per edge, and the coarse cell holding each fine cell.
+    gc = -(-g // 4)
+    g = 4 * gc
+    ids, cen, sums = bright.cells(g)
+    cids, coarse, csums = bright.cells(gc)
+    face, rest = np.divmod(ids, g * g)
+    row, col = np.divmod(rest, g)
+    parent = np.searchsorted(cids, (face * gc + row // 4) * gc + col // 4)
+    far = max(_FAR, 12.0 * width)
+    out = np.empty((nrm.shape[0], c))
+    for idx in _tiles(nrm, 8.0 * width):
+        tile = nrm[idx]
+        centre = tile.sum(axis=0)
+        centre /= np.linalg.norm(centre)
+        radius = float(np.arccos(np.clip((tile @ centre).min(), -1.0, 1.0)))
+        near = (coarse @ centre) > np.cos(min(np.pi, far + radius))
+        fine = near[parent]
+        part = _kernel_sum(tile, cen[fine], sums[fine] / z, model, k, mips)
+        part += _kernel_sum(tile, coarse[~near], csums[~near] / z, model, k, mips)
+        out[idx] = part
+    return out
+
+
+def _tiles(nrm: NDArray[np.float64], size: float) -> list[NDArray[np.intp]]:
+    """Indices of the normals grouped by the cells of a cube about ``size`` wide."""
+    g = max(1, int(np.ceil((np.pi / 2) / max(size, 1e-9))))
+    face, s, t = cube_lookup(nrm)
+    ids = (face * g + np.minimum((t * g).astype(np.intp), g - 1)) * g + np.minimum(
+        (s * g).astype(np.intp), g - 1
     )
-    b = ((b & np.uint64(0x33333333)) << np.uint64(2)) | (
-        (b & np.uint64(0xCCCCCCCC)) >> np.uint64(2)
-    )
-    b = ((b & np.uint64(0x0F0F0F0F)) << np.uint64(4)) | (
-        (b & np.uint64(0xF0F0F0F0)) >> np.uint64(4)
-    )
-    b = ((b & np.uint64(0x00FF00FF)) << np.uint64(8)) | (
-        (b & np.uint64(0xFF00FF00)) >> np.uint64(8)
-    )
-    b = ((b << np.uint64(16)) | (b >> np.uint64(16))) & np.uint64(0xFFFFFFFF)
-    return np.stack([i.astype(np.float64) / n, b.astype(np.float64) / 2.0**32], axis=1)
+    order = np.argsort(ids, kind="stable")
+    cuts = np.flatnonzero(np.diff(ids[order])) + 1
+    return np.split(order, cuts)
+
+
+def _kernel_sum(
+    nrm: NDArray[np.float64],
+    dirs: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    model: str,
+    k: int,
+    mips: int,
+) -> NDArray[np.float64]:
+    """sum_j K(n_i . d_j) w_j: normals (N, 3), directions (M, 3), weights (M, C) -> (N, C)."""
+    out = np.zeros((nrm.shape[0], weights.shape[1]))
+    if dirs.shape[0] == 0:
+        return out
+    d32 = dirs.T.astype(np.float32)
+    w32 = weights.astype(np.float32)
+    n32 = nrm.astype(np.float32)
+    step = max(1, _PAIRS // dirs.shape[0])
+    for a in range(0, nrm.shape[0], step):
+        out[a : a + step] = lobe_kernel(model, k, mips, n32[a : a + step] @ d32) @ w32
+    return out
+
+
+def _filtered(
+    chain: _Chain,
+    bright: _Bright,
+    nrm: NDArray[np.float64],
+    model: str,
+    k: int,
+    mips: int,
+    count: int,
+    omega_p: float,
+) -> NDArray[np.float64]:
+    """Exact bright part plus the sampled rest at normals (N, 3) -> (N, C).
+
+    The rest is estimated twice, with two shifted sample patterns (:func:`_shift`);
+    where the two estimates differ by more than ``_REFINE_TOL`` of the texel's luminance, the
+    texel gets ``_REFINE`` more shifted patterns (all estimates averaged); at most
+    ``_REFINE_SHARE`` of the texels, the largest gaps first.
+    """
+    exact = _exact(bright, nrm, model, k, mips)
+    est = _sampled(chain, nrm, model, k, mips, count, omega_p)
+    other = _sampled(chain, nrm, model, k, mips, count, omega_p, _shift(1, count))
+    total = np.abs(luminance(0.5 * (est + other) + exact))
+    gap = np.abs(luminance(est - other))
+    ratio = gap / np.maximum(total, 1e-30)
+    bad = np.flatnonzero(ratio > _REFINE_TOL)
+    cap = int(_REFINE_SHARE * nrm.shape[0]) + 1
+    if bad.size > cap:  # the worst first: bounded extra work
+        bad = bad[np.argpartition(ratio[bad], -cap)[-cap:]]
+    est += other
+    if bad.size:
+        more = np.zeros((bad.size, est.shape[1]))
+        for r in range(2, 2 + _REFINE):
+            more += _sampled(chain, nrm[bad], model, k, mips, count, omega_p, _shift(r, count))
+        est[bad] += more
+        est[bad] *= 2.0 / (2 + _REFINE)
+    return 0.5 * est + exact
+
+
+def _shift(r: int, count: int) -> tuple[float, float]:
+    """Shift of the r-th sample pattern: (r / R2 mod 1) / count radially (within one stratum
+    of the Hammersley set, so the patterns interleave) and r / golden ratio in azimuth."""
+    return ((r * 0.7548776662466927) % 1.0 / count, (r * 0.5698402909980532) % 1.0)
 
 
 def _frame(n: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -83,244 +401,20 @@ def _frame(n: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.floa
     return t, bt
 
 
-def _ggx_d(cos_h: NDArray[np.float64], alpha: float) -> NDArray[np.float64]:
-    a2 = alpha * alpha
-    k = cos_h * cos_h * (a2 - 1.0) + 1.0
-    return a2 / (np.pi * k * k)
-
-
-def mip_sizes(size: int, mips: int) -> list[int]:
-    """Face edges of the chain: max(1, size >> k) for k < mips."""
-    return [max(1, int(size) >> k) for k in range(int(mips))]
-
-
-class _Chain:
-    """Box-filtered cube mip chain with one-texel borders taken from the neighbouring faces.
-
-    All padded levels live in one flat (texels, C) array so that a lookup can read a different
-    level for every element.
-    """
-
-    def __init__(self, base: NDArray[np.float32]) -> None:
-        levels = [np.asarray(base, dtype=np.float32)]
-        while levels[-1].shape[1] > 1 and levels[-1].shape[1] % 2 == 0:
-            a = levels[-1]
-            n = a.shape[1]
-            levels.append(a.reshape(6, n // 2, 2, n // 2, 2, -1).mean(axis=(2, 4)))
-        self.c = base.shape[-1]
-        self.sizes = np.array([lv.shape[1] for lv in levels], dtype=np.intp)
-        padded = [self._pad(lv).reshape(-1, self.c) for lv in levels]
-        self.offsets = np.concatenate([[0], np.cumsum([p.shape[0] for p in padded])[:-1]])
-        flat = np.concatenate(padded, axis=0)
-        self.planes = [np.ascontiguousarray(flat[:, ch]) for ch in range(self.c)]
-
-    @staticmethod
-    def _pad(a: NDArray[np.float32]) -> NDArray[np.float32]:
-        n = a.shape[1]
-        out = np.empty((6, n + 2, n + 2, a.shape[-1]), dtype=np.float32)
-        out[:, 1:-1, 1:-1] = a
-        c = (np.arange(-1, n + 1) + 0.5) / n
-        t, s = np.meshgrid(c, c, indexing="ij")
-        ring = np.zeros((n + 2, n + 2), dtype=bool)
-        ring[[0, -1], :] = True
-        ring[:, [0, -1]] = True
-        cube = CubeMap(a)
-        for f in range(6):
-            d = cube_direction(np.full(int(ring.sum()), f), s[ring], t[ring])
-            out[f][ring] = cube.sample(d, "nearest")
-        return out
-
-    def sample(
-        self,
-        x: NDArray[np.floating],
-        y: NDArray[np.floating],
-        z: NDArray[np.floating],
-        lod: NDArray,
-    ) -> list[NDArray[np.float32]]:
-        """Lookup of directions given as planar x, y, z (k,) at levels of detail (k,).
-
-        Returns one (k,) array per channel. Face selection follows the OpenGL table in
-        ``conventions`` (ties: X before Y before Z, a zero major component is positive).
-        """
-        ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
-        is_x = (ax >= ay) & (ax >= az)
-        is_y = ~is_x & (ay >= az)
-        ma = np.where(is_x, x, np.where(is_y, y, z))
-        neg = ma < 0
-        sg = np.where(neg, -1.0, 1.0).astype(x.dtype)
-        sc = np.where(is_x, -sg * z, np.where(is_y, x, sg * x))
-        tc = np.where(is_y, sg * z, -y)
-        inv = 0.5 / np.maximum(np.abs(ma), 1e-30)
-        s = sc * inv + 0.5
-        t = tc * inv + 0.5
-        face = 2 * np.where(is_x, 0, np.where(is_y, 1, 2)) + neg
-        # The nearest level (no blend between two): the level of a sample depends only on
-        # its pdf, the same for every texel, so this adds no spatial seams, and over the
-        # dozens of samples per texel it is as accurate as trilinear at half the cost.
-        top = len(self.sizes) - 1
-        level = np.clip(np.rint(lod), 0, top).astype(np.intp)
-        return self._bilinear(face, s, t, level)
-
-    def _bilinear(self, face, s, t, level):  # type: ignore[no-untyped-def]
-        n = self.sizes[level]
-        p = n + 2
-        x = s * n + 0.5
-        y = t * n + 0.5
-        x0 = np.clip(np.floor(x).astype(np.intp), 0, p - 2)
-        y0 = np.clip(np.floor(y).astype(np.intp), 0, p - 2)
-        fx = (x - x0).astype(np.float32)
-        fy = (y - y0).astype(np.float32)
-        i00 = self.offsets[level] + (face * p + y0) * p + x0
-        i01 = i00 + 1
-        i10 = i00 + p
-        i11 = i10 + 1
-        out = []
-        for plane in self.planes:
-            v00 = np.take(plane, i00)
-            v01 = np.take(plane, i01)
-            v10 = np.take(plane, i10)
-            v11 = np.take(plane, i11)
-            top = v00 + fx * (v01 - v00)
-            bot = v10 + fx * (v11 - v10)
-            out.append(top + fy * (bot - top))
-        return out
-
-
-def _lobe_samples(
-    model: str, k: int, mips: int, count: int
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Local directions l (S, 3) around n = +z, weights (S,), and pdfs in l (S,)."""
-    u = hammersley(count)
-    phi = 2.0 * np.pi * u[:, 1]
-    if model == "ggx":
-        alpha = (k / (mips - 1)) ** 2 if mips > 1 else 0.0
-        alpha = max(alpha, 1e-4)
-        cos_h = np.sqrt((1.0 - u[:, 0]) / (1.0 + (alpha * alpha - 1.0) * u[:, 0]))
-        pdf_h = _ggx_d(cos_h, alpha) * cos_h
-    else:
-        e = phong_exponent(k, mips)
-        if model == "phong":
-            cos_l = (1.0 - u[:, 0]) ** (1.0 / (e + 1.0))
-            sin_l = np.sqrt(np.maximum(0.0, 1.0 - cos_l**2))
-            ldir = np.stack([sin_l * np.cos(phi), sin_l * np.sin(phi), cos_l], axis=1)
-            pdf = (e + 1.0) / (2.0 * np.pi) * cos_l**e
-            return ldir, np.ones(count), pdf
-        e = 4.0 * e
-        cos_h = (1.0 - u[:, 0]) ** (1.0 / (e + 1.0))
-        pdf_h = (e + 1.0) / (2.0 * np.pi) * cos_h**e
-    sin_h = np.sqrt(np.maximum(0.0, 1.0 - cos_h**2))
-    h = np.stack([sin_h * np.cos(phi), sin_h * np.sin(phi), cos_h], axis=1)
-    ldir = 2.0 * cos_h[:, None] * h - np.array([0.0, 0.0, 1.0])
-    ndl = ldir[:, 2]
-    pdf = pdf_h / (4.0 * cos_h)  # v = n: v.h = n.h
-    keep = ndl > 0
-    return ldir[keep], ndl[keep], pdf[keep]
-
-
-#: Lookups per vectorised batch in the filter (bounds its temporaries to about 100 MiB).
-_ELEMENTS = 1 << 20
-
-
-def _default_samples(k: int) -> int:
-    """Samples for mip k: 16 at mip 0 (Phong/Blinn only: the narrowest lobe, read from the
-    finest mips), 32 at mip 1, three times more per mip, at most 1024."""
-    if k == 0:
-        return 16
-    return int(min(1024, 32 * 3 ** (k - 1)))
-
-
-def prefilter_specular(
-    env: EnvMap,
-    size: int = 256,
-    mips: int = 9,
-    model: str = "ggx",
-    samples: int | None = None,
-    progress: Progress | None = None,
-) -> list[CubeMap]:
-    """Prefiltered specular cube mip chain of ``env``: ``mips`` CubeMaps, edges size >> k.
-
-    ``samples`` per texel (default 16 at mip 0, 32 at mip 1, x3 per mip up to 1024);
-    ``progress(done, total)`` counts mips. See the module docstring for lobes and seams.
-    """
-    if model not in MODELS:
-        raise ValueError(f"unknown specular model {model!r}: use one of {', '.join(MODELS)}")
-    if size < 1 or mips < 1:
-        raise ValueError(f"need size >= 1 and mips >= 1, got size={size}, mips={mips}")
-    if size & (size - 1):
-        raise ValueError(f"specular size must be a power of two, got {size}")
-    with single_blas():
-        return _prefilter(env, size, mips, model, samples, progress)
-
-
-def _cube_dirs(size: int) -> NDArray[np.float64]:
-    """Unit texel-centre directions (6, size, size, 3), from the OpenGL table per face."""
-    c = (np.arange(size) + 0.5) / size * 2.0 - 1.0
-    tc, sc = np.meshgrid(c, c, indexing="ij")
-    inv = 1.0 / np.sqrt(1.0 + sc * sc + tc * tc)
-    out = np.empty((6, size, size, 3))
-    for f in range(6):
-        out[f, ..., CUBE_MAJOR_AXIS[f]] = CUBE_MAJOR_SIGN[f] * inv
-        out[f, ..., CUBE_SC[f, 0]] = CUBE_SC[f, 1] * sc * inv
-        out[f, ..., CUBE_TC[f, 0]] = CUBE_TC[f, 1] * tc * inv
-    return out
-
-
-def source_cube(env: EnvMap, size: int) -> CubeMap:
-    """The source resampled to the ``size``^2 cube that mip 0 holds and the filter reads.
-
-    A cube of that size is used as it is. A lat-long is first box-filtered 2 x 2 while its
-    texels are under half a cube texel wide (W > 8 size), then sampled bilinearly at the cube
-    texel centres (fast, and enough: the filter reads box-filtered mips of it). Other layouts
-    go through ``env.to_cube`` (envshade.envmap.convert).
-    """
-    if isinstance(env, CubeMap) and env.size == size:
-        return env
-    if isinstance(env, LatLongMap):
-        img = env.data
-        while img.shape[1] > 8 * size and img.shape[0] % 2 == 0 and img.shape[1] % 2 == 0:
-            h, w, c = img.shape
-            img = img.reshape(h // 2, 2, w // 2, 2, c).mean(axis=(1, 3))
-        d = _cube_dirs(size)
-        return CubeMap(sample_latlong(img, d.reshape(-1, 3)).reshape(6, size, size, -1))
-    return env.to_cube(size)
-
-
-def _prefilter(
-    env: EnvMap,
-    size: int,
-    mips: int,
-    model: str,
-    samples: int | None,
-    progress: Progress | None,
-) -> list[CubeMap]:
-    base = source_cube(env, int(size))
-    chain = _Chain(base.data)
-    omega_p = 4.0 * np.pi / (6.0 * size * size)
-    out: list[CubeMap] = []
-    sizes = mip_sizes(size, mips)
-    for k, n in enumerate(sizes):
-        if k == 0 and model == "ggx":
-            out.append(CubeMap(base.data))
-        else:
-            out.append(CubeMap(_filter(chain, n, model, k, mips, samples, omega_p)))
-        if progress is not None:
-            progress(k + 1, mips)
-    return out
-
-
-def _filter(
+def _sampled(
     chain: _Chain,
-    n: int,
+    nrm: NDArray[np.float64],
     model: str,
     k: int,
     mips: int,
-    samples: int | None,
+    count: int,
     omega_p: float,
-) -> NDArray[np.float32]:
-    count = samples if samples is not None else _default_samples(k)
-    ldir, weight, pdf = _lobe_samples(model, k, mips, count)
-    lod = 0.5 * np.log2(np.maximum(1.0 / (count * pdf * omega_p), 1e-30))
-    nrm = _cube_dirs(n).reshape(-1, 3)
+    shift: tuple[float, float] = (0.0, 0.0),
+) -> NDArray[np.float64]:
+    """Filtered importance sampling of the chain at normals (N, 3) -> (N, C); ``shift``: the
+    Cranley-Patterson rotation of the sample pattern (:func:`lobe_samples`)."""
+    ldir, weight, pdf = lobe_samples(model, k, mips, count, shift)
+    lod = 0.5 * np.log2(np.maximum(1.0 / (count * pdf * omega_p), 1e-30)) + _LOD_BIAS
     t, b = _frame(nrm)
     t32, b32, n32 = t.astype(np.float32), b.astype(np.float32), nrm.astype(np.float32)
     acc = np.zeros((nrm.shape[0], chain.c))
@@ -328,82 +422,30 @@ def _filter(
     for a in range(0, ldir.shape[0], per):
         ld = ldir[a : a + per].astype(np.float32)
         # Sample-major order: consecutive lookups are neighbouring texels (cache-friendly).
-        x, y, z = (
-            (
-                t32[None, :, i] * ld[:, None, 0]
-                + b32[None, :, i] * ld[:, None, 1]
-                + n32[None, :, i] * ld[:, None, 2]
-            ).reshape(-1)
-            for i in range(3)
+        d = np.stack(
+            [
+                (
+                    t32[None, :, i] * ld[:, None, 0]
+                    + b32[None, :, i] * ld[:, None, 1]
+                    + n32[None, :, i] * ld[:, None, 2]
+                ).reshape(-1)
+                for i in range(3)
+            ],
+            axis=1,
         )
-        lv = np.repeat(lod[a : a + per], nrm.shape[0])
-        vals = chain.sample(x, y, z, lv)
+        vals = chain.sample(d, np.repeat(lod[a : a + per], nrm.shape[0]))
         wj = weight[a : a + per].astype(np.float32)
         for ch, v in enumerate(vals):
             acc[:, ch] += wj @ v.reshape(ld.shape[0], nrm.shape[0])
-    return (acc / float(weight.sum())).reshape(6, n, n, chain.c).astype(np.float32)
+    return acc / float(weight.sum())
 
 
 def cube_to_latlong(cube: CubeMap, height: int | None = None) -> LatLongMap:
-    """Resample a cube to a lat-long (height, 2 height) with seamless bilinear filtering.
-
-    height defaults to 2 x the face edge. Bilinear taps across a face edge read the
-    neighbouring face (see :class:`_Chain`), so the result has no seams.
-    """
+    """Resample a cube to a lat-long (height, 2 height) with seamless bilinear filtering
+    (the envmap sampler); height defaults to 2 x the face edge."""
     h = 2 * cube.size if height is None else int(height)
-    d = LatLongMap(np.zeros((h, 2 * h, 1), np.float32)).directions().reshape(-1, 3)
-    chain = _Chain(cube.data)
-    chain.sizes = chain.sizes[:1]
-    vals = chain.sample(d[:, 0], d[:, 1], d[:, 2], np.zeros(d.shape[0]))
-    return LatLongMap(np.stack(vals, axis=-1).reshape(h, 2 * h, cube.channels))
-
-
-def ggx_reference(env: EnvMap, direction: NDArray, roughness: float) -> NDArray[np.float64]:
-    """Brute-force split-sum GGX prefilter at one direction over every texel of ``env``: (C,).
-
-    sum L(l) D(h) (n.l)+ dOmega / sum D(h) (n.l)+ dOmega with n = v = direction.
-    """
-    n = np.asarray(direction, dtype=np.float64)
-    n = n / np.linalg.norm(n)
-    d = env.directions().reshape(-1, 3)
-    sa = env.solid_angles().reshape(-1)
-    ndl = d @ n
-    h = d + n
-    h /= np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-30)
-    alpha = max(roughness * roughness, 1e-4)
-    w = np.where(ndl > 0, _ggx_d(h @ n, alpha) * ndl * sa, 0.0)
-    return (w[:, None] * env.data.reshape(-1, env.channels)).sum(axis=0) / w.sum()
-
-
-def phong_exponent(k: int, mips: int) -> float:
-    """cmft's Phong exponent of mip k: 2^(10 g + 1), gloss g = 1 - k / (mips - 1)."""
-    gloss = 1.0 - k / (mips - 1) if mips > 1 else 1.0
-    return float(2.0 ** (10.0 * gloss + 1.0))
-
-
-def lobe_reference(
-    env: EnvMap, direction: NDArray, model: str, k: int, mips: int
-) -> NDArray[np.float64]:
-    """Brute-force value of mip k (of ``mips``) at one direction, over every texel: (C,).
-
-    ggx: weight D(h) (n.l)+ with roughness k / (mips - 1); phong: (r.l)+^e; blinn:
-    (n.h)^(4 e) (n.l)+, e = :func:`phong_exponent`; normalised by the summed weights.
-    """
-    if model == "ggx":
-        return ggx_reference(env, direction, k / (mips - 1) if mips > 1 else 0.0)
-    n = np.asarray(direction, dtype=np.float64)
-    n = n / np.linalg.norm(n)
-    d = env.directions().reshape(-1, 3)
-    sa = env.solid_angles().reshape(-1)
-    ndl = d @ n
-    e = phong_exponent(k, mips)
-    if model == "phong":
-        w = np.where(ndl > 0, np.maximum(ndl, 0.0) ** e * sa, 0.0)
-    else:
-        h = d + n
-        h /= np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-30)
-        w = np.where(ndl > 0, np.maximum(h @ n, 0.0) ** (4.0 * e) * ndl * sa, 0.0)
-    return (w[:, None] * env.data.reshape(-1, env.channels)).sum(axis=0) / w.sum()
+    d = latlong_texel_directions(h, 2 * h)
+    return LatLongMap(cube.sample(d.reshape(-1, 3)).reshape(h, 2 * h, cube.channels))
 
 
 def brdf_lut(size: int = 128, samples: int = 512) -> NDArray[np.float32]:
