@@ -42,7 +42,12 @@ def test_bake_writes_every_output_and_manifest(small_hdr: Path, tmp_path: Path, 
     )  # fmt: skip
     assert rc == 0
     text = capsys.readouterr().out
-    assert "sh irradiance vs brute force" in text and "fast irradiance" in text
+    assert "sh (order 3, window none) irradiance vs brute force" in text
+    assert "fast irradiance vs brute force" in text
+    # A sun: nine (or 16) coefficients cannot hold it, and the report says so plainly.
+    assert "SH cannot hold this map's lights" in text and "irradiance map" in text
+    report = read_image(out / "report.png")
+    assert report.shape[0] > 3 * 2 * report.shape[1] // 4 / 2  # three rows of 2:1 panels
     manifest = json.loads((out / "manifest.json").read_text())
     paths = {f["path"] for f in manifest["files"]}
     expected = {"sh.json", "irradiance.exr", "lights.json", "brdf_lut.exr", "report.png"}
@@ -150,3 +155,23 @@ def test_output_path_that_is_a_file(small_hdr: Path, tmp_path: Path, capsys) -> 
     rc = _run(["bake", str(small_hdr), "-o", str(target), "--specular", "0", "--lut", "0"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "not a folder" in err[0]
+
+
+def test_sh_window_option_and_report_of_a_smooth_map(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from envshade.light import sh_project, sh_window
+
+    smooth = tmp_path / "smooth.hdr"
+    d = load_env(HDRI / "sunset.hdr").directions()[::16, ::16]
+    write_image(smooth, (1.5 + d[..., 1:2] + 0 * d).astype(np.float32))
+    args = ["bake", str(smooth), "--irradiance", "8", "--specular", "0", "--lut", "0"]
+    assert _run(args + ["-o", str(tmp_path / "plain"), "--report"]) == 0
+    assert "SH holds this map's diffuse light" in capsys.readouterr().out
+    out = tmp_path / "w"
+    assert _run(args + ["-o", str(out), "--sh-window", "hanning", "--report"]) == 0
+    text = capsys.readouterr().out  # the window damps band 1 too: worse on a smooth map
+    assert "window hanning" in text and "SH cannot hold" in text
+    got = np.array(json.loads((out / "sh.json").read_text())["coefficients"])
+    want = sh_window(sh_project(load_env(smooth), 2), "hanning")
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-9)
+    bad = _run(["bake", str(smooth), "-o", str(tmp_path / "x"), "--sh-window", "box"])
+    assert bad == 2 and "--sh-window" in capsys.readouterr().err

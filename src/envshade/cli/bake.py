@@ -118,10 +118,14 @@ def register(app: typer.Typer) -> None:
             paths = write_bake(result, out, layout, fmt, str(source), ll, env)
             progress("write", 1, 1)
         if report:
+            from ..light.bake import sh_advice
+
+            size = result.brute.size if result.brute is not None else 0
             for name, e in result.errors.items():
-                size = result.brute.size if result.brute is not None else 0
+                label = f"sh (order {sh}, window {sh_window})" if name == "sh" else name
                 typer.echo(
-                    f"{name:>4} irradiance vs brute force ({size}^2 cube): "
+                    f"{label} irradiance vs brute force ({size}^2 cube): "
                     f"mean {100 * e['mean']:.3f} %, max {100 * e['max']:.3f} %"
                 )
+            typer.echo(sh_advice(result.errors, sh_window))
         typer.echo(f"wrote {len(paths)} files to {out} in {time.perf_counter() - t0:.2f} s")

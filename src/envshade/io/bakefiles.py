@@ -20,22 +20,20 @@ before the first file is written, so a failure leaves no partial set of outputs 
 from __future__ import annotations
 
 import json
-import math
 import os
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .._imaging import png_bytes, tonemap
-from ..conventions import CUBE_FACE_SUFFIXES, latlong_dir_to_uv
+from ..conventions import CUBE_FACE_SUFFIXES
 from ..envmap import CubeMap, EnvMap, LatLongMap
 from ..envmap.cubelayouts import pack_cube
 from ..errors import EnvshadeError
 from ..light.bake import SH_CONVENTION, Bake
-from ..light.irradiance import relative_error
 from ..light.specular import cube_to_latlong, mip_sizes
 from .atomic import atomic_path
+from .bakereport import report_image
 from .images import write_image
 
 __all__ = ["BAKE_LAYOUTS", "BAKE_FORMATS", "write_bake", "report_image", "pack_cross"]
@@ -184,48 +182,3 @@ def write_bake(
     }
     _write_json(out / "manifest.json", manifest)
     return [out / str(f["path"]) for f in files] + [out / "manifest.json"]
-
-
-def _heat(x: NDArray) -> NDArray[np.float32]:
-    """Relative error 0 .. 10 % (and above) -> black, red, yellow, white (display-linear)."""
-    t = np.clip(np.asarray(x) / 0.10, 0.0, 1.0)[..., None]
-    r = np.clip(3.0 * t, 0, 1)
-    g = np.clip(3.0 * t - 1.0, 0, 1)
-    b = np.clip(3.0 * t - 2.0, 0, 1)
-    return np.concatenate([r, g, b], axis=-1).astype(np.float32)
-
-
-def report_image(result: Bake, env: EnvMap, height: int = 256) -> bytes:
-    """PNG bytes of a 2 x 2 panel (lat-long views, ``height`` x 2 height each).
-
-    Top: the input with the extracted lights (green marks) | brute-force irradiance.
-    Bottom: SH (order 2) irradiance | heat map of the SH relative error (black 0, red ~3 %,
-    yellow ~7 %, white >= 10 %). Irradiance panels share one exposure.
-    """
-    h, w = height, 2 * height
-    dirs = LatLongMap(np.zeros((h, w, 1), np.float32)).directions()
-    src = env.sample(dirs.reshape(-1, 3)).reshape(h, w, -1)[..., :3]
-    assert result.brute is not None and result.sh_map is not None
-    brute = cube_to_latlong(result.brute, h).data[..., :3]
-    shm = cube_to_latlong(result.sh_map, h).data[..., :3]
-    err = relative_error(shm, brute)
-
-    def expose(img: NDArray, ref: NDArray) -> NDArray[np.float32]:
-        # Reinhard's key: map the log-average luminance of ``ref`` to 0.18.
-        key = float(np.exp(np.mean(np.log(np.maximum(ref.mean(axis=-1), 0.0) + 1e-6))))
-        return tonemap(img, math.log2(0.18 / max(key, 1e-6)))
-
-    left = expose(src, src)
-    lights = result.report_lights
-    if lights is not None:
-        u, v = latlong_dir_to_uv(lights.directions)
-        cx = np.minimum((u * w).astype(int), w - 1)
-        cy = np.minimum((v * h).astype(int), h - 1)
-        for x, y in zip(cx, cy, strict=True):
-            left[max(0, y - 1) : y + 2, max(0, x - 1) : x + 2] = (0.0, 1.0, 0.0)
-    panel = np.zeros((2 * h, 2 * w, 3), np.float32)
-    panel[:h, :w] = left
-    panel[:h, w:] = expose(brute, brute)
-    panel[h:, :w] = expose(shm, brute)
-    panel[h:, w:] = _heat(err)
-    return png_bytes(panel)

@@ -22,7 +22,7 @@ from .sh import WINDOWS, sh_irradiance, sh_project
 from .specular import LAYOUTS as SPECULAR_LAYOUTS
 from .specular import MODELS, brdf_lut, prefilter_specular
 
-__all__ = ["BakeOptions", "Bake", "bake", "SH_CONVENTION"]
+__all__ = ["BakeOptions", "Bake", "bake", "sh_advice", "SH_CONVENTION", "SH_FIT"]
 
 #: How sh.json's coefficients are to be read (stored in the file).
 SH_CONVENTION = (
@@ -101,11 +101,14 @@ class Bake:
     specular: list[EnvMap] = field(default_factory=list)
     lights: Lights | None = None
     lut: NDArray[np.float32] | None = None
-    #: With ``report``: {"sh": {"mean", "max"}, "fast": {...}} against brute force.
+    #: With ``report``: {"sh": {"mean", "max", "negative"}, METHOD: {"mean", "max"}} against
+    #: brute force (fractions; "negative": share of normals where SH irradiance is < 0).
     errors: dict[str, dict[str, float]] = field(default_factory=dict)
     #: With ``report``: brute-force and SH irradiance cubes (scale radiance) and SH rel. error.
     brute: CubeMap | None = None
     sh_map: CubeMap | None = None
+    #: With ``report``: the irradiance cube of ``options.method`` at the report's size.
+    method_map: CubeMap | None = None
     report_lights: Lights | None = None
 
     def sh_json(self) -> dict:
@@ -158,20 +161,56 @@ def bake(env: EnvMap, options: BakeOptions, progress: Progress | None = None) ->
         out.lut = brdf_lut(options.lut)
         cb(1, 1)
     if options.report:
-        size = options.irradiance or 32
-        cb = step("report: brute force")
-        out.brute = _as_cube(irradiance_map(env, size, "brute", progress=cb))
-        cb = step("report: SH and fast")
-        coeffs = out.sh[:9] if out.sh.shape[0] >= 9 else sh_project(env, 2)
-        sh_e = sh_irradiance(coeffs, out.brute.directions()) / math.pi
-        out.sh_map = CubeMap(sh_e.astype(np.float32))
-        fast = irradiance_map(env, size, "fast")
-        for name, m in (("sh", out.sh_map.data), ("fast", fast.data)):
-            r = relative_error(m, out.brute.data)
-            out.errors[name] = {"mean": float(r.mean()), "max": float(r.max())}
-        out.report_lights = out.lights if out.lights is not None else median_cut(env, 64)
-        cb(1, 1)
+        _report(env, options, out, step)
     return out
+
+
+#: SH is called fit for diffuse lighting when its error against brute force stays below
+#: these (mean, max) fractions and it is never negative; otherwise the report says to use
+#: the irradiance map.
+SH_FIT = (0.02, 0.10)
+
+
+def _report(
+    env: EnvMap, options: BakeOptions, out: Bake, step: Callable[[str], Callable[[int, int], None]]
+) -> None:
+    """Errors of SH (the coefficients as written, window included) and of the irradiance
+    method used, against brute force on a cube of the irradiance size (32 if off)."""
+    size = options.irradiance or 32
+    cb = step("report: brute force")
+    out.brute = _as_cube(irradiance_map(env, size, "brute", progress=cb))
+    cb = step("report: SH and the map")
+    assert out.sh is not None
+    coeffs = out.sh if out.sh.shape[0] >= 9 else sh_project(env, 2, options.sh_window)
+    sh_e = sh_irradiance(coeffs, out.brute.directions()) / math.pi
+    out.sh_map = CubeMap(sh_e.astype(np.float32))
+    if options.method == "brute":
+        out.method_map = out.brute
+    else:
+        out.method_map = _as_cube(irradiance_map(env, size, options.method))
+    for name, m in (("sh", out.sh_map.data), (options.method, out.method_map.data)):
+        r = relative_error(m, out.brute.data)
+        out.errors[name] = {"mean": float(r.mean()), "max": float(r.max())}
+    out.errors["sh"]["negative"] = float((sh_e.min(axis=-1) < 0).mean())
+    out.report_lights = out.lights if out.lights is not None else median_cut(env, 64)
+    cb(1, 1)
+
+
+def sh_advice(errors: dict[str, dict[str, float]], window: str = "none") -> str:
+    """One plain sentence: whether SH holds this map's diffuse light, from :func:`bake`'s
+    report errors (the thresholds are :data:`SH_FIT`)."""
+    sh = errors["sh"]
+    neg = sh.get("negative", 0.0)
+    if sh["mean"] <= SH_FIT[0] and sh["max"] <= SH_FIT[1] and neg == 0.0:
+        return "SH holds this map's diffuse light: sh.json is enough."
+    why = f"mean {100 * sh['mean']:.1f} %, max {100 * sh['max']:.1f} %"
+    if neg > 0:
+        why += f", negative at {100 * neg:.1f} % of normals"
+    hint = "" if window != "none" else " (--sh-window hanning lowers the ringing)"
+    return (
+        f"SH cannot hold this map's lights ({why}): shade diffuse with the irradiance map "
+        f"(irradiance.*), not sh.json{hint}."
+    )
 
 
 def _as_cube(m: EnvMap) -> CubeMap:

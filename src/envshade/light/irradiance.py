@@ -53,6 +53,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..conventions import luminance
 from ..envmap import CubeMap, EnvMap, LatLongMap, cube_lookup
 from ._blas import single_blas
 from .sh import sh_irradiance, sh_project
@@ -70,9 +71,6 @@ __all__ = [
 METHODS = ("fast", "sh", "brute")
 SCALES = ("radiance", "irradiance")
 
-#: Rec. 709 luminance weights (used to rank texels and for RGB relative errors).
-_LUMA = np.array([0.2126, 0.7152, 0.0722])
-
 _TILE = 1024  # source texels per tile (brute)
 _BLOCK = 1 << 22  # elements of one explicit (normals x texels) float32 block: 16 MiB
 _NORMALS = 4096  # normals classified at a time (brute): a float32 (4096 x tiles) matrix
@@ -80,13 +78,6 @@ _FAST_CELLS = 32  # cells per cube-face edge (fast)
 _FAST_BRIGHT = 1024  # texels summed exactly (fast)
 
 Progress = Callable[[int, int], None]
-
-
-def _luma(x: NDArray) -> NDArray:
-    c = x.shape[-1]
-    if c == 3:
-        return x @ _LUMA
-    return x.mean(axis=-1)
 
 
 def _texels(
@@ -207,7 +198,7 @@ def _fast_reduce_generic(
     g = _FAST_CELLS
     ncell = 6 * g * g
     k = min(_FAST_BRIGHT, d.shape[0])
-    lum = np.abs(_luma(w))
+    lum = np.abs(luminance(w))
     bright = np.argpartition(lum, -k)[-k:] if k < d.shape[0] else np.arange(d.shape[0])
     wb = wa[bright]
     wa[bright] = 0.0
@@ -236,7 +227,7 @@ def _fast_reduce_latlong(
     sa_row = (2.0 * np.pi / w) * (ct[:-1] - ct[1:])
     c = c0 + 1
     # Bright texels (luminance x solid angle), taken out and summed exactly.
-    lum = np.abs(data @ _LUMA.astype(np.float32) if c0 == 3 else data.mean(axis=-1))
+    lum = np.abs(luminance(data))
     lum *= sa_row[:, None].astype(np.float32)
     k = min(_FAST_BRIGHT, h * w)
     flat = np.argpartition(lum.reshape(-1), -k)[-k:]

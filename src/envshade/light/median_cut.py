@@ -18,12 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..conventions import latlong_dir_to_uv
+from ..conventions import latlong_dir_to_uv, luminance
 from ..envmap import EnvMap
 
 __all__ = ["Lights", "median_cut", "shade_lights"]
-
-_LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
 @dataclass(frozen=True)
@@ -86,7 +84,7 @@ def median_cut(env: EnvMap, n: int) -> Lights:
     keep = sa > 0
     d = d[keep]
     w = env.data.reshape(-1, env.channels)[keep].astype(np.float64) * sa[keep, None]
-    lum = w @ _LUMA if env.channels == 3 else w.mean(axis=1)
+    lum = luminance(w) if env.channels >= 3 else w.mean(axis=1)
     e = np.maximum(lum, 0.0)
     u, v = latlong_dir_to_uv(d)
     regions = [np.arange(d.shape[0])]
