@@ -2,7 +2,8 @@
 
 (a) ``fast`` and ``sh`` 32^2 irradiance cubes, (b) brute-force 32^2 irradiance cube,
 (c) GGX prefilter 256^2, 9 mips; plus the per-panorama SH and fast errors against brute force
-(32^2 cube, native 1024 x 512). Each timing is the best of ``--repeat`` runs, wall clock and
+(32^2 cube, native 1024 x 512) and, with ``--specular-errors``, the specular mips' errors
+against brute force per map and mip. Each timing is the best of ``--repeat`` runs, wall clock and
 process CPU time (the machine is shared; CPU time shows what contention hides); the first
 run's wall time is printed too. cmft (C++, 2 threads) is not installed here; its
 times on this kind of 2-core machine are quoted from issue 4 as the reference.
@@ -19,9 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from envshade.envmap import LatLongMap
+from envshade.conventions import luminance
+from envshade.envmap import LatLongMap, procedural
 from envshade.io import load_env
 from envshade.light import irradiance_error, irradiance_map, prefilter_specular
+from envshade.light.lobes import lobe_reference
 
 HDRI = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
 
@@ -50,6 +53,7 @@ def main() -> None:
     ap.add_argument("--panorama", default="sunset")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-errors", action="store_true")
+    ap.add_argument("--specular-errors", action="store_true", help="GGX/Phong error per mip")
     args = ap.parse_args()
     src = load_env(HDRI / f"{args.panorama}.hdr")
     big = LatLongMap(np.repeat(np.repeat(src.data, 2, axis=0), 2, axis=1))
@@ -73,6 +77,8 @@ def main() -> None:
             f"| ({key}) | {name} | {first:.3f} s | {best:.3f} s | {cpu:.3f} s "
             f"| {GOALS[key]} | {CMFT[key]} |"
         )
+    if args.specular_errors:
+        specular_errors()
     if args.skip_errors:
         return
     print()
@@ -87,6 +93,30 @@ def main() -> None:
             f"| {p.stem} | {100 * sh['mean']:.2f} % | {100 * sh['max']:.1f} % "
             f"| {100 * fast['mean']:.3f} % | {100 * fast['max']:.3f} % |"
         )
+
+
+def specular_errors(size: int = 64, mips: int = 7, texels: int = 400) -> None:
+    """Relative luminance error of the specular mips (faces >= 4) against brute force at
+    ``texels`` random texel centres per mip, on the native 1024 x 512 maps and a sky."""
+    rng = np.random.default_rng(0)
+    maps = [(p.stem, load_env(HDRI / f"{p.stem}.hdr")) for p in sorted(HDRI.glob("*.hdr"))]
+    maps.append(("sky+sun", procedural.sky(height=512)))
+    print()
+    print(f"| map | model | mip: mean / max relative luminance error ({size}^2, {mips} mips) |")
+    print("|---|---|---|")
+    for name, env in maps:
+        for model in ("ggx", "phong"):
+            out = prefilter_specular(env, size, mips, model)
+            cells = []
+            for k, m in enumerate(out):
+                if m.data.shape[1] < 4:
+                    break
+                d = m.directions().reshape(-1, 3)
+                idx = rng.choice(len(d), min(texels, len(d)), replace=False)
+                ref = luminance(lobe_reference(env, d[idx], model, k, mips))
+                rel = np.abs(luminance(m.data.reshape(-1, 3)[idx]) - ref) / ref
+                cells.append(f"{k}: {100 * rel.mean():.2f} / {100 * rel.max():.1f} %")
+            print(f"| {name} | {model} | {'; '.join(cells)} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -147,3 +147,19 @@ def test_windows() -> None:
     np.testing.assert_allclose(
         sh_project(env, 4, window="hanning"), sh_window(sh_project(env, 4), "hanning")
     )
+
+
+def test_projection_of_a_sunny_sky_is_the_direct_sum_and_takes_a_window() -> None:
+    from envshade.conventions import luminance
+    from envshade.envmap import procedural
+
+    env = procedural.sky(sun_elevation=0.6, height=96)
+    lum = luminance(env.data)
+    assert lum.max() > 1e3 * np.median(lum)
+    d = env.directions().reshape(-1, 3)
+    w = env.solid_angles().reshape(-1)
+    direct = sh_basis(d, 4).T @ (env.data.reshape(-1, 3).astype(np.float64) * w[:, None])
+    got = sh_project(env, 4)
+    np.testing.assert_allclose(got, direct, rtol=1e-5, atol=1e-6 * np.abs(direct).max())
+    for window in ("hanning", "lanczos"):
+        np.testing.assert_allclose(sh_project(env, 4, window), sh_window(got, window), rtol=1e-12)
