@@ -17,6 +17,10 @@ def register(app: typer.Typer) -> None:
         source: Annotated[Path, typer.Argument(help="Input environment map (.hdr/.exr/...).")],
         out: Annotated[Path, typer.Option("-o", "--out", help="Output folder.")] = Path("bake"),
         sh: Annotated[int, typer.Option("--sh", help="SH order of sh.json.")] = 2,
+        sh_window: Annotated[
+            str,
+            typer.Option("--sh-window", help="SH window against ringing: none, hanning, lanczos."),
+        ] = "none",
         irradiance: Annotated[
             int, typer.Option("--irradiance", help="Irradiance cube face size (0: off).")
         ] = 32,
@@ -94,6 +98,8 @@ def register(app: typer.Typer) -> None:
             lut=lut,
             scale=scale,
             report=report,
+            specular_layout="latlong" if layout == "latlong" else "cube",
+            sh_window=sh_window,
         )
         try:
             opts.validate()
@@ -134,10 +140,14 @@ def register(app: typer.Typer) -> None:
             paths = write_bake(result, out, to, fmt, str(source), ll, env)
             progress("write", 1, 1)
         if report:
+            from ..light.bake import sh_advice
+
+            size = result.brute.size if result.brute is not None else 0
             for name, e in result.errors.items():
-                size = result.brute.size if result.brute is not None else 0
+                label = f"sh (order {sh}, window {sh_window})" if name == "sh" else name
                 typer.echo(
-                    f"{name:>4} irradiance vs brute force ({size}^2 cube): "
+                    f"{label} irradiance vs brute force ({size}^2 cube): "
                     f"mean {100 * e['mean']:.3f} %, max {100 * e['max']:.3f} %"
                 )
+            typer.echo(sh_advice(result.errors, sh_window))
         typer.echo(f"wrote {len(paths)} files to {out} in {time.perf_counter() - t0:.2f} s")
