@@ -1,8 +1,12 @@
-"""Environment maps: layouts, direction<->texel maps, solid angles, sampling, conversion."""
+"""Environment maps: layouts, direction<->texel maps, solid angles, one sampler, one mip chain.
+
+``layouts`` (geometry of every layout), ``mips`` (the mip / rip chain), ``plan`` (resampling
+plans: the one sampler and resampler, and their cache), ``maps`` (the map containers),
+``convert`` (conversion and rotation), ``cubelayouts`` (cube file arrangements), ``procedural``.
+"""
 
 from . import procedural
-from .convert import convert, default_size, rotate, rotation_matrix
-from .cube import cube_direction, cube_lookup, cube_solid_angles, cube_texel_directions
+from .convert import clear_plan_cache, convert, default_size, rotate, rotation_matrix
 from .cubelayouts import (
     CUBE_ARRANGEMENTS,
     arrangement_lookup,
@@ -11,8 +15,20 @@ from .cubelayouts import (
     pack_cube,
     unpack_cube,
 )
-from .latlong import latlong_solid_angles, latlong_texel_directions, sample_latlong
-from .layouts import ALL_LAYOUTS, CUBE_FILE_LAYOUTS, IMAGE_LAYOUTS, LAYOUTS, Layout, get_layout
+from .layouts import (
+    ALL_LAYOUTS,
+    CUBE_FILE_LAYOUTS,
+    IMAGE_LAYOUTS,
+    LAYOUTS,
+    Layout,
+    cube_direction,
+    cube_lookup,
+    cube_solid_angles,
+    cube_texel_directions,
+    get_layout,
+    latlong_solid_angles,
+    latlong_texel_directions,
+)
 from .maps import (
     MAP_TYPES,
     AngularMap,
@@ -24,7 +40,10 @@ from .maps import (
     ParaboloidMap,
     SphereMap,
     make_env,
+    sample_latlong,
 )
+from .mips import Levels, mip_chain
+from .plan import PLANS, Plan, PlanCache
 
 __all__ = [
     "ALL_LAYOUTS",
@@ -33,18 +52,23 @@ __all__ = [
     "IMAGE_LAYOUTS",
     "LAYOUTS",
     "MAP_TYPES",
+    "PLANS",
     "AngularMap",
     "CubeMap",
     "EnvMap",
     "LatLongMap",
     "Layout",
+    "Levels",
     "MirrorBallMap",
     "OctahedralMap",
     "ParaboloidMap",
+    "Plan",
+    "PlanCache",
     "SphereMap",
     "arrangement_lookup",
     "arrangement_solid_angles",
     "arrangement_texel_directions",
+    "clear_plan_cache",
     "convert",
     "cube_direction",
     "cube_lookup",
@@ -55,6 +79,7 @@ __all__ = [
     "latlong_solid_angles",
     "latlong_texel_directions",
     "make_env",
+    "mip_chain",
     "pack_cube",
     "procedural",
     "rotate",

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..conventions import CUBE_FACE_SUFFIXES
-from .cube import cube_lookup, cube_solid_angles, cube_texel_directions
+from .layouts import cube_lookup, cube_solid_angles, cube_texel_directions
 
 __all__ = [
     "CUBE_ARRANGEMENTS",

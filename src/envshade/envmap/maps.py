@@ -1,21 +1,25 @@
-"""Environment-map containers: radiance images with their layout's direction maps.
+"""Environment-map containers: radiance images with their layout's geometry.
 
 Every map type holds linear radiance ``data`` (float32, read-only) in its layout's array shape
-and knows its geometry (:mod:`envshade.envmap.layouts`): texel directions, solid angles,
-seamless sampling (:mod:`envshade.envmap.sampling`), mips, conversion and rotation
-(:mod:`envshade.envmap.convert`).
+and knows its geometry (:mod:`envshade.envmap.layouts`): texel directions, solid angles, the
+one seamless sampler and resampler (:mod:`envshade.envmap.plan`), the one mip chain
+(:mod:`envshade.envmap.mips`), statistics (power, brightest direction).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, TypeVar
+from typing import ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .layouts import LAYOUTS, Layout, Shape
-from .sampling import mip_chain, sample_flat
+from ..conventions import luminance
+from .cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
+from .layouts import ALL_LAYOUTS, LAYOUTS, Layout, Shape, get_layout
+from .mips import mip_chain
+from .plan import PlanCache, direction_plan, resample, rotation_key
 
 __all__ = [
     "EnvMap",
@@ -28,6 +32,8 @@ __all__ = [
     "OctahedralMap",
     "MAP_TYPES",
     "make_env",
+    "default_size",
+    "sample_latlong",
 ]
 
 E = TypeVar("E", bound="EnvMap")
@@ -100,8 +106,29 @@ class EnvMap:
         return self.geometry.valid(self.plane_shape).reshape(self.data.shape[:-1])
 
     def sample(self, dirs: ArrayLike, filter: str = "bilinear") -> NDArray[np.float32]:
-        """Radiance in directions (..., 3) -> (..., C); bilinear filtering is seamless."""
-        return sample_flat(self.geometry, self.plane_shape, self.flat(), dirs, filter)
+        """Radiance in directions (..., 3) -> (..., C): seamless bilinear filtering of level 0
+        (across cube edges and corners, lat-long seams and poles; probes without their
+        surround), or the texel holding each direction (``nearest``)."""
+        if filter not in ("bilinear", "nearest"):
+            raise ValueError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
+        d = np.asarray(dirs, dtype=np.float64)
+        plan = direction_plan(self.geometry, self.plane_shape, d.reshape(-1, 3), filter)
+        return plan.apply(self.data).reshape(d.shape[:-1] + (self.channels,))
+
+    def brightest_direction(self) -> NDArray[np.float64]:
+        """Unit direction of the brightest spot: the luminance-weighted centre of the texels
+        within 5 degrees of the brightest texel that are at least half as bright (a sun's
+        disc, not one hot texel), (3,) float64."""
+        w = self.solid_angles().reshape(-1)
+        ok = w > 0
+        rgb = self.data.reshape(-1, self.channels)[ok]
+        lum = luminance(rgb[:, :3]) if self.channels >= 3 else rgb[:, 0].astype(np.float64)
+        dirs = self.directions().reshape(-1, 3)[ok]
+        k = int(np.argmax(lum))
+        near = (dirs @ dirs[k] > math.cos(math.radians(5.0))) & (lum >= 0.5 * lum[k])
+        c = (dirs[near] * (lum[near] * w[ok][near])[:, None]).sum(axis=0)
+        n = float(np.linalg.norm(c))
+        return c / n if n > 0 else np.array(dirs[k], np.float64)
 
     def power(self) -> NDArray[np.float64]:
         """Total power: integral of L over the sphere, (C,) in W/m^2-ish radiance units x sr."""
@@ -115,7 +142,7 @@ class EnvMap:
 
     def mips(self: E, min_size: int = 1) -> list[E]:
         """Mip chain (level 0 first) by 2 x 2 solid-angle-weighted box filtering; power-exact
-        for lat-long and cube maps (see :func:`~envshade.envmap.sampling.mip_chain`)."""
+        (see :func:`envshade.envmap.mip_chain`)."""
         ps = self.plane_shape
         levels = mip_chain(self.geometry, ps, self.data.reshape(ps + (self.channels,)), min_size)
         out = [self]
@@ -123,38 +150,55 @@ class EnvMap:
             out.append(self.with_data(lev if self.data.ndim == 4 else lev[0]))
         return out
 
-    def convert(self, layout: str, size: int | None = None, **kw: Any) -> EnvMap:
+    def convert(
+        self,
+        layout: str,
+        size: int | None = None,
+        *,
+        rotation: ArrayLike | None = None,
+        filter: str = "bilinear",
+        antialias: bool = True,
+        plans: PlanCache | None = None,
+    ) -> EnvMap:
         """This map in another layout; see :func:`envshade.envmap.convert`."""
-        from .convert import convert
-
-        return convert(self, layout, size, **kw)
+        name = "cube" if layout in CUBE_ARRANGEMENTS or layout == "faces" else layout
+        if name not in MAP_TYPES:
+            raise ValueError(f"unknown layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}")
+        if filter not in ("bilinear", "nearest"):
+            raise ValueError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
+        size = default_size(self, name) if size is None else int(size)
+        if size < 1:
+            raise ValueError(f"size must be positive, got {size}")
+        dst = get_layout(name)
+        dst_shape = dst.shape(size)
+        rot = rotation_key(rotation)
+        if name == self.layout and dst_shape == self.plane_shape and rot is None:
+            return self
+        out = resample(
+            self.geometry, self.plane_shape, self.data, dst, dst_shape, rotation=rot,
+            filter=filter, antialias=bool(antialias) and filter == "bilinear", plans=plans,
+        )  # fmt: skip
+        return MAP_TYPES[name](out.reshape(dst.array_shape(dst_shape) + (self.channels,)))
 
     def rotated(self: E, rotation: ArrayLike) -> E:
         """The environment turned by a 3x3 rotation: radiance from d moves to R d."""
-        from .convert import convert
-
-        out = convert(self, self.layout, self.size, rotation=rotation)
+        out = self.convert(self.layout, self.size, rotation=rotation)
         assert isinstance(out, type(self))
         return out
 
     def to_latlong(self, height: int | None = None) -> LatLongMap:
         """Resample to a lat-long map of ``height`` rows (default: about this map's detail)."""
-        from .convert import convert, default_size
-
-        out = convert(self, "latlong", height or default_size(self, "latlong"))
+        out = self.convert("latlong", height)
         assert isinstance(out, LatLongMap)
         return out
 
     def to_cube(self, size: int, supersample: int = 2, antialias: bool = True) -> CubeMap:
         """Resample to an OpenGL cube of ``size``^2 faces (anti-aliased, power-preserving).
 
-        ``supersample`` is kept for compatibility; the resampler picks the sub-sample count
-        per texel from the ratio of texel sizes (see :mod:`envshade.envmap.convert`).
+        ``supersample`` is kept for compatibility (the resampler picks its sub-samples).
         ``antialias=False`` is plain seamless bilinear (no mip-mapping, no power correction).
         """
-        from .convert import convert
-
-        out = convert(self, "cube", size, antialias=antialias)
+        out = self.convert("cube", size, antialias=antialias)
         assert isinstance(out, CubeMap)
         return out
 
@@ -202,8 +246,6 @@ class CubeMap(EnvMap):
 
     def preview(self) -> NDArray[np.float32]:
         """Horizontal cross (4:3) view of the faces, black where there is no face."""
-        from .cubelayouts import pack_cube
-
         return pack_cube(self.data, "hcross")
 
 
@@ -258,8 +300,6 @@ MAP_TYPES: dict[str, type[EnvMap]] = {
 
 def make_env(layout: str, data: ArrayLike) -> EnvMap:
     """A map of type ``layout`` (cube arrangements give a CubeMap of ``data``'s faces)."""
-    from .cubelayouts import CUBE_ARRANGEMENTS, unpack_cube
-
     if layout in CUBE_ARRANGEMENTS:
         return CubeMap(unpack_cube(data, layout))
     if layout == "faces":
@@ -267,8 +307,29 @@ def make_env(layout: str, data: ArrayLike) -> EnvMap:
     try:
         return MAP_TYPES[layout](np.asarray(data))
     except KeyError:
-        from .layouts import ALL_LAYOUTS
-
         raise ValueError(
             f"unknown layout {layout!r}: use one of {', '.join(ALL_LAYOUTS)}"
         ) from None
+
+
+def default_size(env: EnvMap, layout: str) -> int:
+    """A target ``size`` with about the same angular resolution as ``env``: as many texels
+    (6 N^2 for a cube, 2 H^2 for lat-long and paraboloid, N^2 for the square layouts; the
+    disc layouts get the edge whose disc holds as many)."""
+    n = float(np.count_nonzero(env.solid_angles()))
+    geo = get_layout(layout)
+    if geo.name == "cube":
+        s = math.sqrt(n / 6.0)
+    elif geo.name in ("latlong", "paraboloid"):
+        s = math.sqrt(n / 2.0)
+    else:
+        s = math.sqrt((4.0 / math.pi if geo.masked else 1.0) * n)
+    return max(1, int(round(s)))
+
+
+def sample_latlong(
+    image: ArrayLike, dirs: ArrayLike, filter: str = "bilinear"
+) -> NDArray[np.float32]:
+    """Sample an (H, W, C) lat-long image in directions (..., 3) -> (..., C): the one sampler
+    (:meth:`EnvMap.sample`)."""
+    return LatLongMap(np.asarray(image)).sample(dirs, filter)

@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .latlong import latlong_solid_angles, latlong_texel_directions
+from .layouts import latlong_solid_angles, latlong_texel_directions
 from .maps import LatLongMap
 
 __all__ = ["constant", "directional", "sky", "studio", "sun_direction"]

@@ -1,0 +1,193 @@
+"""The one mip (rip) chain of every layout: seamless, solid-angle-weighted box filtering.
+
+Level (a, b) has its columns halved a times and its rows b times. Each halving replaces two
+texels by their solid-angle-weighted mean, sum(omega L) / sum(omega), and the merged texel's
+solid angle is the sum, so every level keeps the power sum(omega L) of level 0 (exactly for
+lat-long and cube maps, whose children partition the parent; disc layouts' texels outside the
+disc have omega = 0 and never contribute). Cube and probe maps have square levels (a, a); a
+lat-long map also has the rip levels a > b (narrower in u than in v), which a resampler reads
+near the poles, where lat-long texels are narrow in u by sin(theta): they are built only over
+the polar bands that can be read (:func:`polar_bands`). All arithmetic is float32, in blocks of
+rows (no full-size temporaries, no float64 copy of the source).
+
+A padded level (P, H + 2, W + 2, C) carries the layout's seamless border from its pad table
+(:meth:`envshade.envmap.layouts.Layout.pad_table`): the adjacent cube face, the mean of the three
+texels at a cube corner, the wrapped lat-long column and the pole value (the mean of the first or
+last row), the mirrored octahedral border; zero where there is no data.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .layouts import CORNER, Layout, Shape
+
+__all__ = ["Levels", "mip_chain", "halvings", "polar_bands"]
+
+F32 = NDArray[np.float32]
+F64 = NDArray[np.float64]
+#: Floats of a level handled at a time while halving (the temporaries stay in the CPU caches).
+_BLOCK_FLOATS = 1 << 18
+
+
+def halvings(n: int) -> int:
+    """How often n can be halved exactly (0 for odd n)."""
+    k = 0
+    while n % 2 == 0 and n >= 2:
+        n //= 2
+        k += 1
+    return k
+
+
+def compact_solid_angles(layout: Layout, shape: Shape) -> F64:
+    """Texel solid angles in a broadcastable shape: (1, H, 1) for lat-long (rows share them),
+    (1, N, N) for the cube (faces share them), (P, H, W) otherwise."""
+    w = layout.solid_angles(shape)
+    if layout.name == "latlong":
+        return w[:, :, :1]
+    if layout.name == "cube":
+        return w[:1]
+    return w
+
+
+def polar_bands(height: int, extra_halvings: int, aspect: float) -> list[slice]:
+    """Rows of a lat-long level whose u-level can exceed its v-level by ``extra_halvings``: a
+    resampler raises the u-level by round(log2(aspect / sin(theta))) at most (aspect = W / 2H
+    of level 0), so k extra halvings need sin(theta) <= aspect 2^(0.5 - k); two rows spare."""
+    if extra_halvings <= 0:
+        return [slice(0, height)]
+    theta = math.asin(min(1.0, aspect * 2.0 ** (0.6 - extra_halvings)))
+    j = min(height, int(math.ceil(theta / math.pi * height)) + 2)
+    if 2 * j >= height:
+        return [slice(0, height)]
+    return [slice(0, j), slice(height - j, height)]
+
+
+def _halve(data: F32, w: F64, rows: bool, cols: bool, out: F32, row_runs: list[slice]) -> F64:
+    """Solid-angle-weighted means of pairs of rows and/or columns of ``data`` (P, H, W, C)
+    with broadcastable solid angles ``w``, into ``out`` (only the output rows in
+    ``row_runs``); returns the merged texels' solid angles."""
+    ws = w[:, 0::2] + w[:, 1::2] if rows and w.shape[1] > 1 else w
+    if cols:
+        ws = ws[:, :, 0::2] + ws[:, :, 1::2] if w.shape[2] > 1 else 2.0 * ws
+    big = ws
+    if rows and big.shape[1] > 1:
+        big = np.repeat(big, 2, axis=1)
+    if cols and big.shape[2] > 1:
+        big = np.repeat(big, 2, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(big > 0, w / np.where(big > 0, big, 1.0), 0.0).astype(np.float32)
+    share = share[..., None]
+    P, H, W, C = data.shape
+    step = max(1, _BLOCK_FLOATS // (W * C * P * (2 if rows else 1)))
+    for run in row_runs:
+        for r0 in range(run.start, run.stop, step):
+            r1 = min(r0 + step, run.stop)
+            src = slice(2 * r0, 2 * r1) if rows else slice(r0, r1)
+            part = data[:, src] * (share[:, src] if share.shape[1] > 1 else share)
+            if rows:
+                part = part[:, 0::2] + part[:, 1::2]
+            if cols:
+                np.add(part[:, :, 0::2], part[:, :, 1::2], out=out[:, r0:r1])
+            else:
+                out[:, r0:r1] = part
+    return ws
+
+
+class Levels:
+    """The mip (lat-long: rip) levels of one map, built on demand.
+
+    layout, shape : the map's geometry, shape (P, H, W); data : (P, H, W, C) float32 (a view of
+    the map's texels: level 0 is never copied, except masked to zero outside a disc).
+    """
+
+    def __init__(self, layout: Layout, shape: Shape, data: F32) -> None:
+        self.layout, self.shape = layout, shape
+        P, H, W = shape
+        self.latlong = layout.name == "latlong"
+        self.max_v = halvings(H) if self.latlong else min(halvings(H), halvings(W))
+        self.max_u = halvings(W) if self.latlong else self.max_v
+        data = np.asarray(data, np.float32)
+        if layout.masked:
+            data = np.where(layout.valid(shape)[..., None], data, np.float32(0.0))
+        self._levels: dict[tuple[int, int], tuple[F32, F64]] = {
+            (0, 0): (data, compact_solid_angles(layout, shape))
+        }
+
+    def level_shape(self, a: int, b: int) -> Shape:
+        P, H, W = self.shape
+        return (P, H >> b, W >> a)
+
+    def level(self, a: int, b: int) -> tuple[F32, F64]:
+        """Level (a, b): texels (P, H', W', C) float32 and broadcastable solid angles."""
+        key = (a, b)
+        if key not in self._levels:
+            if a == b:  # a square level from the one below (2 x 2 boxes)
+                data, w = self.level(a - 1, b - 1)
+                rows, cols, runs = True, True, [slice(0, data.shape[1] // 2)]
+            else:  # a rip level: halve the columns of (a - 1, b), over the polar bands only
+                data, w = self.level(a - 1, b)
+                rows, cols = False, True
+                runs = polar_bands(data.shape[1], a - b, self.shape[2] / (2.0 * self.shape[1]))
+            P, H, W, C = data.shape
+            shape = (P, H // 2 if rows else H, W // 2, C)
+            out = np.zeros(shape, np.float32) if len(runs) > 1 else np.empty(shape, np.float32)
+            self._levels[key] = (out, _halve(data, w, rows, cols, out, runs))
+        return self._levels[key]
+
+    def padded(self, a: int, b: int, out: F32 | None = None) -> F32:
+        """Level (a, b) with its seamless border, (P, H' + 2, W' + 2, C) (written into
+        ``out`` if given)."""
+        data, _ = self.level(a, b)
+        P, H, W, C = data.shape
+        if out is None:
+            out = np.empty((P, H + 2, W + 2, C), np.float32)
+        out[:, 1:-1, 1:-1] = data
+        if self.latlong:
+            out[:, 0] = data[:, 0].mean(axis=1, dtype=np.float64)[:, None].astype(np.float32)
+            out[:, -1] = data[:, -1].mean(axis=1, dtype=np.float64)[:, None].astype(np.float32)
+            out[:, 1:-1, 0] = data[:, :, -1]
+            out[:, 1:-1, -1] = data[:, :, 0]
+            return out
+        ring, texels = _ring(self.layout, (P, H, W))
+        flat = data.reshape(-1, C)
+        border = out.reshape(P, (H + 2) * (W + 2), C)
+        values = np.where((texels >= 0)[:, None], flat[np.maximum(texels, 0)], np.float32(0.0))
+        border.reshape(-1, C)[ring] = values
+        if self.layout.name == "cube":  # GL_TEXTURE_CUBE_MAP_SEAMLESS corners
+            for j, dj in ((0, 1), (H + 1, -1)):
+                for i, di in ((0, 1), (W + 1, -1)):
+                    three = out[:, j + dj, i] + out[:, j, i + di] + out[:, j + dj, i + di]
+                    out[:, j, i] = three / np.float32(3.0)
+        return out
+
+
+def _ring(layout: Layout, shape: Shape) -> tuple[NDArray[np.intp], NDArray[np.int64]]:
+    """The border of a padded level: flat positions in (P * (H+2) * (W+2)) and the texel
+    each reads (negative: no data or a corner, filled apart)."""
+    table = layout.pad_table(shape)
+    border = np.ones(table.shape, bool)
+    border[:, 1:-1, 1:-1] = False
+    ring = np.flatnonzero(border)
+    texels = table.reshape(-1)[ring]
+    return ring, np.where(texels == CORNER, -1, texels)
+
+
+def mip_chain(
+    layout: Layout, shape: Shape, data: F32, min_size: int = 1, max_levels: int | None = None
+) -> list[F32]:
+    """Square mip levels (P, H', W', C) float32 of ``data`` (P, H, W, C), level 0 first:
+    solid-angle-weighted 2 x 2 boxes, power-exact. Stops when a side is odd or would drop
+    below ``min_size``, or after ``max_levels`` halvings."""
+    levels = Levels(layout, shape, data)
+    out = [levels.level(0, 0)[0]]
+    H, W = shape[1], shape[2]
+    while H % 2 == 0 and W % 2 == 0 and min(H, W) // 2 >= max(1, min_size):
+        if max_levels is not None and len(out) > max_levels:
+            break
+        out.append(levels.level(len(out), len(out))[0])
+        H, W = H // 2, W // 2
+    return out
