@@ -1,24 +1,19 @@
 """Environment-map conversion speed: envshade vs py360convert (with OpenCV) in one run.
 
-lat-long 2048x1024 -> cube 512 (bilinear; envshade with its anti-aliased, power-preserving
-resampler on) and cube 512 -> lat-long 2048x1024, on the same input.
+lat-long H x 2H -> cube 512 (bilinear; envshade with its anti-aliased, power-preserving
+resampler on) and cube 512 -> lat-long 2048 x 1024, from sources of 2048, 4096 and 8192
+columns (sunset.hdr repeated), the same input for both tools.
 
-* first call: each conversion once in a fresh Python process (imports and reading the input
-  not counted), the way `envshade convert` runs; py360convert likewise (its coordinate tables
-  are lru-cached, so its first call builds them too). Medians of FIRST_RUNS processes of
-  each, the four kinds in turn.
-* second call (envshade only): the same conversion again in that fresh process. These two
-  conversions use symmetric plans (envshade.envmap._symmetry): the first call builds the
-  plan and keeps it in envshade's in-memory LRU cache, the second reuses it and the
-  plan's scratch arrays.
-* warm: medians of 9 alternating calls in this process (py360convert's tables cached; envshade's
-  plan cached: its warm calls build the source's mip levels and do one sparse product).
+* first call: one conversion in a fresh Python process (imports and reading the input not
+  counted), the way ``envshade convert`` runs; py360convert likewise (its first call builds its
+  lru-cached coordinate tables). Medians over fresh processes, the kinds run in turn.
+* warm: medians of alternating calls in this process (py360convert's tables cached,
+  envshade's plan cached).
+* probes (envshade only: py360convert has none): lat-long 2048 x 1024 -> each probe layout at
+  512 and back to lat-long 2048 x 1024, first calls in fresh processes.
 
-* probes (envshade only: py360convert has no probe layouts): lat-long 2048x1024 -> each probe
-  layout at 512, and that probe back to lat-long 2048x1024, first calls in fresh processes
-  (medians of PROBE_RUNS).
-
-Run: .venv/bin/python bench/envmaps.py   (prints Markdown tables for bench/README.md)
+Run: .venv/bin/python bench/envmaps.py [--quick]   (prints Markdown tables for bench/README.md)
+Set PYTHONPATH to another checkout's src/ to time that version with the same script.
 """
 
 from __future__ import annotations
@@ -35,24 +30,46 @@ from pathlib import Path
 import numpy as np
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
-FIRST_RUNS = 9
-PROBE_RUNS = 3
+WIDTHS = (2048, 4096, 8192)
 PROBES = ("mirrorball", "angular", "spheremap", "paraboloid", "octahedral")
 
 
-def source() -> np.ndarray:
+def source(width: int) -> np.ndarray:
     from envshade.io import read_image
 
-    src = read_image(SHARED / "sunset.hdr")
-    # 2048 x 1024 input: the 1024 x 512 panorama upsampled (same content for both tools).
-    return np.repeat(np.repeat(src, 2, axis=0), 2, axis=1).astype(np.float32)
+    src = read_image(SHARED / "sunset.hdr")  # 1024 x 512, repeated to the width asked
+    k = width // src.shape[1]
+    return np.ascontiguousarray(np.repeat(np.repeat(src, k, axis=0), k, axis=1), np.float32)
+
+
+def first_call(what: str, width: int, folder: str) -> float:
+    """One conversion in this (fresh) process: e2c, c2e, peer-e2c or peer-c2e."""
+    src = np.load(Path(folder) / f"src{width}.npy") if "e2c" in what else None
+    cube = np.load(Path(folder) / "cube.npy") if "c2e" in what else None
+    if what.startswith("peer"):
+        import cv2  # noqa: F401  (py360convert takes its OpenCV path when cv2 imports)
+        import py360convert
+
+        faces = None if cube is None else [np.ascontiguousarray(f) for f in cube]
+        t0 = time.perf_counter()
+        if what == "peer-e2c":
+            py360convert.e2c(src, 512, mode="bilinear", cube_format="list")
+        else:
+            py360convert.c2e(faces, 1024, 2048, mode="bilinear", cube_format="list")
+        return time.perf_counter() - t0
+    from envshade.envmap import CubeMap, LatLongMap, convert
+
+    env = LatLongMap(src) if what == "e2c" else CubeMap(cube)
+    t0 = time.perf_counter()
+    convert(env, "cube", 512) if what == "e2c" else convert(env, "latlong", 1024)
+    return time.perf_counter() - t0
 
 
 def probe_calls(layout: str, folder: str) -> tuple[float, float]:
-    """lat-long -> ``layout`` 512 and back to lat-long 2048x1024, first calls (this process)."""
+    """lat-long 2048 -> ``layout`` 512 and back to lat-long 2048 x 1024, first calls."""
     from envshade.envmap import LatLongMap, convert
 
-    env = LatLongMap(np.load(Path(folder) / "src.npy"))
+    env = LatLongMap(np.load(Path(folder) / "src2048.npy"))
     t0 = time.perf_counter()
     probe = convert(env, layout, 512)
     t1 = time.perf_counter()
@@ -60,55 +77,22 @@ def probe_calls(layout: str, folder: str) -> tuple[float, float]:
     return t1 - t0, time.perf_counter() - t1
 
 
-def first_call(what: str, folder: str) -> tuple[float, float]:
-    """One conversion in this (fresh) process, and the second (envshade; 0 for the peer);
-    input arrays come from ``folder``."""
-    src = np.load(Path(folder) / "src.npy")
-    cube = np.load(Path(folder) / "cube.npy")
-    if what.startswith("peer"):
-        import cv2  # noqa: F401  (py360convert takes its OpenCV fast path when cv2 imports)
-        import py360convert
-
-        faces = [np.ascontiguousarray(f) for f in cube]
-        t0 = time.perf_counter()
-        if what == "peer-e2c":
-            py360convert.e2c(src, 512, mode="bilinear", cube_format="list")
-        else:
-            py360convert.c2e(faces, 1024, 2048, mode="bilinear", cube_format="list")
-        return time.perf_counter() - t0, 0.0
-    from envshade.envmap import CubeMap, LatLongMap, convert
-
-    env = LatLongMap(src) if what == "e2c" else CubeMap(cube)
-    times = []
-    for _ in range(2):
-        t0 = time.perf_counter()
-        convert(env, "cube", 512) if what == "e2c" else convert(env, "latlong", 1024)
-        times.append(time.perf_counter() - t0)
-    return times[0], times[1]
+def _run(*args: str) -> list[float]:
+    res = subprocess.run([sys.executable, __file__, *args], check=True, capture_output=True,
+                         text=True)  # fmt: skip
+    return [float(v) for v in res.stdout.split()]
 
 
-def fresh(whats: tuple[str, ...], folder: str) -> dict[str, tuple[float, float]]:
-    """Median first- and second-call times over FIRST_RUNS fresh processes of each of
-    ``whats``, run in turn (so that the machine's drifts hit all alike)."""
-    times: dict[str, list[float]] = {w: [] for w in whats}
-    seconds: dict[str, list[float]] = {w: [] for w in whats}
-    for _ in range(FIRST_RUNS):
-        for what in whats:
-            res = subprocess.run(
-                [sys.executable, __file__, "--first", what, folder],
-                check=True,
-                capture_output=True,
-                text=True,
-            )
-            first, second = res.stdout.strip().splitlines()[-1].split()
-            times[what].append(float(first))
-            seconds[what].append(float(second))
-    return {w: (statistics.median(times[w]), statistics.median(seconds[w])) for w in whats}
+def fresh(kinds: list[tuple[str, int]], runs: int, folder: str) -> dict[tuple[str, int], float]:
+    """Median first-call times over ``runs`` fresh processes of each kind, taken in turn."""
+    times: dict[tuple[str, int], list[float]] = {k: [] for k in kinds}
+    for _ in range(runs):
+        for what, width in kinds:
+            times[(what, width)] += _run("--first", what, str(width), folder)
+    return {k: statistics.median(v) for k, v in times.items()}
 
 
-def timeit_pair(
-    a: Callable[[], object], b: Callable[[], object], repeat: int = 9
-) -> tuple[float, float]:
+def alternate(a: Callable[[], object], b: Callable[[], object], repeat: int) -> tuple[float, float]:
     """Median times of a and b, run alternately so that machine load hits both alike."""
     a()
     b()
@@ -123,94 +107,74 @@ def timeit_pair(
     return statistics.median(ta), statistics.median(tb)
 
 
-def main() -> int:
+def _ratio(ours: float, peer: float) -> str:
+    return f"{ours / peer:.2f}"
+
+
+def main(quick: bool) -> int:
     import cv2  # noqa: F401
     import py360convert
 
-    from envshade.envmap import LatLongMap, _parallel, convert
+    from envshade.envmap import LatLongMap, convert
 
-    src = source()
-    env = LatLongMap(src)
-    cube = convert(env, "cube", 512)
-    back = convert(cube, "latlong", 1024)
+    runs = 3 if quick else 7
+    widths = WIDTHS[:1] if quick else WIDTHS
+    rows = []
     with tempfile.TemporaryDirectory() as folder:
-        np.save(Path(folder) / "src.npy", src)
+        srcs = {w: source(w) for w in widths}
+        for w, s in srcs.items():
+            np.save(Path(folder) / f"src{w}.npy", s)
+        cube = convert(LatLongMap(srcs[2048]), "cube", 512)
         np.save(Path(folder) / "cube.npy", np.asarray(cube.data))
-        first = fresh(("e2c", "peer-e2c", "c2e", "peer-c2e"), folder)
-        probes = {}
-        for layout in PROBES:
-            runs = [
-                subprocess.run(
-                    [sys.executable, __file__, "--probe", layout, folder],
-                    check=True,
-                    capture_output=True,
-                    text=True,
-                ).stdout.split()
-                for _ in range(PROBE_RUNS)
-            ]
-            probes[layout] = [statistics.median(float(r[k]) for r in runs) for k in (0, 1)]
-
-    faces = [np.ascontiguousarray(f) for f in py360convert.e2c(src, 512, cube_format="list")]
-    ours_e2c, peer_e2c = timeit_pair(
-        lambda: convert(env, "cube", 512),
-        lambda: py360convert.e2c(src, 512, mode="bilinear", cube_format="list"),
-    )
-    ours_c2e, peer_c2e = timeit_pair(
+        kinds = [(k, w) for w in widths for k in ("e2c", "peer-e2c")]
+        kinds += [("c2e", 2048), ("peer-c2e", 2048)]
+        first = fresh(kinds, runs, folder)
+        probes = {
+            lay: [statistics.median(v) for v in zip(*(_run("--probe", lay, folder)
+                                                      for _ in range(max(1, runs // 2))))]
+            for lay in PROBES
+        }  # fmt: skip
+    faces = [np.ascontiguousarray(f) for f in np.asarray(cube.data)]
+    for w in widths:
+        env, src = LatLongMap(srcs[w]), srcs[w]
+        ours, peer = alternate(
+            lambda env=env: convert(env, "cube", 512),
+            lambda src=src: py360convert.e2c(src, 512, mode="bilinear", cube_format="list"),
+            3 if w > 4096 else 7,
+        )
+        name = f"lat-long {w}x{w // 2} -> cube 512"
+        rows.append((name, first[("e2c", w)], first[("peer-e2c", w)], ours, peer))
+    ours, peer = alternate(
         lambda: convert(cube, "latlong", 1024),
         lambda: py360convert.c2e(faces, 1024, 2048, mode="bilinear", cube_format="list"),
+        7,
     )
-    p0 = env.power()
-    perr_cube = np.abs(cube.power() / p0 - 1).max() * 100
-    perr_back = np.abs(back.power() / p0 - 1).max() * 100
+    rows.append(("cube 512 -> lat-long 2048x1024", first[("c2e", 2048)],
+                 first[("peer-c2e", 2048)], ours, peer))  # fmt: skip
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(
-        f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
-        f"envshade threads {_parallel.threads()}, "
-        f"load {load:.1f}; first call: median of {FIRST_RUNS} fresh processes; "
-        "warm: medians of 9 alternating runs"
-    )
+    print(f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
+          f"load {load:.1f}; first call: median of {runs} fresh processes; warm: medians of "
+          "alternating runs; ratio = envshade / py360convert (under 1: envshade faster)")  # fmt: skip
     print()
-    print(
-        "| conversion | envshade first call (s) | py360convert first call (s) | ratio "
-        "| envshade warm (s) | py360convert warm (s) | ratio |"
-    )
+    print("| conversion | envshade first (s) | py360convert first (s) | ratio "
+          "| envshade warm (s) | py360convert warm (s) | ratio |")  # fmt: skip
     print("|---|---|---|---|---|---|---|")
-    rows = (
-        ("lat-long 2048x1024 -> cube 512", "e2c", ours_e2c, peer_e2c),
-        ("cube 512 -> lat-long 2048x1024", "c2e", ours_c2e, peer_c2e),
-    )
-    for name, key, ours, peer in rows:
-        f_ours, f_peer = first[key][0], first[f"peer-{key}"][0]
-        print(
-            f"| {name} | {f_ours:.3f} | {f_peer:.3f} | {_ratio(f_peer, f_ours)} "
-            f"| {ours:.3f} | {peer:.3f} | {_ratio(peer, ours)} |"
-        )
+    for name, f_ours, f_peer, w_ours, w_peer in rows:
+        print(f"| {name} | {f_ours:.3f} | {f_peer:.3f} | {_ratio(f_ours, f_peer)} "
+              f"| {w_ours:.3f} | {w_peer:.3f} | {_ratio(w_ours, w_peer)} |")  # fmt: skip
     print()
-    print(
-        f"envshade second call (reuses the cached plan): e2c {first['e2c'][1]:.3f} s, "
-        f"c2e {first['c2e'][1]:.3f} s"
-    )
-    print(f"envshade power error: cube {perr_cube:.4f} %, back to lat-long {perr_back:.4f} %")
-    print()
-    print(f"Probes (envshade only; first calls, medians of {PROBE_RUNS} fresh processes):")
-    print()
-    print("| layout | lat-long 2048x1024 -> 512 (s) | 512 -> lat-long 2048x1024 (s) |")
+    print("| probe layout | lat-long 2048x1024 -> 512 (s) | 512 -> lat-long 2048x1024 (s) |")
     print("|---|---|---|")
-    for layout, (there, back_t) in probes.items():
-        print(f"| {layout} | {there:.3f} | {back_t:.3f} |")
+    for layout, (there, back) in probes.items():
+        print(f"| {layout} | {there:.3f} | {back:.3f} |")
     return 0
 
 
-def _ratio(peer: float, ours: float) -> str:
-    r = peer / ours
-    return f"{r:.2f}x faster" if r >= 1 else f"{1 / r:.2f}x slower"
-
-
 if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "--first":
-        print(*first_call(sys.argv[2], sys.argv[3]))
+    if len(sys.argv) == 5 and sys.argv[1] == "--first":
+        print(first_call(sys.argv[2], int(sys.argv[3]), sys.argv[4]))
         raise SystemExit(0)
     if len(sys.argv) == 4 and sys.argv[1] == "--probe":
         print(*probe_calls(sys.argv[2], sys.argv[3]))
         raise SystemExit(0)
-    raise SystemExit(main())
+    raise SystemExit(main("--quick" in sys.argv))

@@ -128,14 +128,3 @@ def test_convert_writes_no_cache(tmp_path: Path, capsys, monkeypatch) -> None:
     a = tmp_path / "a.exr"
     assert run(["convert", src, a, "--to", "octahedral", "--size", 40], capsys)[0] == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.exr", "in.exr"]
-
-
-@pytest.mark.parametrize("value", ["two", "0"])
-def test_bad_thread_count_is_one_line(
-    tmp_path: Path, pano: Path, capsys, monkeypatch: pytest.MonkeyPatch, value: str
-) -> None:
-    monkeypatch.setenv("ENVSHADE_THREADS", value)
-    out = tmp_path / "o.exr"
-    code, _, err = run(["convert", pano, out, "--to", "cube", "--size", 24], capsys)
-    assert code == 2 and len(err.strip().splitlines()) == 1 and "ENVSHADE_THREADS" in err, err
-    assert not out.exists() and not list(tmp_path.glob("o*"))

@@ -13,6 +13,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from ..conventions import luminance
 from ..errors import EnvshadeError
 
 _LAYOUT_HELP = (
@@ -105,18 +106,12 @@ def env_stats(env: Any) -> dict[str, Any]:
     data = env.data.reshape(-1, env.channels).astype(np.float64)
     ok = w > 0
     w, data = w[ok], data[ok]
-    dirs = env.directions().reshape(-1, 3)[ok]
     rgb = data[:, :3] if env.channels >= 3 else np.repeat(data[:, :1], 3, axis=1)
-    lum = rgb @ np.array([0.2126, 0.7152, 0.0722])
+    lum = luminance(rgb)
     power = (w[:, None] * rgb).sum(axis=0)
     pos = lum[lum > 0]
     stops = float(math.log2(lum.max() / pos.min())) if pos.size and lum.max() > 0 else 0.0
-    k = int(np.argmax(lum))
-    # Brightest direction: luminance-weighted centre of the texels within 5 degrees of the
-    # brightest one that are at least half as bright (the sun's disc, not one hot texel).
-    near = (dirs @ dirs[k] > math.cos(math.radians(5.0))) & (lum >= 0.5 * lum[k])
-    c = (dirs[near] * (lum[near] * w[near])[:, None]).sum(axis=0)
-    brightest = c / np.linalg.norm(c) if np.linalg.norm(c) > 0 else dirs[k]
+    brightest = env.brightest_direction()
     order = np.argsort(-lum, kind="stable")
     cum = np.cumsum(w[order])
     budget = 0.01 * 4.0 * math.pi
@@ -147,7 +142,7 @@ def _preview(env: Any, direction: list[float], path: Path) -> Path:
 
     ll = convert(env, "latlong", 256)
     img = ll.data[..., :3]
-    lum = img @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+    lum = luminance(img)
     med = float(np.median(lum[lum > 0])) if (lum > 0).any() else 1.0
     exposure = min(16.0, max(-16.0, math.log2(0.18 / med))) if med > 0 else 0.0
     disp = tonemap(img, exposure, "aces")

@@ -122,7 +122,7 @@ class EnvMap:
         w = self.solid_angles().reshape(-1)
         ok = w > 0
         rgb = self.data.reshape(-1, self.channels)[ok]
-        lum = luminance(rgb[:, :3]) if self.channels >= 3 else rgb[:, 0].astype(np.float64)
+        lum = np.asarray(luminance(rgb), np.float64)
         dirs = self.directions().reshape(-1, 3)[ok]
         k = int(np.argmax(lum))
         near = (dirs @ dirs[k] > math.cos(math.radians(5.0))) & (lum >= 0.5 * lum[k])

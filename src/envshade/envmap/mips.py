@@ -18,6 +18,7 @@ last row), the mirrored octahedral border; zero where there is no data.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -66,6 +67,17 @@ def polar_bands(height: int, extra_halvings: int, aspect: float) -> list[slice]:
     return [slice(0, j), slice(height - j, height)]
 
 
+@functools.lru_cache(maxsize=16)
+def _pairs(channels: int, weight: float) -> F32:
+    """(2C, C): ``weight`` times the sum of two texels of C channels side by side in a row
+    (a matrix product runs one long loop per row, not numpy's C-float inner loops)."""
+    m = np.zeros((2 * channels, channels), np.float32)
+    m[np.arange(channels), np.arange(channels)] = weight
+    m[channels + np.arange(channels), np.arange(channels)] = weight
+    m.setflags(write=False)
+    return m
+
+
 def _halve(data: F32, w: F64, rows: bool, cols: bool, out: F32, row_runs: list[slice]) -> F64:
     """Solid-angle-weighted means of pairs of rows and/or columns of ``data`` (P, H, W, C)
     with broadcastable solid angles ``w``, into ``out`` (only the output rows in
@@ -73,25 +85,27 @@ def _halve(data: F32, w: F64, rows: bool, cols: bool, out: F32, row_runs: list[s
     ws = w[:, 0::2] + w[:, 1::2] if rows and w.shape[1] > 1 else w
     if cols:
         ws = ws[:, :, 0::2] + ws[:, :, 1::2] if w.shape[2] > 1 else 2.0 * ws
-    big = ws
-    if rows and big.shape[1] > 1:
-        big = np.repeat(big, 2, axis=1)
-    if cols and big.shape[2] > 1:
-        big = np.repeat(big, 2, axis=2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        share = np.where(big > 0, w / np.where(big > 0, big, 1.0), 0.0).astype(np.float32)
-    share = share[..., None]
     P, H, W, C = data.shape
+    share: F32 | None = None  # each texel's part of its merged texel (None: one half each)
+    if rows or w.shape[2] > 1:
+        big = np.repeat(ws, 2, axis=1) if rows and ws.shape[1] > 1 else ws
+        big = np.repeat(big, 2, axis=2) if cols and big.shape[2] > 1 else big
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.where(big > 0, w / np.where(big > 0, big, 1.0), 0.0).astype(np.float32)
+        share = share[..., None]
+    pairs = _pairs(C, 1.0 if share is not None else 0.5)
     step = max(1, _BLOCK_FLOATS // (W * C * P * (2 if rows else 1)))
     for run in row_runs:
         for r0 in range(run.start, run.stop, step):
             r1 = min(r0 + step, run.stop)
             src = slice(2 * r0, 2 * r1) if rows else slice(r0, r1)
-            part = data[:, src] * (share[:, src] if share.shape[1] > 1 else share)
+            part = data[:, src]
+            if share is not None:
+                part = part * (share[:, src] if share.shape[1] > 1 else share)
             if rows:
                 part = part[:, 0::2] + part[:, 1::2]
             if cols:
-                np.add(part[:, :, 0::2], part[:, :, 1::2], out=out[:, r0:r1])
+                np.matmul(part.reshape(P, r1 - r0, W // 2, 2 * C), pairs, out=out[:, r0:r1])
             else:
                 out[:, r0:r1] = part
     return ws
@@ -128,12 +142,15 @@ class Levels:
             if a == b:  # a square level from the one below (2 x 2 boxes)
                 data, w = self.level(a - 1, b - 1)
                 rows, cols, runs = True, True, [slice(0, data.shape[1] // 2)]
+            elif a < b:  # (odd widths, capped u-levels) halve the rows of (a, b - 1)
+                data, w = self.level(a, b - 1)
+                rows, cols, runs = True, False, [slice(0, data.shape[1] // 2)]
             else:  # a rip level: halve the columns of (a - 1, b), over the polar bands only
                 data, w = self.level(a - 1, b)
                 rows, cols = False, True
                 runs = polar_bands(data.shape[1], a - b, self.shape[2] / (2.0 * self.shape[1]))
             P, H, W, C = data.shape
-            shape = (P, H // 2 if rows else H, W // 2, C)
+            shape = (P, H // 2 if rows else H, W // 2 if cols else W, C)
             out = np.zeros(shape, np.float32) if len(runs) > 1 else np.empty(shape, np.float32)
             self._levels[key] = (out, _halve(data, w, rows, cols, out, runs))
         return self._levels[key]
@@ -152,11 +169,9 @@ class Levels:
             out[:, 1:-1, 0] = data[:, :, -1]
             out[:, 1:-1, -1] = data[:, :, 0]
             return out
-        ring, texels = _ring(self.layout, (P, H, W))
+        where, texels = _ring(self.layout, (P, H, W))
         flat = data.reshape(-1, C)
-        border = out.reshape(P, (H + 2) * (W + 2), C)
-        values = np.where((texels >= 0)[:, None], flat[np.maximum(texels, 0)], np.float32(0.0))
-        border.reshape(-1, C)[ring] = values
+        out[where] = np.where((texels >= 0)[:, None], flat[np.maximum(texels, 0)], np.float32(0))
         if self.layout.name == "cube":  # GL_TEXTURE_CUBE_MAP_SEAMLESS corners
             for j, dj in ((0, 1), (H + 1, -1)):
                 for i, di in ((0, 1), (W + 1, -1)):
@@ -165,15 +180,16 @@ class Levels:
         return out
 
 
-def _ring(layout: Layout, shape: Shape) -> tuple[NDArray[np.intp], NDArray[np.int64]]:
-    """The border of a padded level: flat positions in (P * (H+2) * (W+2)) and the texel
-    each reads (negative: no data or a corner, filled apart)."""
+@functools.lru_cache(maxsize=64)
+def _ring(layout: Layout, shape: Shape) -> tuple[tuple[NDArray[np.intp], ...], NDArray[np.int64]]:
+    """The border of a padded level: its positions (plane, row, column index arrays) and the
+    texel each reads (negative: no data, or a cube corner, which is filled apart)."""
     table = layout.pad_table(shape)
     border = np.ones(table.shape, bool)
     border[:, 1:-1, 1:-1] = False
-    ring = np.flatnonzero(border)
-    texels = table.reshape(-1)[ring]
-    return ring, np.where(texels == CORNER, -1, texels)
+    where = np.nonzero(border)
+    texels = table[where]
+    return where, np.where(texels == CORNER, -1, texels)
 
 
 def mip_chain(

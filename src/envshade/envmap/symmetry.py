@@ -1,7 +1,275 @@
-"""Symmetric plans (placeholder)."""
+"""Symmetric plans: a reduction inside building one :class:`~envshade.envmap.plan.Plan`.
+
+The group of 16 maps g = M^f R^k X^m (R a quarter turn about +Y, M the mirror y -> -y, X the
+mirror x -> -x) acts on the texels of some layouts as index permutations: on a lat-long map as
+a row flip, a column reversal and a shift by W / 4 (W a multiple of 4); on a cube as a
+permutation of the faces with a flip or transpose of each; on the mirror ball, sphere map,
+angular and octahedral maps (centred on +Z) the two mirrors alone, as flips of the image. Each
+element's action on a plane is affine in (row, column) (columns modulo W for lat-long), and is
+derived from the layout's own maps at the plane's middle texel, then checked on sample texels
+(:func:`action`); padded positions (the seamless border) follow the same affine map.
+
+A resampling between two layouts that admit the same elements, without rotation and with one
+trilinear read per output texel, is equivariant: the taps of output texel g t are g applied to
+the taps of t. So the taps are made only for representative output texels F (one texel per
+orbit: per plane orbit, the texels smallest in row-major order among their images under the
+plane's stabiliser), and :meth:`Images.apply` computes
+
+1. S (n_box, |G| C'): the source's padded levels at the images under every g of the positions
+   the taps of F read (one gather; texels as complex128 pairs of float32, C' = C rounded up to
+   4), 2. R = M S, one CSR product with |G| C' right-hand columns (several times faster per
+   tap than with C columns), 3. R's |G| column groups written to the images of F (one scatter).
+
+A lat-long source's u-levels then stop where the level's width is a multiple of 4 (W / 4
+texels for 2048 columns), so the few output texels nearest the poles average over a quarter of
+the circle of longitudes, not all of it (within 0.5 % on the shared panoramas).
+"""
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
 
-def symmetric_plan(key):  # type: ignore[no-untyped-def]
-    return None
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from .layouts import Layout, Shape, get_layout
+from .mips import halvings
+from .taps import (
+    CHUNK,
+    SourceGrid,
+    Taps,
+    stencil_matrix,
+    supersampling,
+    target_directions,
+    target_footprints,
+)
+
+__all__ = ["GROUP", "group_matrix", "action", "actions", "symmetric_stencil", "Images"]
+
+#: An element (k, f, m): g = M^f R^k X^m.
+GROUP: tuple[tuple[int, int, int], ...] = tuple(
+    (k, f, m) for m in (0, 1) for f in (0, 1) for k in range(4)
+)
+#: Layouts centred on +Z whose texels admit the two mirrors as image flips.
+_PROBES = ("mirrorball", "spheremap", "angular", "octahedral")
+
+
+def group_matrix(k: int, f: int, m: int) -> NDArray[np.float64]:
+    """The 3x3 matrix of g = M^f R^k X^m (entries 0, +-1)."""
+    c, s = ((1, 0), (0, 1), (-1, 0), (0, -1))[k]
+    turn = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], np.float64)
+    return np.diag([1.0, -1.0 if f else 1.0, 1.0]) @ turn @ np.diag([-1.0 if m else 1.0, 1, 1])
+
+
+_MATRICES = np.stack([group_matrix(*g) for g in GROUP])  # (16, 3, 3)
+
+
+@dataclass(frozen=True)
+class Action:
+    """One element on a plane shape: texel (p, j, i) -> (plane[p], j', i') with
+    j' = row[p] . (1, j, i) and i' = col[p] . (1, j, i), i' taken modulo ``wrap`` if set."""
+
+    plane: NDArray[np.intp]  # (P,)
+    row: NDArray[np.intp]  # (P, 3)
+    col: NDArray[np.intp]  # (P, 3)
+    wrap: int
+
+    def __call__(self, p: int, j: NDArray, i: NDArray) -> tuple[int, NDArray, NDArray]:
+        """The images of texels (j, i) of plane p: their plane, rows and columns."""
+        (r0, rj, ri), (c0, cj, ci) = self.row[p].tolist(), self.col[p].tolist()
+        i2 = c0 + cj * j + ci * i
+        return int(self.plane[p]), r0 + rj * j + ri * i, (i2 % self.wrap if self.wrap else i2)
+
+
+def _images(acts: list[Action], q: int, j: NDArray, i: NDArray) -> tuple[NDArray, ...]:
+    """The images of texels (j, i) (n,) of plane q under every action: planes (E,), rows and
+    columns (n, E)."""
+    row = np.array([a.row[q] for a in acts])
+    col = np.array([a.col[q] for a in acts])
+    j, i = j[:, None], i[:, None]
+    j2 = row[:, 0] + row[:, 1] * j + row[:, 2] * i
+    i2 = col[:, 0] + col[:, 1] * j + col[:, 2] * i
+    if acts[0].wrap:
+        i2 %= acts[0].wrap
+    return np.array([a.plane[q] for a in acts]), j2, i2
+
+
+def _admissible(layout: Layout, shape: Shape, element: tuple[int, int, int]) -> bool:
+    k, f, m = element
+    if layout.name == "latlong":
+        return k == 0 or shape[2] % 4 == 0 or (k == 2 and shape[2] % 2 == 0)
+    return layout.name == "cube" or (layout.name in _PROBES and k == 0)
+
+
+@functools.lru_cache(maxsize=64)
+def actions(layout: Layout, shape: Shape, check: bool = True) -> tuple[Action | None, ...]:
+    """Every element's texel permutation on ``shape`` (None where it is not one), in GROUP
+    order: derived at each plane's middle texel (its image and the images of quarter-texel
+    steps), then (with ``check``: the target, and level 0 of a source, whose levels follow)
+    checked on 12 texels per plane."""
+    P, H, W = shape
+    jc, ic = H // 2, W // 2
+    mats = _MATRICES
+    p = np.repeat(np.arange(P), 3)
+    x = np.tile([ic + 0.5, ic + 0.75, ic + 0.5], P)
+    y = np.tile([jc + 0.5, jc + 0.5, jc + 0.75], P)
+    d = np.einsum("gab,nb->gna", mats, layout.texel_to_dir(p, x, y, shape)[0])
+    p2, x2, y2 = (v.reshape(len(GROUP), P, 3) for v in layout.dir_to_texel(d, shape))
+    rng = np.random.default_rng(0)
+    jj, ii = rng.integers(0, H, (P, 12)), rng.integers(0, W, (P, 12))
+    pp = np.repeat(np.arange(P), 12).reshape(P, 12)
+    ok = layout.valid(shape)[pp, jj, ii]
+    turned = np.einsum("gab,pnb->gpna", mats, layout.texel_to_dir(pp, ii + 0.5, jj + 0.5, shape)[0])
+    out: list[Action | None] = []
+    for n, element in enumerate(GROUP):
+        if not _admissible(layout, shape, element) or (p2[n] != p2[n][:, :1]).any():
+            out.append(None)
+            continue
+        dx, dy = 4.0 * (x2[n, :, 1:] - x2[n, :, :1]), 4.0 * (y2[n, :, 1:] - y2[n, :, :1])
+        steps = np.rint(np.stack([dy[:, 1], dy[:, 0], dx[:, 1], dx[:, 0]], 1)).astype(np.intp)
+        j0, i0 = np.floor(y2[n, :, 0]).astype(np.intp), np.floor(x2[n, :, 0]).astype(np.intp)
+        row = np.stack([j0 - steps[:, 0] * jc - steps[:, 1] * ic, *steps[:, :2].T], 1)
+        col = np.stack([i0 - steps[:, 2] * jc - steps[:, 3] * ic, *steps[:, 2:].T], 1)
+        act = Action(p2[n, :, 0].astype(np.intp), row, col, W if layout.name == "latlong" else 0)
+        good = True
+        for q in range(P if check else 0):
+            q2, jq, iq = act(q, jj[q], ii[q])
+            if (jq < 0).any() or (jq >= H).any() or (iq < 0).any() or (iq >= W).any():
+                good = False
+                break
+            image = layout.texel_to_dir(np.full(12, q2), iq + 0.5, jq + 0.5, shape)[0]
+            good = good and np.allclose(turned[n, q][ok[q]], image[ok[q]], atol=1e-6)
+        out.append(act if good else None)
+    return tuple(out)
+
+
+def action(layout: Layout, shape: Shape, element: tuple[int, int, int]) -> Action | None:
+    """The element's texel permutation on ``shape`` (None where it is not one)."""
+    return actions(layout, shape)[GROUP.index(element)]
+
+
+def _elements(src: Layout, src_shape: Shape, dst: Layout, dst_shape: Shape) -> list[int]:
+    """Indices into GROUP of the elements both layouts admit (empty: no reduction)."""
+    mine, theirs = actions(src, src_shape), actions(dst, dst_shape)
+    both = [n for n in range(len(GROUP)) if mine[n] is not None and theirs[n] is not None]
+    return both if len(both) > 1 else []
+
+
+def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[np.intp]:
+    """Flat indices of one output texel per orbit (see the module docstring), valid only."""
+    P, H, W = shape
+    acts = [actions(dst, shape)[n] for n in elements]
+    planes = np.array([[a.plane[p] for a in acts] for p in range(P)])  # type: ignore[union-attr]
+    jj, ii = np.meshgrid(np.arange(H), np.arange(W), indexing="ij")
+    out = []
+    for p in range(P):
+        if planes[p].min() != p:
+            continue  # another plane of this orbit holds the representatives
+        here = [a for a, q in zip(acts, planes[p], strict=True) if q == p]
+        flat = jj * W + ii
+        best = flat.copy()
+        for a in here:  # type: ignore[union-attr]
+            _, j2, i2 = a(p, jj, ii)
+            np.minimum(best, j2 * W + i2, out=best)
+        rep = (best == flat) & dst.valid(shape)[p]
+        out.append(p * H * W + np.flatnonzero(rep))
+    return np.concatenate(out)
+
+
+@dataclass(frozen=True, eq=False)
+class Images:
+    """The stacked images of a symmetric plan: ``sources`` (n_box, |G|) padded source
+    positions, ``targets`` (n_F, |G|) output texels."""
+
+    sources: NDArray[np.int32]
+    targets: NDArray[np.int32]
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.sources.nbytes + self.targets.nbytes)
+
+    def apply(self, matrix: sp.csr_matrix, store: NDArray[np.float32], n_dst: int) -> NDArray:
+        """(n_dst, C') float32 from the padded source ``store`` (rows, C'), C' % 4 == 0."""
+        lanes = store.shape[1] // 4
+        stacked = store.view(np.complex128)[self.sources]  # (n_box, G, lanes)
+        n_box, n_g = self.sources.shape
+        values = matrix @ stacked.reshape(n_box, -1).view(np.float32)
+        out = np.zeros((n_dst, lanes), np.complex128)
+        out[self.targets] = np.ascontiguousarray(values).view(np.complex128).reshape(-1, n_g, lanes)
+        return out.view(np.float32)
+
+
+def _source_images(grid: SourceGrid, box: NDArray[np.int64], elements: list[int]) -> NDArray:
+    """(n_box, |G|) int32: the padded positions of the images of sorted positions ``box``."""
+    out = np.empty((len(box), len(elements)), np.int32)
+    level = np.searchsorted(grid.offset, box, side="right") - 1
+    cuts = np.searchsorted(level, np.arange(len(grid.keys) + 1))
+    for lev in range(len(grid.keys)):
+        part = slice(cuts[lev], cuts[lev + 1])
+        if part.start == part.stop:
+            continue
+        a, b = grid.keys[lev]
+        P, H, W = grid.shape[0], grid.shape[1] >> b, grid.shape[2] >> a
+        rel = box[part] - int(grid.offset[lev])
+        p, rest = np.divmod(rel, (H + 2) * (W + 2))
+        j, i = np.divmod(rest, W + 2)
+        j, i = j - 1, i - 1  # (padded positions: rows and columns from -1)
+        planes = np.searchsorted(p, np.arange(P + 1))
+        acts = [actions(grid.layout, (P, H, W), check=False)[n] for n in elements]
+        for q in range(P):
+            q2, j2, i2 = _images(
+                acts, q, j[planes[q] : planes[q + 1]], i[planes[q] : planes[q + 1]]
+            )  # type: ignore[arg-type]
+            rows = slice(part.start + planes[q], part.start + planes[q + 1])
+            out[rows] = grid.offset[lev] + (q2 * (H + 2) + j2 + 1) * (W + 2) + i2 + 1
+    return out
+
+
+def symmetric_stencil(
+    key: tuple,  # (a PlanKey: see envshade.envmap.plan)
+) -> tuple[sp.csr_matrix, tuple[tuple[int, int], ...], Images] | None:
+    """The representatives' stencil matrix, the levels it reads and the images, for plan
+    ``key`` by the reduction above; None where the reduction does not apply."""
+    src_name, src_shape, dst_name, dst_shape, rotation, filter, antialias = key
+    src, dst = get_layout(src_name), get_layout(dst_name)
+    n_dst = int(np.prod(dst_shape))
+    if rotation is not None or filter != "bilinear":
+        return None
+    if antialias and supersampling(src, src_shape, dst, dst_shape, n_dst) > 1:
+        return None
+    elements = _elements(src, src_shape, dst, dst_shape)
+    if not elements:
+        return None
+    cap = None
+    if src.name == "latlong" and any(GROUP[n][0] for n in elements):
+        cap = halvings(src_shape[2]) - 2  # (turns permute columns of widths 4 n only)
+        if cap < halvings(src_shape[1]) - 1:  # (too few u-levels left: the mirrors alone)
+            elements, cap = [n for n in elements if GROUP[n][0] == 0], None
+    taps = Taps(src, src_shape, cap)
+    reps = _representatives(dst, dst_shape, elements)
+    k = 8 if antialias else 4
+    idx, w = np.empty((len(reps), k), np.int32), np.empty((len(reps), k), np.float32)
+    for c0 in range(0, len(reps), CHUNK):
+        part = slice(c0, c0 + CHUNK)
+        foot = target_footprints(dst, dst_shape, reps[part]) if antialias else None
+        idx[part], w[part] = taps.read(target_directions(dst, dst_shape, reps[part]), filter, foot)
+    mark = np.zeros(taps.grid.total, bool)
+    mark[idx[w != 0]] = True
+    box = np.flatnonzero(mark)
+    rank = np.zeros(taps.grid.total, np.int32)
+    rank[box] = np.arange(len(box), dtype=np.int32)
+    matrix = stencil_matrix(rank[idx], w, len(box))
+    acts = [actions(dst, dst_shape)[n] for n in elements]
+    P, H, W = dst_shape
+    p, rest = np.divmod(reps, H * W)
+    j, i = np.divmod(rest, W)
+    planes = np.searchsorted(p, np.arange(P + 1))
+    targets = np.empty((len(reps), len(elements)), np.int32)
+    for q in range(P):
+        pl = slice(planes[q], planes[q + 1])
+        q2, j2, i2 = _images(acts, q, j[pl], i[pl])  # type: ignore[arg-type]
+        targets[pl] = (q2 * H + j2) * W + i2
+    images = Images(_source_images(taps.grid, box, elements), targets)
+    return matrix, taps.used_levels(), images

@@ -126,8 +126,6 @@ def split_sum_lut(size: int = 64, samples: int = 512) -> NDArray[np.float32]:
 
 @_per_env
 def brightest_direction(env: EnvMap) -> NDArray[np.float64]:
-    """Unit direction of the brightest texel of the map averaged to an 8 x 8 cube."""
-    small = env_cube(env, 8) if not (isinstance(env, CubeMap) and env.size == 8) else env
-    lum = small.data[..., :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
-    idx = np.unravel_index(int(np.argmax(lum)), lum.shape)
-    return np.asarray(small.directions()[idx], np.float64)
+    """Unit direction of the map's brightest spot: the luminance-weighted centre of a sun's
+    disc, not one hot texel (:meth:`envshade.envmap.EnvMap.brightest_direction`)."""
+    return env.brightest_direction()
