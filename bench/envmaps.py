@@ -129,11 +129,10 @@ def main(quick: bool) -> int:
         kinds = [(k, w) for w in widths for k in ("e2c", "peer-e2c")]
         kinds += [("c2e", 2048), ("peer-c2e", 2048)]
         first = fresh(kinds, runs, folder)
-        probes = {
-            lay: [statistics.median(v) for v in zip(*(_run("--probe", lay, folder)
-                                                      for _ in range(max(1, runs // 2))))]
-            for lay in PROBES
-        }  # fmt: skip
+        probes = {}
+        for lay in PROBES:
+            there_back = [_run("--probe", lay, folder) for _ in range(max(1, runs // 2))]
+            probes[lay] = [statistics.median(v) for v in zip(*there_back, strict=True)]
     faces = [np.ascontiguousarray(f) for f in np.asarray(cube.data)]
     for w in widths:
         env, src = LatLongMap(srcs[w]), srcs[w]
@@ -154,7 +153,7 @@ def main(quick: bool) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
           f"load {load:.1f}; first call: median of {runs} fresh processes; warm: medians of "
-          "alternating runs; ratio = envshade / py360convert (under 1: envshade faster)")  # fmt: skip
+          "alternating runs; ratio = envshade / py360convert (under 1: faster)")  # fmt: skip
     print()
     print("| conversion | envshade first (s) | py360convert first (s) | ratio "
           "| envshade warm (s) | py360convert warm (s) | ratio |")  # fmt: skip

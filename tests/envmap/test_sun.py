@@ -1,8 +1,8 @@
 """Accuracy on maps with a sun: the shared sunset.hdr and a procedural sky (Preetham).
 
 Every check here has a smooth-map twin in test_convert.py / test_sampling.py / test_plans.py;
-a sun (10^3 x the median radiance and more, in a few texels) is where aliasing, lost power, a misplaced
-tap or a wrong symmetric image shows."""
+a sun (10^3 x the median radiance and more, in a few texels) is where aliasing, lost power,
+a misplaced tap or a wrong symmetric image shows."""
 
 from __future__ import annotations
 

@@ -5,13 +5,17 @@ plans: the one sampler and resampler, and their cache), ``maps`` (the map contai
 ``convert`` (conversion and rotation), ``cubelayouts`` (cube file arrangements), ``procedural``.
 """
 
-from . import procedural
+from . import procedural, symmetry
 from .convert import clear_plan_cache, convert, default_size, rotate, rotation_matrix
 from .cubelayouts import (
     CUBE_ARRANGEMENTS,
     arrangement_lookup,
     arrangement_solid_angles,
     arrangement_texel_directions,
+    cube_direction,
+    cube_lookup,
+    cube_solid_angles,
+    cube_texel_directions,
     pack_cube,
     unpack_cube,
 )
@@ -21,10 +25,6 @@ from .layouts import (
     IMAGE_LAYOUTS,
     LAYOUTS,
     Layout,
-    cube_direction,
-    cube_lookup,
-    cube_solid_angles,
-    cube_texel_directions,
     get_layout,
     latlong_solid_angles,
     latlong_texel_directions,
@@ -46,44 +46,12 @@ from .mips import Levels, mip_chain
 from .plan import PLANS, Plan, PlanCache
 
 __all__ = [
-    "ALL_LAYOUTS",
-    "CUBE_ARRANGEMENTS",
-    "CUBE_FILE_LAYOUTS",
-    "IMAGE_LAYOUTS",
-    "LAYOUTS",
-    "MAP_TYPES",
-    "PLANS",
-    "AngularMap",
-    "CubeMap",
-    "EnvMap",
-    "LatLongMap",
-    "Layout",
-    "Levels",
-    "MirrorBallMap",
-    "OctahedralMap",
-    "ParaboloidMap",
-    "Plan",
-    "PlanCache",
-    "SphereMap",
-    "arrangement_lookup",
-    "arrangement_solid_angles",
-    "arrangement_texel_directions",
-    "clear_plan_cache",
-    "convert",
-    "cube_direction",
-    "cube_lookup",
-    "cube_solid_angles",
-    "cube_texel_directions",
-    "default_size",
-    "get_layout",
-    "latlong_solid_angles",
-    "latlong_texel_directions",
-    "make_env",
-    "mip_chain",
-    "pack_cube",
-    "procedural",
-    "rotate",
-    "rotation_matrix",
-    "sample_latlong",
-    "unpack_cube",
-]
+    "ALL_LAYOUTS", "CUBE_ARRANGEMENTS", "CUBE_FILE_LAYOUTS", "IMAGE_LAYOUTS", "LAYOUTS",
+    "MAP_TYPES", "PLANS", "AngularMap", "CubeMap", "EnvMap", "LatLongMap", "Layout", "Levels",
+    "MirrorBallMap", "OctahedralMap", "ParaboloidMap", "Plan", "PlanCache", "SphereMap",
+    "arrangement_lookup", "arrangement_solid_angles", "arrangement_texel_directions",
+    "clear_plan_cache", "convert", "cube_direction", "cube_lookup", "cube_solid_angles",
+    "cube_texel_directions", "default_size", "get_layout", "latlong_solid_angles",
+    "latlong_texel_directions", "make_env", "mip_chain", "pack_cube", "procedural", "rotate",
+    "rotation_matrix", "sample_latlong", "symmetry", "unpack_cube",
+]  # fmt: skip

@@ -1,4 +1,5 @@
-"""File arrangements of a cube map: crosses and strips (one image), ``faces`` (six images).
+"""Cube maps: the OpenGL direction <-> face maps as functions, and the file arrangements:
+crosses and strips (one image), ``faces`` (six images).
 
 Every arrangement places the OpenGL faces (array order of :mod:`envshade.conventions`, row 0 at
 t = 0) unflipped, so each face can be uploaded to glTexImage2D as it is; the only exception is
@@ -22,9 +23,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..conventions import CUBE_FACE_SUFFIXES
-from .layouts import cube_lookup, cube_solid_angles, cube_texel_directions
+from .layouts import LAYOUTS
 
 __all__ = [
+    "cube_lookup",
+    "cube_direction",
+    "cube_texel_directions",
+    "cube_solid_angles",
     "CUBE_ARRANGEMENTS",
     "FACE_SUFFIXES",
     "pack_cube",
@@ -35,6 +40,34 @@ __all__ = [
     "arrangement_valid",
     "arrangement_lookup",
 ]
+
+
+def cube_lookup(
+    dirs: ArrayLike,
+) -> tuple[NDArray[np.intp], NDArray[np.floating], NDArray[np.floating]]:
+    """Face and face coordinates of directions, by the OpenGL major-axis rule.
+
+    dirs : (..., 3) float, need not be normalised (the zero vector maps to +X, s = t = 0.5).
+    Returns face (...) int in 0..5 (order +X,-X,+Y,-Y,+Z,-Z) and s, t (...) in [0, 1].
+    """
+    return LAYOUTS["cube"].dir_to_texel(np.asarray(dirs, np.float64), (6, 1, 1))
+
+
+def cube_direction(face: ArrayLike, s: ArrayLike, t: ArrayLike) -> NDArray[np.floating]:
+    """Unit direction of face coordinates (inverse of :func:`cube_lookup`), (..., 3)."""
+    s64, t64 = np.asarray(s, np.float64), np.asarray(t, np.float64)
+    return LAYOUTS["cube"].texel_to_dir(face, s64, t64, (6, 1, 1))[0]
+
+
+def cube_texel_directions(n: int) -> NDArray[np.float64]:
+    """Unit directions of every texel centre of an n x n cube: (6, n, n, 3), [f, row j, col i]."""
+    return np.array(LAYOUTS["cube"].texel_directions((6, n, n)))
+
+
+def cube_solid_angles(n: int) -> NDArray[np.float64]:
+    """Exact solid angle of every texel of an n x n cube, (6, n, n); they sum to 4 pi."""
+    return np.array(LAYOUTS["cube"].solid_angles((6, n, n)))
+
 
 FACE_SUFFIXES = CUBE_FACE_SUFFIXES
 

@@ -1,23 +1,17 @@
 """Every layout's geometry, written once: direction <-> texel maps, Jacobians, solid angles.
 
-A layout stores texels on ``P`` planes of ``H x W`` texels (``P = 6`` for the cube, 1 for the
-rest); ``shape = (P, H, W)``. Continuous texel coordinates ``(x, y)`` run along the columns
-and rows of a plane; texel ``(j, i)`` covers ``[i, i+1) x [j, j+1)``, its centre is
-``(i + 0.5, j + 0.5)``. Every layout defines
+A layout stores texels on ``P`` planes of ``H x W`` (``P = 6`` for the cube, else 1); ``shape
+= (P, H, W)``. Continuous coordinates ``(x, y)`` run along a plane's columns and rows; texel
+``(j, i)`` covers ``[i, i+1) x [j, j+1)``. Every layout defines ``texel_to_dir(p, x, y, shape)
+-> (dirs, inside)``, its inverse ``dir_to_texel(dirs, shape) -> (p, x, y)``, ``jacobian`` (sr
+per texel^2, 0 off the map), ``solid_angles(shape)`` (P, H, W) and ``pad_table(shape)``: the
+flat index of the texel one step beyond each edge, (P, H + 2, W + 2), or NO_DATA, CORNER (a
+cube corner: the mean of the three texels there, as GL_TEXTURE_CUBE_MAP_SEAMLESS), POLE_N /
+POLE_S (a lat-long pole: the mean of the first / last row).
 
-* ``texel_to_dir(p, x, y, shape) -> (dirs, inside)``: unit direction at continuous coordinates;
-* ``dir_to_texel(dirs, shape) -> (p, x, y)``: its inverse;
-* ``jacobian(p, x, y, shape)``: solid angle per unit texel area (sr / texel^2), 0 off the map;
-* ``solid_angles(shape)``: the solid angle of every texel, (P, H, W), 0 where there is no data;
-* ``pad_table(shape)``: for seamless filtering, the flat index of the texel one step beyond
-  each edge, (P, H + 2, W + 2), with NO_DATA, CORNER (a cube corner: the mean of the three
-  texels that meet there, as GL_TEXTURE_CUBE_MAP_SEAMLESS) and POLE_N / POLE_S (a lat-long
-  pole: the mean of the first / last row).
-
-The maps keep the dtype of their arguments (float32 in, float32 out; plans build their taps in
-float32); cached tables (texel directions, solid angles) are float64 unless asked otherwise.
-Conventions are those of :mod:`envshade.conventions`; the disc-shaped and octahedral layouts
-follow Debevec's probe orientation (image centre +Z, image up +Y, image right +X).
+The maps keep the dtype of their arguments (float32 in, float32 out); cached tables are float64
+unless asked. Conventions: :mod:`envshade.conventions`; the disc and octahedral layouts follow
+Debevec's probe orientation (image centre +Z, image up +Y, image right +X).
 
 ``latlong``    (H, 2H), size = H. Exact solid angles (2 pi / W)(cos theta_top - cos theta_bottom).
 ``cube``       (6, N, N) OpenGL faces, size = N. Exact solid angles: the closed form
@@ -60,10 +54,6 @@ __all__ = [
     "CUBE_FILE_LAYOUTS",
     "ALL_LAYOUTS",
     "get_layout",
-    "cube_lookup",
-    "cube_direction",
-    "cube_texel_directions",
-    "cube_solid_angles",
     "latlong_texel_directions",
     "latlong_solid_angles",
 ]
@@ -84,6 +74,7 @@ def _length(d: Array) -> Array:
 
 
 def _stack(x: Array, y: Array, z: Array) -> Array:
+    """(..., 3) from three broadcastable components, in their common dtype."""
     x, y, z = np.broadcast_arrays(x, y, z)
     out = np.empty(x.shape + (3,), np.result_type(x, y, z))
     out[..., 0], out[..., 1], out[..., 2] = x, y, z
@@ -140,11 +131,8 @@ class Layout:
         self, shape: Shape, dtype: type = np.float64
     ) -> tuple[NDArray[np.intp], Array, Array]:
         """Plane index and centre coordinates of every texel, each (P, H, W)."""
-        P, H, W = shape
-        p, y, x = np.meshgrid(
-            np.arange(P), np.arange(H, dtype=dtype) + 0.5, np.arange(W, dtype=dtype) + 0.5,
-            indexing="ij",
-        )  # fmt: skip
+        axes = [np.arange(shape[0])] + [np.arange(n, dtype=dtype) + 0.5 for n in shape[1:]]
+        p, y, x = np.meshgrid(*axes, indexing="ij")
         return p.astype(np.intp), x, y
 
     def texel_directions(self, shape: Shape, dtype: type = np.float64) -> Array:
@@ -153,9 +141,9 @@ class Layout:
         return _texel_directions(self, tuple(shape), np.dtype(dtype))[0]
 
     def valid(self, shape: Shape) -> NDArray[np.bool_]:
-        """(P, H, W) bool: the texels that hold data."""
+        """(P, H, W) bool: the texels that hold data (read-only where masked)."""
         if not self.masked:
-            return _all_valid(tuple(shape))
+            return np.ones(shape, bool)
         return _texel_directions(self, tuple(shape), np.dtype(np.float64))[1]
 
     def solid_angles(self, shape: Shape) -> F64:
@@ -247,13 +235,6 @@ def _texel_directions(layout: Layout, shape: Shape, dtype: np.dtype) -> tuple[Ar
     d.setflags(write=False)
     ok.setflags(write=False)
     return d, ok
-
-
-@functools.lru_cache(maxsize=32)
-def _all_valid(shape: Shape) -> NDArray[np.bool_]:
-    ok = np.ones(shape, bool)
-    ok.setflags(write=False)
-    return ok
 
 
 @functools.lru_cache(maxsize=64)
@@ -399,31 +380,6 @@ class CubeLayout(Layout):
         return np.where(corner, CORNER, (f2 * n + j2) * n + i2).astype(np.int64)
 
 
-def cube_lookup(dirs: ArrayLike) -> tuple[NDArray[np.intp], F64, F64]:
-    """Face and face coordinates of directions, by the OpenGL major-axis rule.
-
-    dirs : (..., 3) float, need not be normalised (the zero vector maps to +X, s = t = 0.5).
-    Returns face (...) int in 0..5 (order +X,-X,+Y,-Y,+Z,-Z) and s, t (...) in [0, 1].
-    """
-    return LAYOUTS["cube"].dir_to_texel(np.asarray(dirs, np.float64), (6, 1, 1))
-
-
-def cube_direction(face: ArrayLike, s: ArrayLike, t: ArrayLike) -> F64:
-    """Unit direction of face coordinates (inverse of :func:`cube_lookup`), (..., 3)."""
-    s64, t64 = np.asarray(s, np.float64), np.asarray(t, np.float64)
-    return LAYOUTS["cube"].texel_to_dir(face, s64, t64, (6, 1, 1))[0]
-
-
-def cube_texel_directions(n: int) -> F64:
-    """Unit directions of every texel centre of an n x n cube: (6, n, n, 3), [f, row j, col i]."""
-    return np.array(LAYOUTS["cube"].texel_directions((6, n, n)))
-
-
-def cube_solid_angles(n: int) -> F64:
-    """Exact solid angle of every texel of an n x n cube, (6, n, n); they sum to 4 pi."""
-    return np.array(LAYOUTS["cube"].solid_angles((6, n, n)))
-
-
 # -- square probe layouts: image point (a, b) in [-1, 1]^2, a right, b up --------------------
 class _Square(Layout):
     flip_rows = False  # True: row 0 is b = -1 (GL t up)
@@ -450,6 +406,7 @@ class _Square(Layout):
         a, b = self._ab(x, y, shape)
         return a * a + b * b <= 1.0 if self.masked else np.ones(a.shape, bool)
 
+    # The maps on the image square, (a, b) <-> (dirs, inside), and the Jacobian there.
     def ab_to_dir(self, a: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
         raise NotImplementedError
 
@@ -618,18 +575,9 @@ class ParaboloidLayout(Layout):
         return a * a + b * b <= 1.0
 
 
-LAYOUTS: dict[str, Layout] = {
-    lay.name: lay
-    for lay in (
-        LatLongLayout(),
-        CubeLayout(),
-        MirrorBallLayout(),
-        AngularLayout(),
-        SphereMapLayout(),
-        ParaboloidLayout(),
-        OctahedralLayout(),
-    )
-}
+_ALL = (LatLongLayout(), CubeLayout(), MirrorBallLayout(), AngularLayout(), SphereMapLayout(),
+        ParaboloidLayout(), OctahedralLayout())  # fmt: skip
+LAYOUTS: dict[str, Layout] = {lay.name: lay for lay in _ALL}
 #: Layouts with their own in-memory map type.
 IMAGE_LAYOUTS = tuple(LAYOUTS)
 #: File arrangements of a cube map (in memory they are a CubeMap).

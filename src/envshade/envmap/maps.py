@@ -95,7 +95,8 @@ class EnvMap:
 
     def directions(self) -> NDArray[np.float64]:
         """Unit direction of every texel centre, shape ``data.shape[:-1] + (3,)``."""
-        return self.geometry.texel_directions(self.plane_shape).reshape(self.data.shape[:-1] + (3,))
+        d = self.geometry.texel_directions(self.plane_shape)
+        return np.asarray(d, np.float64).reshape(self.data.shape[:-1] + (3,))
 
     def solid_angles(self) -> NDArray[np.float64]:
         """Solid angle (sr) of every texel, shape ``data.shape[:-1]`` (0 where masked)."""

@@ -83,6 +83,14 @@ class Action:
         return int(self.plane[p]), r0 + rj * j + ri * i, (i2 % self.wrap if self.wrap else i2)
 
 
+def _chosen(layout: Layout, shape: Shape, elements: list[int], check: bool = True) -> list[Action]:
+    """The actions of ``elements`` (all admitted) on ``shape``."""
+    table = actions(layout, shape, check)
+    chosen = [table[n] for n in elements]
+    assert all(a is not None for a in chosen)
+    return chosen  # type: ignore[return-value]
+
+
 def _images(acts: list[Action], q: int, j: NDArray, i: NDArray) -> tuple[NDArray, ...]:
     """The images of texels (j, i) (n,) of plane q under every action: planes (E,), rows and
     columns (n, E)."""
@@ -160,8 +168,8 @@ def _elements(src: Layout, src_shape: Shape, dst: Layout, dst_shape: Shape) -> l
 def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[np.intp]:
     """Flat indices of one output texel per orbit (see the module docstring), valid only."""
     P, H, W = shape
-    acts = [actions(dst, shape)[n] for n in elements]
-    planes = np.array([[a.plane[p] for a in acts] for p in range(P)])  # type: ignore[union-attr]
+    acts = _chosen(dst, shape, elements)
+    planes = np.array([[a.plane[p] for a in acts] for p in range(P)])
     jj, ii = np.meshgrid(np.arange(H), np.arange(W), indexing="ij")
     out = []
     for p in range(P):
@@ -170,7 +178,7 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
         here = [a for a, q in zip(acts, planes[p], strict=True) if q == p]
         flat = jj * W + ii
         best = flat.copy()
-        for a in here:  # type: ignore[union-attr]
+        for a in here:
             _, j2, i2 = a(p, jj, ii)
             np.minimum(best, j2 * W + i2, out=best)
         rep = (best == flat) & dst.valid(shape)[p]
@@ -217,11 +225,10 @@ def _source_images(grid: SourceGrid, box: NDArray[np.int64], elements: list[int]
         j, i = np.divmod(rest, W + 2)
         j, i = j - 1, i - 1  # (padded positions: rows and columns from -1)
         planes = np.searchsorted(p, np.arange(P + 1))
-        acts = [actions(grid.layout, (P, H, W), check=False)[n] for n in elements]
+        acts = _chosen(grid.layout, (P, H, W), elements, check=False)
         for q in range(P):
-            q2, j2, i2 = _images(
-                acts, q, j[planes[q] : planes[q + 1]], i[planes[q] : planes[q + 1]]
-            )  # type: ignore[arg-type]
+            on_q = slice(planes[q], planes[q + 1])
+            q2, j2, i2 = _images(acts, q, j[on_q], i[on_q])
             rows = slice(part.start + planes[q], part.start + planes[q + 1])
             out[rows] = grid.offset[lev] + (q2 * (H + 2) + j2 + 1) * (W + 2) + i2 + 1
     return out
@@ -261,7 +268,7 @@ def symmetric_stencil(
     rank = np.zeros(taps.grid.total, np.int32)
     rank[box] = np.arange(len(box), dtype=np.int32)
     matrix = stencil_matrix(rank[idx], w, len(box))
-    acts = [actions(dst, dst_shape)[n] for n in elements]
+    acts = _chosen(dst, dst_shape, elements)
     P, H, W = dst_shape
     p, rest = np.divmod(reps, H * W)
     j, i = np.divmod(rest, W)
@@ -269,7 +276,7 @@ def symmetric_stencil(
     targets = np.empty((len(reps), len(elements)), np.int32)
     for q in range(P):
         pl = slice(planes[q], planes[q + 1])
-        q2, j2, i2 = _images(acts, q, j[pl], i[pl])  # type: ignore[arg-type]
+        q2, j2, i2 = _images(acts, q, j[pl], i[pl])
         targets[pl] = (q2 * H + j2) * W + i2
     images = Images(_source_images(taps.grid, box, elements), targets)
     return matrix, taps.used_levels(), images

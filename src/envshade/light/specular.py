@@ -31,8 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
-from ..envmap import CubeMap, EnvMap, LatLongMap, cube_direction
-from ..envmap import sample_latlong
+from ..envmap import CubeMap, EnvMap, LatLongMap, cube_direction, sample_latlong
 from ._blas import single_blas
 
 __all__ = [
