@@ -368,16 +368,19 @@ class CubeLayout(Layout):
         # Beyond an edge: the texel of the adjacent face found by stepping a hair across it;
         # corners (where only three texels exist) are CORNER.
         n = shape[1]
-        f, jj, ii = np.meshgrid(np.arange(6), np.arange(-1, n + 1), np.arange(-1, n + 1),
-                                indexing="ij")  # fmt: skip
+        table = np.full((6, n + 2, n + 2), CORNER, np.int64)
+        table[:, 1:-1, 1:-1] = np.arange(6 * n * n).reshape(6, n, n)
+        k = np.arange(n)
         eps = 1e-7
-        x = np.where(ii < 0, -eps, np.where(ii >= n, n + eps, ii + 0.5))
-        y = np.where(jj < 0, -eps, np.where(jj >= n, n + eps, jj + 0.5))
-        f2, x2, y2 = self.dir_to_texel(self.texel_to_dir(f, x, y, shape)[0], shape)
-        i2 = np.clip(x2.astype(np.int64), 0, n - 1)
-        j2 = np.clip(y2.astype(np.int64), 0, n - 1)
-        corner = ((ii < 0) | (ii >= n)) & ((jj < 0) | (jj >= n))
-        return np.where(corner, CORNER, (f2 * n + j2) * n + i2).astype(np.int64)
+        sides = ((0, k + 1, k + 0.5, -eps), (n + 1, k + 1, k + 0.5, n + eps),
+                 (k + 1, 0, -eps, k + 0.5), (k + 1, n + 1, n + eps, k + 0.5))  # fmt: skip
+        for jj, ii, x, y in sides:
+            f = np.repeat(np.arange(6), n)
+            xs, ys = np.tile(np.broadcast_to(x, n), 6), np.tile(np.broadcast_to(y, n), 6)
+            f2, x2, y2 = self.dir_to_texel(self.texel_to_dir(f, xs, ys, shape)[0], shape)
+            i2, j2 = np.clip(x2.astype(np.int64), 0, n - 1), np.clip(y2.astype(np.int64), 0, n - 1)
+            table[:, jj, ii] = ((f2 * n + j2) * n + i2).reshape(6, n)
+        return table
 
 
 # -- square probe layouts: image point (a, b) in [-1, 1]^2, a right, b up --------------------

@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .layouts import CORNER, Layout, Shape
+from .layouts import Layout, Shape
 
 __all__ = ["Levels", "mip_chain", "halvings", "polar_bands"]
 
@@ -116,10 +117,19 @@ class Levels:
 
     layout, shape : the map's geometry, shape (P, H, W); data : (P, H, W, C) float32 (a view of
     the map's texels: level 0 is never copied, except masked to zero outside a disc).
+    slots : where level (a, b) is built, a padded (P, H' + 2, W' + 2, C) array (default new
+    arrays); ``copy0``: level 0 is copied into its slot too (else only its border is filled).
     """
 
-    def __init__(self, layout: Layout, shape: Shape, data: F32) -> None:
-        self.layout, self.shape = layout, shape
+    def __init__(
+        self,
+        layout: Layout,
+        shape: Shape,
+        data: F32,
+        slots: Callable[[tuple[int, int]], F32] | None = None,
+        copy0: bool = True,
+    ) -> None:
+        self.layout, self.shape, self.slots, self.copy0 = layout, shape, slots, copy0
         P, H, W = shape
         self.latlong = layout.name == "latlong"
         self.max_v = halvings(H) if self.latlong else min(halvings(H), halvings(W))
@@ -127,9 +137,22 @@ class Levels:
         data = np.asarray(data, np.float32)
         if layout.masked:
             data = np.where(layout.valid(shape)[..., None], data, np.float32(0.0))
+        if slots is not None and copy0:  # level 0 copied into its padded slot
+            inner = slots((0, 0))[:, 1:-1, 1:-1]
+            inner[...] = data
+            data = inner
         self._levels: dict[tuple[int, int], tuple[F32, F64]] = {
             (0, 0): (data, compact_solid_angles(layout, shape))
         }
+
+    def mean(self) -> NDArray[np.float64]:
+        """The solid-angle-weighted mean radiance (C,), from the coarsest square level (every
+        level keeps the power)."""
+        top = min(self.max_u, self.max_v)
+        texels, w = self.level(top, top)
+        w = np.broadcast_to(w, texels.shape[:3])
+        total = np.einsum("phw,phwc->c", w, texels.astype(np.float64))
+        return total / float(w.sum())
 
     def level_shape(self, a: int, b: int) -> Shape:
         P, H, W = self.shape
@@ -151,45 +174,52 @@ class Levels:
                 runs = polar_bands(data.shape[1], a - b, self.shape[2] / (2.0 * self.shape[1]))
             P, H, W, C = data.shape
             shape = (P, H // 2 if rows else H, W // 2 if cols else W, C)
-            out = np.zeros(shape, np.float32) if len(runs) > 1 else np.empty(shape, np.float32)
+            if self.slots is not None:  # (rows outside the bands keep stale values: never read)
+                out = self.slots(key)[:, 1:-1, 1:-1]
+            else:
+                out = (np.zeros if len(runs) > 1 else np.empty)(shape, np.float32)
             self._levels[key] = (out, _halve(data, w, rows, cols, out, runs))
         return self._levels[key]
 
-    def padded(self, a: int, b: int, out: F32 | None = None) -> F32:
-        """Level (a, b) with its seamless border, (P, H' + 2, W' + 2, C) (written into
-        ``out`` if given)."""
+    def padded(self, a: int, b: int) -> F32:
+        """Level (a, b) with its seamless border, (P, H' + 2, W' + 2, C): its slot, or a new
+        array."""
         data, _ = self.level(a, b)
         P, H, W, C = data.shape
-        if out is None:
+        if self.slots is not None:  # (level 0 without copy0: only its border is filled)
+            out = self.slots((a, b))
+        else:
             out = np.empty((P, H + 2, W + 2, C), np.float32)
-        out[:, 1:-1, 1:-1] = data
+            out[:, 1:-1, 1:-1] = data
         if self.latlong:
             out[:, 0] = data[:, 0].mean(axis=1, dtype=np.float64)[:, None].astype(np.float32)
             out[:, -1] = data[:, -1].mean(axis=1, dtype=np.float64)[:, None].astype(np.float32)
             out[:, 1:-1, 0] = data[:, :, -1]
             out[:, 1:-1, -1] = data[:, :, 0]
             return out
-        where, texels = _ring(self.layout, (P, H, W))
-        flat = data.reshape(-1, C)
-        out[where] = np.where((texels >= 0)[:, None], flat[np.maximum(texels, 0)], np.float32(0))
+        where, texels, inside = _ring(self.layout, (P, H, W))
+        out[where] = np.where(inside[:, None], data[texels], np.float32(0))
         if self.layout.name == "cube":  # GL_TEXTURE_CUBE_MAP_SEAMLESS corners
             for j, dj in ((0, 1), (H + 1, -1)):
                 for i, di in ((0, 1), (W + 1, -1)):
-                    three = out[:, j + dj, i] + out[:, j, i + di] + out[:, j + dj, i + di]
+                    corner = data[:, j + dj - 1, i + di - 1]  # (the texel inside the corner)
+                    three = out[:, j + dj, i] + out[:, j, i + di] + corner
                     out[:, j, i] = three / np.float32(3.0)
         return out
 
 
 @functools.lru_cache(maxsize=64)
-def _ring(layout: Layout, shape: Shape) -> tuple[tuple[NDArray[np.intp], ...], NDArray[np.int64]]:
-    """The border of a padded level: its positions (plane, row, column index arrays) and the
-    texel each reads (negative: no data, or a cube corner, which is filled apart)."""
+def _ring(layout: Layout, shape: Shape) -> tuple[tuple[NDArray[np.intp], ...], ...]:
+    """The border of a padded level: its positions (plane, row, column), the texel each reads
+    (plane, row, column) and whether there is one (not where there is no data, nor at a cube
+    corner, which is filled apart)."""
     table = layout.pad_table(shape)
     border = np.ones(table.shape, bool)
     border[:, 1:-1, 1:-1] = False
     where = np.nonzero(border)
     texels = table[where]
-    return where, np.where(texels == CORNER, -1, texels)
+    inside = texels >= 0
+    return where, np.unravel_index(np.maximum(texels, 0), shape), inside  # type: ignore[return-value]
 
 
 def mip_chain(

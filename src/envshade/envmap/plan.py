@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -82,6 +82,9 @@ class Plan:
     rows: NDArray[np.intp] | None
     n_dst: int
     images: symmetry.Images | None = None
+    #: Arrays kept between calls, and the lock of whoever uses them.
+    scratch: dict[str, NDArray] = field(default_factory=dict, repr=False)
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     @property
     def nbytes(self) -> int:
@@ -90,36 +93,66 @@ class Plan:
         extra += 0 if self.images is None else self.images.nbytes
         return int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes + extra)
 
-    def source_store(self, data: F32, lanes: int) -> F32:
-        """The padded source levels the plan reads, as (grid.total, lanes) float32 (channels
-        beyond the data's are zero; rows of levels it does not read are unset)."""
+    def _scratch(self, name: str, shape: tuple[int, ...], dtype: type, fresh: bool) -> NDArray:
+        """A zeroed array kept between calls (its pages are faulted in once: fresh memory is a
+        large part of a call's time), or a new one when another thread holds them."""
+        if fresh:
+            return np.zeros(shape, dtype)
+        buf = self.scratch.get(name)
+        if buf is None or buf.shape != shape or buf.dtype != dtype:
+            buf = self.scratch[name] = np.zeros(shape, dtype)
+        return buf
+
+    def _levels(self, data: F32, lanes: int, fresh: bool) -> tuple[F32, Levels]:
+        """The source's padded levels, each built into its rows of one (grid.total, lanes)
+        store (channels beyond the data's stay zero; rows of levels not built are unset)."""
         layout, shape = get_layout(self.key[0]), self.key[1]
         grid = SourceGrid(layout, shape)
-        C = data.shape[-1]
-        levels = Levels(layout, shape, data.reshape(shape + (C,)))
-        store = (np.empty if lanes == C else np.zeros)((grid.total, lanes), np.float32)
-        for a, b in self.levels:
-            P, H, W = levels.level_shape(a, b)
-            off = int(grid.offset[grid.ids[a, b]])
-            part = store[off : off + P * (H + 2) * (W + 2)].reshape(P, H + 2, W + 2, lanes)
-            levels.padded(a, b, part[..., :C])
-        return store
+        store = self._scratch(f"store{lanes}", (grid.total, lanes), np.float32, fresh)
 
-    def apply(self, data: F32) -> F32:
+        def slot(key: tuple[int, int]) -> F32:
+            a, b = key
+            P, H, W = shape[0], shape[1] >> b, shape[2] >> a
+            off = int(grid.offset[grid.ids[a, b]])
+            return store[off : off + P * (H + 2) * (W + 2)].reshape(P, H + 2, W + 2, lanes)
+
+        C = data.shape[-1]
+        levels = Levels(layout, shape, data.reshape(shape + (C,)), slot, self.images is None)
+        for a, b in self.levels:
+            levels.padded(a, b)
+        return store, levels
+
+    def apply(self, data: F32, match_power: bool = False) -> F32:
         """The source texels ``data`` (source array shape, C channels) resampled: (n_dst, C)
-        float32 (zeros at output texels outside ``rows``)."""
+        float32 (zeros at output texels outside ``rows``); with ``match_power``, each channel
+        scaled so that the solid-angle-weighted mean radiance is the source's (skipped beyond
+        a 10 % correction: signed or near-zero data)."""
         data = np.asarray(data, np.float32)
         C = data.shape[-1]
-        if self.images is not None:
-            store = self.source_store(data, -(-C // 4) * 4)
-            out = self.images.apply(self.matrix, store, self.n_dst)
-            return out if out.shape[1] == C else np.ascontiguousarray(out[:, :C])
-        values = np.asarray(self.matrix @ self.source_store(data, C), np.float32)
-        if self.rows is None:
-            return values
-        out = np.zeros((self.n_dst, data.shape[-1]), np.float32)
-        out[self.rows] = values
-        return out
+        fresh = not self.lock.acquire(blocking=False)
+        try:
+            store, levels = self._levels(data, C, fresh)
+            if self.images is not None:
+                masked = get_layout(self.key[2]).masked
+                out = (np.zeros if masked else np.empty)((self.n_dst, C), np.float32)
+                level0 = levels.level(0, 0)[0]
+                self.images.apply(self.matrix, level0, store, out, self._scratch, fresh)
+            else:
+                values = np.asarray(self.matrix @ store, np.float32)
+                out = values if self.rows is None else np.zeros((self.n_dst, C), np.float32)
+                if self.rows is not None:
+                    out[self.rows] = values
+            if match_power:
+                dst = get_layout(self.key[2])
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    scale = levels.mean()[:C] / mean_radiance(dst, self.key[3], out)
+                ok = np.isfinite(scale) & (np.abs(scale - 1.0) < _MAX_POWER_SCALE)
+                if ok.any():
+                    out *= np.where(ok, scale, 1.0).astype(np.float32)
+            return out
+        finally:
+            if not fresh:
+                self.lock.release()
 
 
 def build_plan(key: PlanKey) -> Plan:
@@ -263,14 +296,6 @@ def resample(src: Layout, src_shape: Shape, data: F32, dst: Layout, dst_shape: S
              rotation: tuple[float, ...] | None = None, filter: str = "bilinear",
              antialias: bool = True, plans: PlanCache | None = None) -> F32:  # fmt: skip
     """``data`` (source array shape, C) resampled to (n_dst, C) through the cached plan; with
-    ``antialias``, each channel scaled so that the solid-angle-weighted mean radiance is the
-    source's (skipped beyond a 10 % correction: signed or near-zero data)."""
+    ``antialias``, the power matched (:meth:`Plan.apply`)."""
     key: PlanKey = (src.name, src_shape, dst.name, dst_shape, rotation, filter, antialias)
-    out = (PLANS if plans is None else plans).get(key).apply(data)
-    if antialias:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            scale = mean_radiance(src, src_shape, data) / mean_radiance(dst, dst_shape, out)
-        ok = np.isfinite(scale) & (np.abs(scale - 1.0) < _MAX_POWER_SCALE)
-        if ok.any():
-            out *= np.where(ok, scale, 1.0).astype(np.float32)
-    return out
+    return (PLANS if plans is None else plans).get(key).apply(data, match_power=antialias)

@@ -28,11 +28,13 @@ the circle of longitudes, not all of it (within 0.5 % on the shared panoramas).
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from scipy.sparse._sparsetools import csr_matvecs  # (y += A X into a given y)
 
 from .layouts import Layout, Shape, get_layout
 from .mips import halvings
@@ -177,10 +179,24 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
             continue  # another plane of this orbit holds the representatives
         here = [a for a, q in zip(acts, planes[p], strict=True) if q == p]
         flat = jj * W + ii
-        best = flat.copy()
-        for a in here:
-            _, j2, i2 = a(p, jj, ii)
-            np.minimum(best, j2 * W + i2, out=best)
+        rows = {tuple(a.row[p]) for a in here}
+        cols = {tuple(a.col[p]) for a in here}
+        if (
+            all(r[2] == 0 for r in rows)
+            and all(c[1] == 0 for c in cols)
+            and (len(rows) * len(cols) == len({(tuple(a.row[p]), tuple(a.col[p])) for a in here}))
+        ):
+            # No transposes, and every row map goes with every column map: the orbit's least
+            # texel has the least row and the least column (1-D minima).
+            wrap = here[0].wrap or 1 << 62
+            j0 = np.min([r0 + rj * np.arange(H) for r0, rj, _ in rows], axis=0)
+            i0 = np.min([(c0 + ci * np.arange(W)) % wrap for c0, _, ci in cols], axis=0)
+            best = np.add.outer(j0 * W, i0)
+        else:
+            best = flat.copy()
+            for a in here:
+                _, j2, i2 = a(p, jj, ii)
+                np.minimum(best, j2 * W + i2, out=best)
         rep = (best == flat) & dst.valid(shape)[p]
         out.append(p * H * W + np.flatnonzero(rep))
     return np.concatenate(out)
@@ -189,31 +205,53 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
 @dataclass(frozen=True, eq=False)
 class Images:
     """The stacked images of a symmetric plan: ``sources`` (n_box, |G|) padded source
-    positions, ``targets`` (n_F, |G|) output texels."""
+    positions (of the first ``n_level0`` box positions, those on level 0, ``raw`` gives the
+    map's own texel where it is one: level 0 is read in place, not copied), ``targets``
+    (n_F, |G|) output texels."""
 
     sources: NDArray[np.int32]
     targets: NDArray[np.int32]
+    raw: NDArray[np.int32]
+    border: NDArray[np.intp]  # flat indices into raw of positions on level 0's border
 
     @property
     def nbytes(self) -> int:
-        return int(self.sources.nbytes + self.targets.nbytes)
+        return int(self.sources.nbytes + self.targets.nbytes + self.raw.nbytes)
 
-    def apply(self, matrix: sp.csr_matrix, store: NDArray[np.float32], n_dst: int) -> NDArray:
-        """(n_dst, C') float32 from the padded source ``store`` (rows, C'), C' % 4 == 0."""
-        lanes = store.shape[1] // 4
-        stacked = store.view(np.complex128)[self.sources]  # (n_box, G, lanes)
+    def apply(self, matrix: sp.csr_matrix, level0: NDArray, store: NDArray, out: NDArray,
+              scratch: Callable[..., NDArray], fresh: bool) -> None:  # fmt: skip
+        """``out`` (n_dst, C) from level 0 (P, H, W, C) and the padded ``store`` (rows, C),
+        through arrays from ``scratch(name, shape, dtype, fresh)``. Texels move as single
+        C-float items (numpy's take and put of whole rows)."""
+        C = store.shape[1]
+        item = np.dtype((np.void, 4 * C))
         n_box, n_g = self.sources.shape
-        values = matrix @ stacked.reshape(n_box, -1).view(np.float32)
-        out = np.zeros((n_dst, lanes), np.complex128)
-        out[self.targets] = np.ascontiguousarray(values).view(np.complex128).reshape(-1, n_g, lanes)
-        return out.view(np.float32)
+        stacked = scratch("stacked", (n_box, n_g), item, fresh)
+        n0 = len(self.raw)
+        np.take(level0.reshape(-1).view(item), self.raw, out=stacked[:n0], mode="clip")
+        stored = store.reshape(-1).view(item)
+        if len(self.border):
+            flat0 = stacked[:n0].reshape(-1)
+            flat0[self.border] = stored[self.sources[:n0].reshape(-1)[self.border]]
+        np.take(stored, self.sources[n0:], out=stacked[n0:], mode="clip")
+        n_rep = self.targets.shape[0]
+        values = scratch("values", (n_rep, n_g * C), np.float32, fresh)
+        values[...] = 0.0
+        right = stacked.view(np.float32).reshape(n_box, n_g * C)
+        csr_matvecs(n_rep, n_box, n_g * C, matrix.indptr, matrix.indices, matrix.data,
+                    right.reshape(-1), values.reshape(-1))  # fmt: skip
+        out.reshape(-1).view(item)[self.targets] = values.reshape(-1).view(item).reshape(n_rep, n_g)
 
 
-def _source_images(grid: SourceGrid, box: NDArray[np.int64], elements: list[int]) -> NDArray:
-    """(n_box, |G|) int32: the padded positions of the images of sorted positions ``box``."""
+def _source_images(grid: SourceGrid, box: NDArray[np.int64], elements: list[int]
+                   ) -> tuple[NDArray, NDArray, NDArray]:  # fmt: skip
+    """(n_box, |G|) int32: the padded positions of the images of sorted positions ``box``;
+    and for those on level 0, the texel of the map itself (where not on the border) and the
+    flat indices of the border ones."""
     out = np.empty((len(box), len(elements)), np.int32)
     level = np.searchsorted(grid.offset, box, side="right") - 1
     cuts = np.searchsorted(level, np.arange(len(grid.keys) + 1))
+    raw = np.zeros((int(cuts[1]), len(elements)), np.int32)
     for lev in range(len(grid.keys)):
         part = slice(cuts[lev], cuts[lev + 1])
         if part.start == part.stop:
@@ -231,7 +269,11 @@ def _source_images(grid: SourceGrid, box: NDArray[np.int64], elements: list[int]
             q2, j2, i2 = _images(acts, q, j[on_q], i[on_q])
             rows = slice(part.start + planes[q], part.start + planes[q + 1])
             out[rows] = grid.offset[lev] + (q2 * (H + 2) + j2 + 1) * (W + 2) + i2 + 1
-    return out
+            if lev == 0:
+                inside = (j2 >= 0) & (j2 < H) & (i2 >= 0) & (i2 < W)
+                raw[rows] = np.where(inside, (q2 * H + j2) * W + i2, -1)
+    border = np.flatnonzero(raw < 0)
+    return out, raw, border
 
 
 def symmetric_stencil(
@@ -278,5 +320,6 @@ def symmetric_stencil(
         pl = slice(planes[q], planes[q + 1])
         q2, j2, i2 = _images(acts, q, j[pl], i[pl])
         targets[pl] = (q2 * H + j2) * W + i2
-    images = Images(_source_images(taps.grid, box, elements), targets)
+    sources, raw, border = _source_images(taps.grid, box, elements)
+    images = Images(sources, targets, raw, border)
     return matrix, taps.used_levels(), images
