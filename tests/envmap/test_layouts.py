@@ -10,15 +10,22 @@ import pytest
 from envshade.envmap import (
     CUBE_ARRANGEMENTS,
     LAYOUTS,
-    arrangement_lookup,
-    arrangement_solid_angles,
-    arrangement_texel_directions,
     cube_direction,
     cube_lookup,
+    cube_solid_angles,
+    cube_texel_directions,
     pack_cube,
     unpack_cube,
 )
-from envshade.envmap.cubelayouts import arrangement_valid
+
+
+def _arranged(name: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An arrangement image's texel directions, validity and solid angles (0 off the faces)."""
+    d = pack_cube(cube_texel_directions(n), name)
+    ok = pack_cube(np.ones((6, n, n, 1), bool), name)[..., 0]
+    w = pack_cube(cube_solid_angles(n)[..., None], name)[..., 0]
+    return d, ok, w
+
 
 EXACT = ("latlong", "cube")
 
@@ -117,13 +124,16 @@ def test_cube_lookup_matches_spec_table() -> None:
 
 @pytest.mark.parametrize("name", list(CUBE_ARRANGEMENTS))
 def test_arrangements_identity_and_solid_angles(name: str) -> None:
+    # Each texel of the image looks where the cube texel it holds looks: direction -> face
+    # texel (the OpenGL rule) -> the image position that face texel is packed to.
     n = 16
-    d = arrangement_texel_directions(name, n)
-    ok = arrangement_valid(name, n)
-    r, c = arrangement_lookup(d[ok], name, n)
-    rr, cc = np.nonzero(ok)
-    assert np.array_equal(r, rr) and np.array_equal(c, cc)
-    w = arrangement_solid_angles(name, n)
+    d, ok, w = _arranged(name, n)
+    where = pack_cube(np.arange(6 * n * n).reshape(6, n, n, 1), name)[..., 0]
+    f, s, t = cube_lookup(d[ok])
+    texel = (f * n + np.minimum((t * n).astype(int), n - 1)) * n + np.minimum(
+        (s * n).astype(int), n - 1
+    )
+    assert np.array_equal(texel, where[ok])
     assert abs(w.sum() / (4 * np.pi) - 1) < 1e-9 and (w[~ok] == 0).all()
     faces = np.random.default_rng(0).random((6, n, n, 3)).astype(np.float32)
     assert np.array_equal(unpack_cube(pack_cube(faces, name), name), faces)
@@ -134,8 +144,7 @@ def test_cross_edges_line_up(name: str) -> None:
     # Any two texels next to each other in the cross image (both on faces) are neighbours on
     # the sphere: about one texel apart. A flipped or turned face would put them far apart.
     n = 16
-    d = arrangement_texel_directions(name, n)
-    ok = arrangement_valid(name, n)
+    d, ok, _ = _arranged(name, n)
     step = 2.0 / n * 1.01  # the largest texel pitch (at a face centre), in radians
     for axis in (0, 1):
         a = np.moveaxis(d, axis, 0)

@@ -9,9 +9,6 @@ from . import procedural, symmetry
 from .convert import clear_plan_cache, convert, default_size, rotate, rotation_matrix
 from .cubelayouts import (
     CUBE_ARRANGEMENTS,
-    arrangement_lookup,
-    arrangement_solid_angles,
-    arrangement_texel_directions,
     cube_direction,
     cube_lookup,
     cube_solid_angles,
@@ -49,7 +46,6 @@ __all__ = [
     "ALL_LAYOUTS", "CUBE_ARRANGEMENTS", "CUBE_FILE_LAYOUTS", "IMAGE_LAYOUTS", "LAYOUTS",
     "MAP_TYPES", "PLANS", "AngularMap", "CubeMap", "EnvMap", "LatLongMap", "Layout", "Levels",
     "MirrorBallMap", "OctahedralMap", "ParaboloidMap", "Plan", "PlanCache", "SphereMap",
-    "arrangement_lookup", "arrangement_solid_angles", "arrangement_texel_directions",
     "clear_plan_cache", "convert", "cube_direction", "cube_lookup", "cube_solid_angles",
     "cube_texel_directions", "default_size", "get_layout", "latlong_solid_angles",
     "latlong_texel_directions", "make_env", "mip_chain", "pack_cube", "procedural", "rotate",

@@ -22,24 +22,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..conventions import CUBE_FACE_SUFFIXES
 from .layouts import LAYOUTS
 
 __all__ = [
-    "cube_lookup",
-    "cube_direction",
-    "cube_texel_directions",
-    "cube_solid_angles",
-    "CUBE_ARRANGEMENTS",
-    "FACE_SUFFIXES",
-    "pack_cube",
-    "unpack_cube",
-    "arrangement_face_size",
-    "arrangement_texel_directions",
-    "arrangement_solid_angles",
-    "arrangement_valid",
-    "arrangement_lookup",
-]
+    "cube_lookup", "cube_direction", "cube_texel_directions", "cube_solid_angles",
+    "CUBE_ARRANGEMENTS", "pack_cube", "unpack_cube", "arrangement_face_size",
+]  # fmt: skip
 
 
 def cube_lookup(
@@ -68,8 +56,6 @@ def cube_solid_angles(n: int) -> NDArray[np.float64]:
     """Exact solid angle of every texel of an n x n cube, (6, n, n); they sum to 4 pi."""
     return np.array(LAYOUTS["cube"].solid_angles((6, n, n)))
 
-
-FACE_SUFFIXES = CUBE_FACE_SUFFIXES
 
 #: name -> (grid rows, grid columns, {face: (cell row, cell column, quarter turns)}).
 CUBE_ARRANGEMENTS: dict[str, tuple[int, int, dict[int, tuple[int, int, int]]]] = {
@@ -130,36 +116,3 @@ def unpack_cube(image: ArrayLike, name: str) -> NDArray[Any]:
     for face, (r, c, rot) in slots.items():
         out[face] = np.rot90(img[r * n : (r + 1) * n, c * n : (c + 1) * n], -rot)
     return out
-
-
-def arrangement_texel_directions(name: str, n: int) -> NDArray[np.float64]:
-    """Unit directions of the texel centres of an arrangement image, (rows N, cols N, 3); 0 in
-    the empty cells."""
-    return pack_cube(cube_texel_directions(n), name)
-
-
-def arrangement_solid_angles(name: str, n: int) -> NDArray[np.float64]:
-    """Exact solid angles of the texels of an arrangement image; 0 in the empty cells."""
-    return pack_cube(cube_solid_angles(n)[..., None], name)[..., 0]
-
-
-def arrangement_valid(name: str, n: int) -> NDArray[np.bool_]:
-    """(rows N, cols N) bool: the texels that belong to a face."""
-    return pack_cube(np.ones((6, n, n, 1), bool), name)[..., 0]
-
-
-def arrangement_lookup(
-    dirs: ArrayLike, name: str, n: int
-) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Row and column of the arrangement texel that contains each direction, (...) each."""
-    rows, cols, slots = _arr(name)
-    f, s, t = cube_lookup(dirs)
-    i = np.minimum((s * n).astype(np.intp), n - 1)
-    j = np.minimum((t * n).astype(np.intp), n - 1)
-    cell_r = np.array([slots[k][0] for k in range(6)])[f]
-    cell_c = np.array([slots[k][1] for k in range(6)])[f]
-    rot = np.array([slots[k][2] for k in range(6)])[f]
-    # np.rot90(a, 2) maps (j, i) to (n-1-j, n-1-i); only 0 and 2 quarter turns are used.
-    j = np.where(rot == 2, n - 1 - j, j)
-    i = np.where(rot == 2, n - 1 - i, i)
-    return cell_r * n + j, cell_c * n + i

@@ -48,15 +48,9 @@ from numpy.typing import ArrayLike, NDArray
 from ..conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
 
 __all__ = [
-    "Layout",
-    "LAYOUTS",
-    "IMAGE_LAYOUTS",
-    "CUBE_FILE_LAYOUTS",
-    "ALL_LAYOUTS",
-    "get_layout",
-    "latlong_texel_directions",
-    "latlong_solid_angles",
-]
+    "Layout", "LAYOUTS", "IMAGE_LAYOUTS", "CUBE_FILE_LAYOUTS", "ALL_LAYOUTS", "get_layout",
+    "latlong_texel_directions", "latlong_solid_angles",
+]  # fmt: skip
 
 Array = NDArray[np.floating]
 F64 = NDArray[np.float64]
@@ -133,7 +127,7 @@ class Layout:
         """Plane index and centre coordinates of every texel, each (P, H, W)."""
         axes = [np.arange(shape[0])] + [np.arange(n, dtype=dtype) + 0.5 for n in shape[1:]]
         p, y, x = np.meshgrid(*axes, indexing="ij")
-        return p.astype(np.intp), x, y
+        return p.astype(np.intp), x, y  # type: ignore[return-value]
 
     def texel_directions(self, shape: Shape, dtype: type = np.float64) -> Array:
         """Unit directions of every texel centre, (P, H, W, 3) (finite also where masked);
@@ -362,7 +356,7 @@ class CubeLayout(Layout):
         x, y = np.meshgrid(e, e, indexing="ij")
         area = np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))
         w = area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
-        return np.broadcast_to(w.T, shape).copy()
+        return np.broadcast_to(w.T, shape)  # (one face, shared: read-only)
 
     def _pad(self, shape: Shape) -> NDArray[np.int64]:
         # Beyond an edge: the texel of the adjacent face found by stepping a hair across it;

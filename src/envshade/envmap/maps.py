@@ -19,22 +19,12 @@ from ..conventions import luminance
 from .cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
 from .layouts import ALL_LAYOUTS, LAYOUTS, Layout, Shape, get_layout
 from .mips import mip_chain
-from .plan import PlanCache, direction_plan, resample, rotation_key
+from .plan import PlanCache, direction_plan, mean_radiance, resample, rotation_key
 
 __all__ = [
-    "EnvMap",
-    "LatLongMap",
-    "CubeMap",
-    "MirrorBallMap",
-    "AngularMap",
-    "SphereMap",
-    "ParaboloidMap",
-    "OctahedralMap",
-    "MAP_TYPES",
-    "make_env",
-    "default_size",
-    "sample_latlong",
-]
+    "EnvMap", "LatLongMap", "CubeMap", "MirrorBallMap", "AngularMap", "SphereMap",
+    "ParaboloidMap", "OctahedralMap", "MAP_TYPES", "make_env", "default_size", "sample_latlong",
+]  # fmt: skip
 
 E = TypeVar("E", bound="EnvMap")
 
@@ -89,10 +79,6 @@ class EnvMap:
     def channels(self) -> int:
         return int(self.data.shape[-1])
 
-    def flat(self) -> NDArray[np.float32]:
-        """The texels as (P*H*W, C), in the flat order of the layout tables."""
-        return self.data.reshape(-1, self.channels)
-
     def directions(self) -> NDArray[np.float64]:
         """Unit direction of every texel centre, shape ``data.shape[:-1] + (3,)``."""
         d = self.geometry.texel_directions(self.plane_shape)
@@ -132,9 +118,8 @@ class EnvMap:
         return c / n if n > 0 else np.array(dirs[k], np.float64)
 
     def power(self) -> NDArray[np.float64]:
-        """Total power: integral of L over the sphere, (C,) in W/m^2-ish radiance units x sr."""
-        w = self.solid_angles()
-        return (w[..., None] * self.data).reshape(-1, self.channels).sum(axis=0, dtype=np.float64)
+        """Total power sum(omega L), the integral of L over the sphere, (C,) float64."""
+        return mean_radiance(self.geometry, self.plane_shape, self.data) * self.solid_angles().sum()
 
     # -- derived maps --------------------------------------------------------------------------
     def with_data(self: E, data: ArrayLike) -> E:

@@ -209,7 +209,9 @@ class Levels:
 
 
 @functools.lru_cache(maxsize=64)
-def _ring(layout: Layout, shape: Shape) -> tuple[tuple[NDArray[np.intp], ...], ...]:
+def _ring(
+    layout: Layout, shape: Shape
+) -> tuple[tuple[NDArray[np.intp], ...], tuple[NDArray[np.intp], ...], NDArray[np.bool_]]:
     """The border of a padded level: its positions (plane, row, column), the texel each reads
     (plane, row, column) and whether there is one (not where there is no data, nor at a cube
     corner, which is filled apart)."""
@@ -219,7 +221,7 @@ def _ring(layout: Layout, shape: Shape) -> tuple[tuple[NDArray[np.intp], ...], .
     where = np.nonzero(border)
     texels = table[where]
     inside = texels >= 0
-    return where, np.unravel_index(np.maximum(texels, 0), shape), inside  # type: ignore[return-value]
+    return where, np.unravel_index(np.maximum(texels, 0), shape), inside
 
 
 def mip_chain(

@@ -33,30 +33,14 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from . import symmetry
+from . import taps as tp
 from .layouts import Layout, Shape, get_layout
 from .mips import Levels, compact_solid_angles
-from .taps import (
-    CHUNK,
-    SourceGrid,
-    Taps,
-    stencil_matrix,
-    subsampled_taps,
-    supersampling,
-    target_directions,
-    target_footprints,
-    turn,
-)
 
 __all__ = [
-    "Plan",
-    "PlanCache",
-    "PlanKey",
-    "PLANS",
-    "build_plan",
-    "direction_plan",
-    "resample",
+    "Plan", "PlanCache", "PlanKey", "PLANS", "build_plan", "direction_plan", "resample",
     "rotation_matrix",
-]
+]  # fmt: skip
 
 F32 = NDArray[np.float32]
 I32 = NDArray[np.int32]
@@ -107,7 +91,7 @@ class Plan:
         """The source's padded levels, each built into its rows of one (grid.total, lanes)
         store (channels beyond the data's stay zero; rows of levels not built are unset)."""
         layout, shape = get_layout(self.key[0]), self.key[1]
-        grid = SourceGrid(layout, shape)
+        grid = tp.SourceGrid(layout, shape)
         store = self._scratch(f"store{lanes}", (grid.total, lanes), np.float32, fresh)
 
         def slot(key: tuple[int, int]) -> F32:
@@ -163,38 +147,38 @@ def build_plan(key: PlanKey) -> Plan:
         return Plan(key, matrix, levels, None, int(np.prod(key[3])), images)
     src_name, src_shape, dst_name, dst_shape, rotation, filter, antialias = key
     src, dst = get_layout(src_name), get_layout(dst_name)
-    taps = Taps(src, src_shape)
+    taps = tp.Taps(src, src_shape)
     rot = None if rotation is None else np.asarray(rotation, np.float64).reshape(3, 3)
     rows = np.flatnonzero(dst.valid(dst_shape)) if dst.masked else None
     n_rows = int(np.prod(dst_shape)) if rows is None else len(rows)
-    ss = supersampling(src, src_shape, dst, dst_shape, n_rows) if antialias else 1
+    ss = tp.supersampling(src, src_shape, dst, dst_shape, n_rows) if antialias else 1
     if ss > 1:
-        idx, w = subsampled_taps(taps, dst, dst_shape, rows, ss, rot, filter)
+        idx, w = tp.subsampled_taps(taps, dst, dst_shape, rows, ss, rot, filter)
     else:
         k = 1 if filter == "nearest" else (8 if antialias else 4)
         idx, w = np.empty((n_rows, k), np.int32), np.empty((n_rows, k), np.float32)
-        for c0 in range(0, n_rows, CHUNK):
-            part = np.arange(c0, min(c0 + CHUNK, n_rows))
+        for c0 in range(0, n_rows, tp.CHUNK):
+            part = np.arange(c0, min(c0 + tp.CHUNK, n_rows))
             texels = part if rows is None else rows[part]
-            d = turn(target_directions(dst, dst_shape, texels), rot)
-            foot = target_footprints(dst, dst_shape, texels) if antialias else None
+            d = tp.turn(tp.target_directions(dst, dst_shape, texels), rot)
+            foot = tp.target_footprints(dst, dst_shape, texels) if antialias else None
             idx[part], w[part] = taps.read(d, filter, foot)
-    matrix = stencil_matrix(idx, w, taps.grid.total)
+    matrix = tp.stencil_matrix(idx, w, taps.grid.total)
     return Plan(key, matrix, taps.used_levels(), rows, int(np.prod(dst_shape)))
 
 
 def direction_plan(layout: Layout, shape: Shape, dirs: NDArray, filter: str) -> Plan:
     """A plan that samples a map at arbitrary directions (n, 3): seamless bilinear at level 0
     (``nearest``: the texel holding each direction). Not cached."""
-    taps = Taps(layout, shape)
+    taps = tp.Taps(layout, shape)
     d = np.asarray(dirs, np.float32).reshape(-1, 3)
     idx = np.empty((len(d), 1 if filter == "nearest" else 4), np.int32)
     w = np.empty(idx.shape, np.float32)
-    for c0 in range(0, len(d), CHUNK):
-        part = slice(c0, c0 + CHUNK)
+    for c0 in range(0, len(d), tp.CHUNK):
+        part = slice(c0, c0 + tp.CHUNK)
         idx[part], w[part] = taps.read(d[part], filter, None)
     key: PlanKey = (layout.name, shape, "directions", (1, len(d), 1), None, filter, False)
-    return Plan(key, stencil_matrix(idx, w, taps.grid.total), taps.used_levels(), None, len(d))
+    return Plan(key, tp.stencil_matrix(idx, w, taps.grid.total), taps.used_levels(), None, len(d))
 
 
 class PlanCache:
@@ -243,7 +227,7 @@ PLANS = PlanCache()
 #: Largest correction of the final power scale (beyond it the scale is not applied).
 _MAX_POWER_SCALE = 0.1
 #: Rows of a map summed at a time in float32 for its mean radiance (then added in float64).
-_MEAN_ROWS = 64
+_MEAN_ROWS = 32
 
 
 def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> NDArray[np.float64]:
@@ -259,11 +243,10 @@ def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> 
 def rotation_key(rotation: object) -> tuple[float, ...] | None:
     """A rotation (3x3 orthonormal, or (yaw, pitch, roll) radians) as 9 floats; None for the
     identity or None."""
-    if rotation is None:
+    r = None if rotation is None else np.asarray(rotation, dtype=np.float64)
+    r = rotation_matrix(*r) if r is not None and r.shape == (3,) else r
+    if r is None:
         return None
-    r = np.asarray(rotation, dtype=np.float64)
-    if r.shape == (3,):
-        r = rotation_matrix(*r)
     if r.shape != (3, 3) or not np.allclose(r @ r.T, np.eye(3), atol=1e-6):
         raise ValueError("rotation must be a 3x3 orthonormal matrix or (yaw, pitch, roll)")
     if np.allclose(r, np.eye(3), atol=1e-15):

@@ -7,7 +7,7 @@ permutation of the faces with a flip or transpose of each; on the mirror ball, s
 angular and octahedral maps (centred on +Z) the two mirrors alone, as flips of the image. Each
 element's action on a plane is affine in (row, column) (columns modulo W for lat-long), and is
 derived from the layout's own maps at the plane's middle texel, then checked on sample texels
-(:func:`action`); padded positions (the seamless border) follow the same affine map.
+(:func:`actions`); padded positions (the seamless border) follow the same affine map.
 
 A resampling between two layouts that admit the same elements, without rotation and with one
 trilinear read per output texel, is equivariant: the taps of output texel g t are g applied to
@@ -36,26 +36,16 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse._sparsetools import csr_matvecs  # (y += A X into a given y)
 
+from . import taps as tp
 from .layouts import Layout, Shape, get_layout
 from .mips import halvings
-from .taps import (
-    CHUNK,
-    SourceGrid,
-    Taps,
-    stencil_matrix,
-    supersampling,
-    target_directions,
-    target_footprints,
-)
 
-__all__ = ["GROUP", "group_matrix", "action", "actions", "symmetric_stencil", "Images"]
+__all__ = ["GROUP", "group_matrix", "actions", "symmetric_stencil", "Images"]
 
 #: An element (k, f, m): g = M^f R^k X^m.
 GROUP: tuple[tuple[int, int, int], ...] = tuple(
     (k, f, m) for m in (0, 1) for f in (0, 1) for k in range(4)
 )
-#: Layouts centred on +Z whose texels admit the two mirrors as image flips.
-_PROBES = ("mirrorball", "spheremap", "angular", "octahedral")
 
 
 def group_matrix(k: int, f: int, m: int) -> NDArray[np.float64]:
@@ -96,21 +86,14 @@ def _chosen(layout: Layout, shape: Shape, elements: list[int], check: bool = Tru
 def _images(acts: list[Action], q: int, j: NDArray, i: NDArray) -> tuple[NDArray, ...]:
     """The images of texels (j, i) (n,) of plane q under every action: planes (E,), rows and
     columns (n, E)."""
-    row = np.array([a.row[q] for a in acts])
-    col = np.array([a.col[q] for a in acts])
-    j, i = j[:, None], i[:, None]
+    row = np.array([a.row[q] for a in acts], np.int32)
+    col = np.array([a.col[q] for a in acts], np.int32)
+    j, i = j.astype(np.int32)[:, None], i.astype(np.int32)[:, None]
     j2 = row[:, 0] + row[:, 1] * j + row[:, 2] * i
     i2 = col[:, 0] + col[:, 1] * j + col[:, 2] * i
     if acts[0].wrap:
         i2 %= acts[0].wrap
     return np.array([a.plane[q] for a in acts]), j2, i2
-
-
-def _admissible(layout: Layout, shape: Shape, element: tuple[int, int, int]) -> bool:
-    k, f, m = element
-    if layout.name == "latlong":
-        return k == 0 or shape[2] % 4 == 0 or (k == 2 and shape[2] % 2 == 0)
-    return layout.name == "cube" or (layout.name in _PROBES and k == 0)
 
 
 @functools.lru_cache(maxsize=64)
@@ -133,8 +116,8 @@ def actions(layout: Layout, shape: Shape, check: bool = True) -> tuple[Action | 
     ok = layout.valid(shape)[pp, jj, ii]
     turned = np.einsum("gab,pnb->gpna", mats, layout.texel_to_dir(pp, ii + 0.5, jj + 0.5, shape)[0])
     out: list[Action | None] = []
-    for n, element in enumerate(GROUP):
-        if not _admissible(layout, shape, element) or (p2[n] != p2[n][:, :1]).any():
+    for n in range(len(GROUP)):
+        if (p2[n] != p2[n][:, :1]).any():
             out.append(None)
             continue
         dx, dy = 4.0 * (x2[n, :, 1:] - x2[n, :, :1]), 4.0 * (y2[n, :, 1:] - y2[n, :, :1])
@@ -153,11 +136,6 @@ def actions(layout: Layout, shape: Shape, check: bool = True) -> tuple[Action | 
             good = good and np.allclose(turned[n, q][ok[q]], image[ok[q]], atol=1e-6)
         out.append(act if good else None)
     return tuple(out)
-
-
-def action(layout: Layout, shape: Shape, element: tuple[int, int, int]) -> Action | None:
-    """The element's texel permutation on ``shape`` (None where it is not one)."""
-    return actions(layout, shape)[GROUP.index(element)]
 
 
 def _elements(src: Layout, src_shape: Shape, dst: Layout, dst_shape: Shape) -> list[int]:
@@ -243,7 +221,7 @@ class Images:
         out.reshape(-1).view(item)[self.targets] = values.reshape(-1).view(item).reshape(n_rep, n_g)
 
 
-def _source_images(grid: SourceGrid, box: NDArray[np.int64], elements: list[int]
+def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[int]
                    ) -> tuple[NDArray, NDArray, NDArray]:  # fmt: skip
     """(n_box, |G|) int32: the padded positions of the images of sorted positions ``box``;
     and for those on level 0, the texel of the map itself (where not on the border) and the
@@ -286,7 +264,7 @@ def symmetric_stencil(
     n_dst = int(np.prod(dst_shape))
     if rotation is not None or filter != "bilinear":
         return None
-    if antialias and supersampling(src, src_shape, dst, dst_shape, n_dst) > 1:
+    if antialias and tp.supersampling(src, src_shape, dst, dst_shape, n_dst) > 1:
         return None
     elements = _elements(src, src_shape, dst, dst_shape)
     if not elements:
@@ -296,20 +274,22 @@ def symmetric_stencil(
         cap = halvings(src_shape[2]) - 2  # (turns permute columns of widths 4 n only)
         if cap < halvings(src_shape[1]) - 1:  # (too few u-levels left: the mirrors alone)
             elements, cap = [n for n in elements if GROUP[n][0] == 0], None
-    taps = Taps(src, src_shape, cap)
+    taps = tp.Taps(src, src_shape, cap)
     reps = _representatives(dst, dst_shape, elements)
     k = 8 if antialias else 4
     idx, w = np.empty((len(reps), k), np.int32), np.empty((len(reps), k), np.float32)
-    for c0 in range(0, len(reps), CHUNK):
-        part = slice(c0, c0 + CHUNK)
-        foot = target_footprints(dst, dst_shape, reps[part]) if antialias else None
-        idx[part], w[part] = taps.read(target_directions(dst, dst_shape, reps[part]), filter, foot)
+    for c0 in range(0, len(reps), tp.CHUNK):
+        part = slice(c0, c0 + tp.CHUNK)
+        foot = tp.target_footprints(dst, dst_shape, reps[part]) if antialias else None
+        idx[part], w[part] = taps.read(
+            tp.target_directions(dst, dst_shape, reps[part]), filter, foot
+        )
     mark = np.zeros(taps.grid.total, bool)
     mark[idx[w != 0]] = True
     box = np.flatnonzero(mark)
     rank = np.zeros(taps.grid.total, np.int32)
     rank[box] = np.arange(len(box), dtype=np.int32)
-    matrix = stencil_matrix(rank[idx], w, len(box))
+    matrix = tp.stencil_matrix(rank[idx], w, len(box))
     acts = _chosen(dst, dst_shape, elements)
     P, H, W = dst_shape
     p, rest = np.divmod(reps, H * W)

@@ -35,15 +35,9 @@ from .layouts import Layout, Shape
 from .mips import Levels, compact_solid_angles, halvings
 
 __all__ = [
-    "SourceGrid",
-    "Taps",
-    "stencil_matrix",
-    "supersampling",
-    "subsampled_taps",
-    "target_directions",
-    "target_footprints",
-    "turn",
-]
+    "SourceGrid", "Taps", "stencil_matrix", "supersampling", "subsampled_taps",
+    "target_directions", "target_footprints", "turn",
+]  # fmt: skip
 
 F32 = NDArray[np.float32]
 I32 = NDArray[np.int32]
@@ -90,10 +84,6 @@ class SourceGrid:
         self.offset = starts[:-1].astype(np.int32)
         self.total = int(starts[-1])
 
-    def level_of(self, column: NDArray[np.integer]) -> NDArray[np.intp]:
-        """Level id of plan columns (flat indices into the concatenated padded levels)."""
-        return np.searchsorted(self.offset, column, side="right") - 1
-
     def bilinear(self, level: NDArray[np.int16], p: NDArray, x: F32, y: F32, scale: F32
                  ) -> tuple[I32, F32]:  # fmt: skip
         """Seamless bilinear taps (n, 4) and weights (n, 4), times ``scale`` (n,), of points at
@@ -135,24 +125,12 @@ class SourceGrid:
         return (plane * ((H + 2) * (W + 2)) + (row + 1) * (W + 2) + col + 1).astype(np.int32)
 
 
-class Validity:
-    """1 where a plan column holds data, 0 where not (padded levels of a masked source)."""
-
-    def __init__(self, grid: SourceGrid) -> None:
-        ones = np.ones(grid.shape + (1,), np.float32)
-        self.levels, self.grid = Levels(grid.layout, grid.shape, ones), grid
-        self.flat = np.zeros(grid.total, np.float32)
-        self.done: set[int] = set()
-
-    def __call__(self, columns: I32) -> F32:
-        for lev in np.unique(self.grid.level_of(columns)).tolist():
-            if lev not in self.done:
-                a, b = self.grid.keys[lev]
-                pad = self.levels.padded(a, b)
-                off = int(self.grid.offset[lev])
-                self.flat[off : off + pad.size] = (pad.reshape(-1) > 0.5).astype(np.float32)
-                self.done.add(lev)
-        return self.flat[columns]
+def validity(grid: SourceGrid) -> F32:
+    """(grid.total,) float32: 1 where a plan column holds data, 0 where not (the padded levels
+    of a masked source's validity; every level: masked sources are probes, small)."""
+    ones = Levels(grid.layout, grid.shape, np.ones(grid.shape + (1,), np.float32))
+    parts = [ones.padded(a, b).reshape(-1) > 0.5 for a, b in grid.keys]
+    return np.concatenate(parts).astype(np.float32)
 
 
 class Taps:
@@ -161,7 +139,7 @@ class Taps:
     def __init__(self, layout: Layout, shape: Shape, max_u: int | None = None) -> None:
         self.grid = SourceGrid(layout, shape)
         self.max_u = self.grid.max_u if max_u is None else min(max_u, self.grid.max_u)
-        self.validity = Validity(self.grid) if layout.masked else None
+        self.validity = validity(self.grid) if layout.masked else None
         self.used = np.zeros(len(self.grid.keys), bool)
 
     def used_levels(self) -> tuple[tuple[int, int], ...]:
@@ -179,22 +157,17 @@ class Taps:
         edges sigma_v, sigma_u (radians; sigma_u only for lat-long) at unit directions (n, 3)."""
         layout, shape = self.grid.layout, self.grid.shape
         fast = layout.name in ("latlong", "cube")  # (their maps are exact in float32)
-        d = dirs if fast else dirs.astype(np.float64)
-        p, x, y = layout.dir_to_texel(d, shape)
-        x, y = x.astype(np.float32), y.astype(np.float32)
-        if not sizes:
-            return p, x, y, None, None
-        if self.grid.latlong:
+        p, x, y = layout.dir_to_texel(dirs if fast else dirs.astype(np.float64), shape)
+        sig_v = sig_u = None
+        if sizes and self.grid.latlong:
             _, H, W = shape
-            sig_v = np.full(len(d), np.pi / H, np.float32)
+            sig_v = np.full(len(dirs), np.pi / H, np.float32)
             ex, ey, ez = dirs[:, 0], dirs[:, 1], dirs[:, 2]
             rho = np.sqrt(ex * ex + ez * ez)
-            sig_u = (rho / np.sqrt(rho * rho + ey * ey)) * np.float32(2.0 * np.pi / W)
-            return p, x, y, sig_v, sig_u.astype(np.float32)
-        jac = layout.jacobian(
-            p, x if fast else x.astype(np.float64), y if fast else y.astype(np.float64), shape
-        )
-        return p, x, y, np.sqrt(np.maximum(jac, 0.0)).astype(np.float32), None
+            sig_u = ((rho / np.sqrt(rho * rho + ey * ey)) * (2.0 * np.pi / W)).astype(np.float32)
+        elif sizes:
+            sig_v = np.sqrt(np.maximum(layout.jacobian(p, x, y, shape), 0.0)).astype(np.float32)
+        return p, x.astype(np.float32), y.astype(np.float32), sig_v, sig_u
 
     def read(self, dirs: F32, filter: str, footprint: F32 | None) -> tuple[I32, F32]:
         """Columns and weights (n, k) of the source at unit directions (n, 3): k = 1
@@ -245,7 +218,7 @@ class Taps:
         """Normalised convolution for a masked source, in place (see the module docstring)."""
         if self.validity is None:
             return
-        w *= self.validity(idx)
+        w *= self.validity[idx]
         total = np.einsum("nk->n", w)  # (w.sum(axis=1) is slow along a short axis)
         good = total > 1e-6
         w /= np.where(good, total, np.float32(1.0))[:, None]
