@@ -126,6 +126,7 @@ def split_sum_lut(size: int = 64, samples: int = 512) -> NDArray[np.float32]:
 
 @_per_env
 def brightest_direction(env: EnvMap) -> NDArray[np.float64]:
-    """Unit direction of the map's brightest spot: the luminance-weighted centre of a sun's
-    disc, not one hot texel (:meth:`envshade.envmap.EnvMap.brightest_direction`)."""
-    return env.brightest_direction()
+    """Unit direction of the brightest spot of the map averaged to an 8 x 8 cube (the one
+    method, :meth:`envshade.envmap.EnvMap.brightest_direction`, on a map too coarse for one hot
+    texel to decide it)."""
+    return env_cube(env, 8).brightest_direction()
