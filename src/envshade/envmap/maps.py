@@ -19,7 +19,7 @@ from ..conventions import luminance
 from .cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
 from .layouts import ALL_LAYOUTS, LAYOUTS, Layout, Shape, get_layout
 from .mips import mip_chain
-from .plan import PlanCache, direction_plan, mean_radiance, resample, rotation_key
+from .plan import PlanCache, direction_plan, resample, rotation_key
 
 __all__ = [
     "EnvMap", "LatLongMap", "CubeMap", "MirrorBallMap", "AngularMap", "SphereMap",
@@ -118,8 +118,9 @@ class EnvMap:
         return c / n if n > 0 else np.array(dirs[k], np.float64)
 
     def power(self) -> NDArray[np.float64]:
-        """Total power sum(omega L), the integral of L over the sphere, (C,) float64."""
-        return mean_radiance(self.geometry, self.plane_shape, self.data) * self.solid_angles().sum()
+        """Total power sum(omega L), the integral of L over the sphere, (C,) float64 (exact)."""
+        w = self.solid_angles()[..., None]
+        return (w * self.data).reshape(-1, self.channels).sum(axis=0)
 
     # -- derived maps --------------------------------------------------------------------------
     def with_data(self: E, data: ArrayLike) -> E:
