@@ -1,4 +1,5 @@
-"""File arrangements of a cube map: crosses and strips (one image), ``faces`` (six images).
+"""Cube maps: the OpenGL direction <-> face maps as functions, and the file arrangements:
+crosses and strips (one image), ``faces`` (six images).
 
 Every arrangement places the OpenGL faces (array order of :mod:`envshade.conventions`, row 0 at
 t = 0) unflipped, so each face can be uploaded to glTexImage2D as it is; the only exception is
@@ -21,22 +22,40 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..conventions import CUBE_FACE_SUFFIXES
-from .cube import cube_lookup, cube_solid_angles, cube_texel_directions
+from .layouts import LAYOUTS
 
 __all__ = [
-    "CUBE_ARRANGEMENTS",
-    "FACE_SUFFIXES",
-    "pack_cube",
-    "unpack_cube",
-    "arrangement_face_size",
-    "arrangement_texel_directions",
-    "arrangement_solid_angles",
-    "arrangement_valid",
-    "arrangement_lookup",
-]
+    "cube_lookup", "cube_direction", "cube_texel_directions", "cube_solid_angles",
+    "CUBE_ARRANGEMENTS", "pack_cube", "unpack_cube", "arrangement_face_size",
+]  # fmt: skip
 
-FACE_SUFFIXES = CUBE_FACE_SUFFIXES
+
+def cube_lookup(
+    dirs: ArrayLike,
+) -> tuple[NDArray[np.intp], NDArray[np.floating], NDArray[np.floating]]:
+    """Face and face coordinates of directions, by the OpenGL major-axis rule.
+
+    dirs : (..., 3) float, need not be normalised (the zero vector maps to +X, s = t = 0.5).
+    Returns face (...) int in 0..5 (order +X,-X,+Y,-Y,+Z,-Z) and s, t (...) in [0, 1].
+    """
+    return LAYOUTS["cube"].dir_to_texel(np.asarray(dirs, np.float64), (6, 1, 1))
+
+
+def cube_direction(face: ArrayLike, s: ArrayLike, t: ArrayLike) -> NDArray[np.floating]:
+    """Unit direction of face coordinates (inverse of :func:`cube_lookup`), (..., 3)."""
+    s64, t64 = np.asarray(s, np.float64), np.asarray(t, np.float64)
+    return LAYOUTS["cube"].texel_to_dir(face, s64, t64, (6, 1, 1))[0]
+
+
+def cube_texel_directions(n: int) -> NDArray[np.float64]:
+    """Unit directions of every texel centre of an n x n cube: (6, n, n, 3), [f, row j, col i]."""
+    return np.array(LAYOUTS["cube"].texel_directions((6, n, n)))
+
+
+def cube_solid_angles(n: int) -> NDArray[np.float64]:
+    """Exact solid angle of every texel of an n x n cube, (6, n, n); they sum to 4 pi."""
+    return np.array(LAYOUTS["cube"].solid_angles((6, n, n)))
+
 
 #: name -> (grid rows, grid columns, {face: (cell row, cell column, quarter turns)}).
 CUBE_ARRANGEMENTS: dict[str, tuple[int, int, dict[int, tuple[int, int, int]]]] = {
@@ -97,36 +116,3 @@ def unpack_cube(image: ArrayLike, name: str) -> NDArray[Any]:
     for face, (r, c, rot) in slots.items():
         out[face] = np.rot90(img[r * n : (r + 1) * n, c * n : (c + 1) * n], -rot)
     return out
-
-
-def arrangement_texel_directions(name: str, n: int) -> NDArray[np.float64]:
-    """Unit directions of the texel centres of an arrangement image, (rows N, cols N, 3); 0 in
-    the empty cells."""
-    return pack_cube(cube_texel_directions(n), name)
-
-
-def arrangement_solid_angles(name: str, n: int) -> NDArray[np.float64]:
-    """Exact solid angles of the texels of an arrangement image; 0 in the empty cells."""
-    return pack_cube(cube_solid_angles(n)[..., None], name)[..., 0]
-
-
-def arrangement_valid(name: str, n: int) -> NDArray[np.bool_]:
-    """(rows N, cols N) bool: the texels that belong to a face."""
-    return pack_cube(np.ones((6, n, n, 1), bool), name)[..., 0]
-
-
-def arrangement_lookup(
-    dirs: ArrayLike, name: str, n: int
-) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Row and column of the arrangement texel that contains each direction, (...) each."""
-    rows, cols, slots = _arr(name)
-    f, s, t = cube_lookup(dirs)
-    i = np.minimum((s * n).astype(np.intp), n - 1)
-    j = np.minimum((t * n).astype(np.intp), n - 1)
-    cell_r = np.array([slots[k][0] for k in range(6)])[f]
-    cell_c = np.array([slots[k][1] for k in range(6)])[f]
-    rot = np.array([slots[k][2] for k in range(6)])[f]
-    # np.rot90(a, 2) maps (j, i) to (n-1-j, n-1-i); only 0 and 2 quarter turns are used.
-    j = np.where(rot == 2, n - 1 - j, j)
-    i = np.where(rot == 2, n - 1 - i, i)
-    return cell_r * n + j, cell_c * n + i

@@ -37,9 +37,14 @@ from numpy.typing import NDArray
 
 from ..checks import as_choice
 from ..conventions import latlong_uv_to_dir, luminance
-from ..envmap import CubeMap, EnvMap, LatLongMap, cube_lookup
-from ..envmap.cube import cube_texel_directions
-from ..envmap.latlong import latlong_texel_directions
+from ..envmap import (
+    CubeMap,
+    EnvMap,
+    LatLongMap,
+    cube_lookup,
+    cube_texel_directions,
+    latlong_texel_directions,
+)
 from . import _budget
 from ._blas import single_blas
 from .lobes import (
@@ -125,7 +130,7 @@ class _Chain:
             shape = lv.plane_shape
             table = lv.geometry.pad_table(shape)
             table = np.where(table >= 0, table, lv.geometry.nearest_valid(shape))
-            padded.append(lv.flat()[table.reshape(-1)])
+            padded.append(lv.data.reshape(-1, lv.channels)[table.reshape(-1)])
         self.offsets = np.concatenate([[0], np.cumsum([p.shape[0] for p in padded])[:-1]])
         flat = np.concatenate(padded, axis=0)
         self.planes = [np.ascontiguousarray(flat[:, ch]) for ch in range(self.c)]
@@ -162,7 +167,7 @@ class _Bright:
     taken from the source itself (the texels, centres and solid angles the brute force sums)."""
 
     def __init__(self, env: EnvMap) -> None:
-        flat = env.flat()
+        flat = env.data.reshape(-1, env.channels)
         sa = env.solid_angles().reshape(-1)
         lum = luminance(flat)
         valid = sa > 0
@@ -241,7 +246,7 @@ def _prefilter(
 ) -> list[EnvMap]:
     work_size = _work_size(env, size)
     bright = _Bright(env)
-    rest = np.array(env.flat())
+    rest = np.array(env.data.reshape(-1, env.channels))
     rest[bright.index] = 0.0
     chain = _Chain(env.with_data(rest.reshape(env.data.shape)).to_cube(work_size))
     omega_p = 4.0 * np.pi / (6.0 * work_size * work_size)

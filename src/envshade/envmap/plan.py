@@ -1,0 +1,286 @@
+"""Resampling plans: every output texel as a fixed weighted sum of source texels.
+
+A :class:`Plan` is a sparse stencil table, as OpenSubdiv's Far builds for subdivision: one CSR
+matrix whose rows are output texels and whose columns are texels of the source's padded mip
+(lat-long: rip) levels (:mod:`envshade.envmap.mips`), concatenated in a fixed order. The taps
+depend only on the geometry -- source layout and shape, target layout and shape, rotation,
+filter, antialias (a :data:`PlanKey`) -- so a plan is built once and applied to any data of
+that shape: :meth:`Plan.apply` builds the levels it reads and does one sparse product.
+:class:`PlanCache` keeps plans (least recently used dropped first, bounded in count and bytes);
+:data:`PLANS` is the package's default, and a caller may own and pass its own.
+
+The taps (mip-mapped trilinear reads, sub-samples for small outputs, normalised convolution
+for probes) are made by :mod:`envshade.envmap.taps`.
+
+Symmetry (a reduction of the build and of the product)
+    See :mod:`envshade.envmap.symmetry`: when both layouts share a group of symmetries that act
+    on texels as index permutations, the plan holds the taps of representative output texels
+    only, and :meth:`Plan.apply` multiplies the stacked images of the source under the group.
+
+Power and memory: see :func:`envshade.envmap.convert.convert`. A plan stores 8 bytes (int32
+column, float32 weight) per tap, at most 8 taps per output texel (two levels x four).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from ..checks import as_array
+from ..errors import EnvshadeError
+from . import symmetry
+from . import taps as tp
+from .layouts import Layout, Shape, get_layout
+from .mips import Levels, compact_solid_angles
+
+__all__ = [
+    "Plan", "PlanCache", "PlanKey", "PLANS", "build_plan", "direction_plan", "resample",
+    "rotation_matrix",
+]  # fmt: skip
+
+F32 = NDArray[np.float32]
+I32 = NDArray[np.int32]
+#: (source layout, source shape, target layout, target shape, rotation (9 floats) or None,
+#: filter, antialias).
+PlanKey = tuple[str, Shape, str, Shape, "tuple[float, ...] | None", str, bool]
+
+
+# -- plans ------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One resampling as a sparse stencil table (see the module docstring).
+
+    matrix : (n_rows, grid.total) float32 CSR over the concatenated padded source levels.
+    levels : the levels (a, b) its columns read.  rows : the output texel of each matrix row
+    (None: all, in order).  n_dst : output texels.  images : the symmetric reduction (None, or
+    see :class:`envshade.envmap.symmetry.Images`).
+    """
+
+    key: PlanKey
+    matrix: sp.csr_matrix
+    levels: tuple[tuple[int, int], ...]
+    rows: NDArray[np.intp] | None
+    n_dst: int
+    images: symmetry.Images | None = None
+    #: Arrays kept between calls, and the lock of whoever uses them.
+    scratch: dict[str, NDArray] = field(default_factory=dict, repr=False)
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+
+    @property
+    def nbytes(self) -> int:
+        m = self.matrix
+        extra = 0 if self.rows is None else self.rows.nbytes
+        extra += 0 if self.images is None else self.images.nbytes
+        return int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes + extra)
+
+    def _scratch(self, name: str, shape: tuple[int, ...], dtype: type, fresh: bool) -> NDArray:
+        """A zeroed array kept between calls (its pages are faulted in once: fresh memory is a
+        large part of a call's time), or a new one when another thread holds them."""
+        if fresh:
+            return np.zeros(shape, dtype)
+        buf = self.scratch.get(name)
+        if buf is None or buf.shape != shape or buf.dtype != dtype:
+            buf = self.scratch[name] = np.zeros(shape, dtype)
+        return buf
+
+    def _levels(self, data: F32, lanes: int, fresh: bool) -> tuple[F32, Levels]:
+        """The source's padded levels, each built into its rows of one (grid.total, lanes)
+        store (channels beyond the data's stay zero; rows of levels not built are unset)."""
+        layout, shape = get_layout(self.key[0]), self.key[1]
+        grid = tp.SourceGrid(layout, shape)
+        store = self._scratch(f"store{lanes}", (grid.total, lanes), np.float32, fresh)
+
+        def slot(key: tuple[int, int]) -> F32:
+            a, b = key
+            P, H, W = shape[0], shape[1] >> b, shape[2] >> a
+            off = int(grid.offset[grid.ids[a, b]])
+            return store[off : off + P * (H + 2) * (W + 2)].reshape(P, H + 2, W + 2, lanes)
+
+        C = data.shape[-1]
+        levels = Levels(layout, shape, data.reshape(shape + (C,)), slot, self.images is None)
+        for a, b in self.levels:
+            levels.padded(a, b)
+        return store, levels
+
+    def apply(self, data: F32, match_power: bool = False) -> F32:
+        """The source texels ``data`` (source array shape, C channels) resampled: (n_dst, C)
+        float32 (zeros at output texels outside ``rows``); with ``match_power``, each channel
+        scaled so that the solid-angle-weighted mean radiance is the source's (skipped beyond
+        a 10 % correction: signed or near-zero data)."""
+        data = np.asarray(data, np.float32)
+        C = data.shape[-1]
+        fresh = not self.lock.acquire(blocking=False)
+        try:
+            store, levels = self._levels(data, C, fresh)
+            if self.images is not None:
+                masked = get_layout(self.key[2]).masked
+                out = (np.zeros if masked else np.empty)((self.n_dst, C), np.float32)
+                level0 = levels.level(0, 0)[0]
+                self.images.apply(self.matrix, level0, store, out, self._scratch, fresh)
+            else:
+                values = np.asarray(self.matrix @ store, np.float32)
+                out = values if self.rows is None else np.zeros((self.n_dst, C), np.float32)
+                if self.rows is not None:
+                    out[self.rows] = values
+            if match_power:
+                dst = get_layout(self.key[2])
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    scale = levels.mean()[:C] / mean_radiance(dst, self.key[3], out)
+                ok = np.isfinite(scale) & (np.abs(scale - 1.0) < _MAX_POWER_SCALE)
+                if ok.any():
+                    out *= np.where(ok, scale, 1.0).astype(np.float32)
+            return out
+        finally:
+            if not fresh:
+                self.lock.release()
+
+
+def build_plan(key: PlanKey) -> Plan:
+    """The plan of ``key`` (the method in the module docstring)."""
+    reduced = symmetry.symmetric_stencil(key)
+    if reduced is not None:
+        matrix, levels, images = reduced
+        return Plan(key, matrix, levels, None, int(np.prod(key[3])), images)
+    src_name, src_shape, dst_name, dst_shape, rotation, filter, antialias = key
+    src, dst = get_layout(src_name), get_layout(dst_name)
+    taps = tp.Taps(src, src_shape)
+    rot = None if rotation is None else np.asarray(rotation, np.float64).reshape(3, 3)
+    rows = np.flatnonzero(dst.valid(dst_shape)) if dst.masked else None
+    n_rows = int(np.prod(dst_shape)) if rows is None else len(rows)
+    ss = tp.supersampling(src, src_shape, dst, dst_shape, n_rows) if antialias else 1
+    if ss > 1:
+        idx, w = tp.subsampled_taps(taps, dst, dst_shape, rows, ss, rot, filter)
+    else:
+        k = 1 if filter == "nearest" else (8 if antialias else 4)
+        idx, w = np.empty((n_rows, k), np.int32), np.empty((n_rows, k), np.float32)
+        for c0 in range(0, n_rows, tp.CHUNK):
+            part = np.arange(c0, min(c0 + tp.CHUNK, n_rows))
+            texels = part if rows is None else rows[part]
+            d = tp.turn(tp.target_directions(dst, dst_shape, texels), rot)
+            foot = tp.target_footprints(dst, dst_shape, texels) if antialias else None
+            idx[part], w[part] = taps.read(d, filter, foot)
+    matrix = tp.stencil_matrix(idx, w, taps.grid.total)
+    return Plan(key, matrix, taps.used_levels(), rows, int(np.prod(dst_shape)))
+
+
+def direction_plan(layout: Layout, shape: Shape, dirs: NDArray, filter: str) -> Plan:
+    """A plan that samples a map at arbitrary directions (n, 3): seamless bilinear at level 0
+    (``nearest``: the texel holding each direction). Not cached."""
+    taps = tp.Taps(layout, shape)
+    d = np.asarray(dirs, np.float32).reshape(-1, 3)
+    idx = np.empty((len(d), 1 if filter == "nearest" else 4), np.int32)
+    w = np.empty(idx.shape, np.float32)
+    for c0 in range(0, len(d), tp.CHUNK):
+        part = slice(c0, c0 + tp.CHUNK)
+        idx[part], w[part] = taps.read(d[part], filter, None)
+    key: PlanKey = (layout.name, shape, "directions", (1, len(d), 1), None, filter, False)
+    return Plan(key, tp.stencil_matrix(idx, w, taps.grid.total), taps.used_levels(), None, len(d))
+
+
+class PlanCache:
+    """Plans by key, least recently used dropped first: at most ``max_plans`` and
+    ``max_bytes`` in all (the last plan is kept whatever its size). Thread-safe."""
+
+    def __init__(self, max_plans: int = 8, max_bytes: int = 1 << 30) -> None:
+        self.max_plans, self.max_bytes = max_plans, max_bytes
+        self._plans: OrderedDict[PlanKey, Plan] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._plans)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._plans
+
+    def get(self, key: PlanKey) -> Plan:
+        """The plan of ``key``, built (and kept) on a miss."""
+        with self._lock:
+            plan = self._plans.get(key)
+            if plan is not None:
+                self._plans.move_to_end(key)
+                return plan
+        plan = build_plan(key)
+        with self._lock:
+            self._plans[key] = plan
+            total = sum(p.nbytes for p in self._plans.values())
+            while len(self._plans) > 1 and (
+                len(self._plans) > self.max_plans or total > self.max_bytes
+            ):
+                total -= self._plans.popitem(last=False)[1].nbytes
+        return plan
+
+    def clear(self) -> None:
+        """Forget every plan."""
+        with self._lock:
+            self._plans.clear()
+
+
+#: The package's default plan cache (``convert(..., plans=...)`` takes another).
+PLANS = PlanCache()
+
+
+# -- resampling with the power kept -------------------------------------------------------------
+#: Largest correction of the final power scale (beyond it the scale is not applied).
+_MAX_POWER_SCALE = 0.1
+#: Rows of a map summed at a time in float32 for its mean radiance (then added in float64).
+_MEAN_ROWS = 32
+
+
+def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> NDArray[np.float64]:
+    """R = R_y(yaw) R_x(pitch) R_z(roll), radians, right-handed: yaw turns about +Y (up),
+    pitch about +X (right), roll about +Z; a direction d moves to R d."""
+    cy, sy, cp, sp_, cr, sr = (f(a) for a in (yaw, pitch, roll) for f in (math.cos, math.sin))
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rx = np.array([[1, 0, 0], [0, cp, -sp_], [0, sp_, cp]])
+    rz = np.array([[cr, -sr, 0], [sr, cr, 0], [0, 0, 1]])
+    return ry @ rx @ rz
+
+
+def rotation_key(rotation: object) -> tuple[float, ...] | None:
+    """A rotation (3x3 orthonormal, or (yaw, pitch, roll) radians) as 9 floats; None for the
+    identity or None."""
+    r = None if rotation is None else as_array("rotation", rotation)
+    r = rotation_matrix(*r) if r is not None and r.shape == (3,) else r
+    if r is None:
+        return None
+    if r.shape != (3, 3) or not np.allclose(r @ r.T, np.eye(3), atol=1e-6):
+        raise EnvshadeError("rotation must be a 3x3 orthonormal matrix or (yaw, pitch, roll)")
+    if np.allclose(r, np.eye(3), atol=1e-15):
+        return None
+    return tuple(float(v) for v in r.ravel())
+
+
+def mean_radiance(layout: Layout, shape: Shape, data: F32) -> NDArray[np.float64]:
+    """sum(omega L) / sum(omega) per channel, (C,) float64: blocks of rows summed in float32
+    (lat-long rows and cube faces share their solid angles, so those sum first), added in
+    float64."""
+    P, H, W = shape
+    texels = np.asarray(data).reshape(P, H, W, -1)
+    C = texels.shape[-1]
+    w = compact_solid_angles(layout, shape).astype(np.float32)
+    total = np.zeros(C)
+    for r0 in range(0, H, _MEAN_ROWS):
+        rs = slice(r0, r0 + _MEAN_ROWS)
+        if layout.name == "latlong":
+            part = np.einsum("h,hk->k", w[0, rs, 0], texels[0, rs].reshape(-1, W * C))
+            total += part.reshape(W, C).sum(axis=0, dtype=np.float64)
+        else:
+            block = texels[:, rs].sum(axis=0) if layout.name == "cube" else texels[:, rs]
+            weights = w[:, rs].reshape(-1)
+            total += np.einsum("n,nc->c", weights, block.reshape(-1, C)).astype(np.float64)
+    return total / float(layout.solid_angles(shape).sum())
+
+
+def resample(src: Layout, src_shape: Shape, data: F32, dst: Layout, dst_shape: Shape, *,
+             rotation: tuple[float, ...] | None = None, filter: str = "bilinear",
+             antialias: bool = True, plans: PlanCache | None = None) -> F32:  # fmt: skip
+    """``data`` (source array shape, C) resampled to (n_dst, C) through the cached plan; with
+    ``antialias``, the power matched (:meth:`Plan.apply`)."""
+    key: PlanKey = (src.name, src_shape, dst.name, dst_shape, rotation, filter, antialias)
+    return (PLANS if plans is None else plans).get(key).apply(data, match_power=antialias)
