@@ -184,3 +184,13 @@ def test_finite_maps_are_scanned_once_and_still_work() -> None:
     assert getattr(env, "_envshade_finite", False)  # remembered: the next call skips the scan
     np.testing.assert_allclose(e.data, 1.0, rtol=1e-5)  # white furnace: E / pi = L
     np.testing.assert_allclose(convert(env, "cube", 4).data, 1.0, rtol=1e-6)
+
+
+@pytest.mark.parametrize("ext", [".obj", ".ply"])
+def test_writing_something_that_is_not_a_mesh_is_a_type_error(tmp_path, ext: str) -> None:  # type: ignore[no-untyped-def]
+    from envshade.io import write_mesh
+
+    out = tmp_path / f"m{ext}"
+    with pytest.raises(TypeError, match="mesh must be an envshade.geom.Mesh, not ndarray"):
+        write_mesh(out, np.zeros((3, 3)))
+    assert not out.exists() and not list(tmp_path.iterdir())

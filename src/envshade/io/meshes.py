@@ -192,8 +192,14 @@ def read_obj_tags(path: str | os.PathLike[str]) -> ObjTags:
     return tags
 
 
+def _check_mesh(mesh: object) -> None:
+    if not isinstance(mesh, Mesh):
+        raise TypeError(f"mesh must be an envshade.geom.Mesh, not {type(mesh).__name__}")
+
+
 def write_obj(path: str | os.PathLike[str], mesh: Mesh) -> Path:
     """Write a Mesh as OBJ (v, optional vt/vn per vertex, polygon f records)."""
+    _check_mesh(mesh)
     p = Path(path)
     chunks = [
         "# envshade\n",
@@ -241,6 +247,7 @@ def write_ply(path: str | os.PathLike[str], mesh: Mesh, binary: bool = True) -> 
     """Write a Mesh as PLY (binary little-endian by default), polygons kept as lists."""
     from plyfile import PlyData, PlyElement
 
+    _check_mesh(mesh)
     p = Path(path)
     fields = [("x", "f8"), ("y", "f8"), ("z", "f8")]
     cols = [mesh.vertices]
