@@ -6,8 +6,7 @@ outputs, the symmetric reduction). With ``antialias`` each channel is finally sc
 the output's solid-angle-weighted mean radiance equals the source's: total power sum(omega L)
 then matches to the difference of the two layouts' solid-angle sums (under 1e-4), and constant
 maps stay exact (the white furnace), since every output texel is a convex combination of source
-texels. The taps alone keep the power within 0.15 % on the shared panoramas (more for tiny
-outputs of a sun: up to 1.6 % into 16-48 texel maps); the scale is skipped beyond 10 %.
+texels. The scale is skipped beyond 10 % (the taps' own power error: bench/README.md).
 """
 
 from __future__ import annotations

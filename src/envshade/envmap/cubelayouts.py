@@ -57,18 +57,12 @@ def cube_solid_angles(n: int) -> NDArray[np.float64]:
     return np.array(LAYOUTS["cube"].solid_angles((6, n, n)))
 
 
+#: The cells of +X, -X, +Y, -Y, +Z in both crosses (they differ only in -Z's).
+_CROSS = {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0)}
 #: name -> (grid rows, grid columns, {face: (cell row, cell column, quarter turns)}).
 CUBE_ARRANGEMENTS: dict[str, tuple[int, int, dict[int, tuple[int, int, int]]]] = {
-    "hcross": (
-        3,
-        4,
-        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (1, 3, 0)},
-    ),
-    "vcross": (
-        4,
-        3,
-        {0: (1, 2, 0), 1: (1, 0, 0), 2: (0, 1, 0), 3: (2, 1, 0), 4: (1, 1, 0), 5: (3, 1, 2)},
-    ),
+    "hcross": (3, 4, {**_CROSS, 5: (1, 3, 0)}),
+    "vcross": (4, 3, {**_CROSS, 5: (3, 1, 2)}),
     "hstrip": (1, 6, {f: (0, f, 0) for f in range(6)}),
     "vstrip": (6, 1, {f: (f, 0, 0) for f in range(6)}),
 }

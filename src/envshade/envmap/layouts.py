@@ -102,9 +102,10 @@ class Layout:
         """Raise EnvshadeError if (P, H, W) is not a valid plane shape of this layout."""
         if shape[0] != self.planes or shape[1] < 1 or shape[2] < 1:
             raise EnvshadeError(f"{self.name}: bad shape {shape}")
-        if self.shape(self.size_of(shape)) != tuple(shape):
+        if self.aspect and self.shape(self.size_of(shape)) != tuple(shape):
             raise EnvshadeError(f"{self.name} maps are {self.aspect}, got {shape[2]}x{shape[1]}")
 
+    #: The aspect every map of the layout has ("": any H x W).
     aspect = "square (N x N)"
 
     # -- the maps (each layout overrides) ----------------------------------------------------
@@ -244,14 +245,10 @@ class LatLongLayout(Layout):
     """Equirectangular: row 0 is +Y, u = 0.5 looks at -Z, u = 0.75 at +X."""
 
     name = "latlong"
+    aspect = ""  # (any H x W is a valid lat-long grid: 2:1 is only the usual aspect)
 
     def shape(self, size: int) -> Shape:
         return (1, size, 2 * size)
-
-    def check_shape(self, shape: Shape) -> None:
-        # Any H x W is a valid lat-long grid (2:1 is only the usual aspect).
-        if shape[0] != 1 or shape[1] < 1 or shape[2] < 1:
-            raise EnvshadeError(f"latlong: bad shape {shape}")
 
     def texel_to_dir(self, p, x, y, shape):  # type: ignore[no-untyped-def]
         _, H, W = shape

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..conventions import luminance
 from ..errors import EnvshadeError
+from ._budget import check_convert
 from .cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
 from .layouts import LAYOUTS, Layout, Shape, get_layout
 from .mips import mip_chain
@@ -154,13 +155,10 @@ class EnvMap:
     ) -> EnvMap:
         """This map in another layout; see :func:`envshade.envmap.convert`."""
         name = "cube" if layout in CUBE_ARRANGEMENTS or layout == "faces" else layout
-        get_layout(layout)  # refuses an unknown name
+        dst = get_layout(layout)  # refuses an unknown name (cube arrangements: the cube's)
         if filter not in ("bilinear", "nearest"):
             raise EnvshadeError(f"unknown filter {filter!r}: use 'nearest' or 'bilinear'")
-        from ._budget import check_convert
-
         size = check_convert(self, name, default_size(self, name) if size is None else size)
-        dst = get_layout(name)
         dst_shape = dst.shape(size)
         rot = rotation_key(rotation)
         if name == self.layout and dst_shape == self.plane_shape and rot is None:
@@ -226,10 +224,6 @@ class CubeMap(EnvMap):
             raise EnvshadeError(f"a cube map is (6, N, N, C), got {arr.shape}")
         super().__post_init__()
 
-    @property
-    def size(self) -> int:
-        return int(self.data.shape[1])
-
     def to_cube(self, size: int, supersample: int = 2, antialias: bool = True) -> CubeMap:
         if size == self.size:
             return self
@@ -275,18 +269,8 @@ class OctahedralMap(EnvMap):
     layout: ClassVar[str] = "octahedral"
 
 
-MAP_TYPES: dict[str, type[EnvMap]] = {
-    t.layout: t
-    for t in (
-        LatLongMap,
-        CubeMap,
-        MirrorBallMap,
-        AngularMap,
-        SphereMap,
-        ParaboloidMap,
-        OctahedralMap,
-    )
-}
+_TYPES = (LatLongMap, CubeMap, MirrorBallMap, AngularMap, SphereMap, ParaboloidMap, OctahedralMap)
+MAP_TYPES: dict[str, type[EnvMap]] = {t.layout: t for t in _TYPES}
 
 
 def make_env(layout: str, data: ArrayLike) -> EnvMap:

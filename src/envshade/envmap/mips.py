@@ -154,10 +154,6 @@ class Levels:
         total = np.einsum("phw,phwc->c", w, texels.astype(np.float64))
         return total / float(w.sum())
 
-    def level_shape(self, a: int, b: int) -> Shape:
-        P, H, W = self.shape
-        return (P, H >> b, W >> a)
-
     def level(self, a: int, b: int) -> tuple[F32, F64]:
         """Level (a, b): texels (P, H', W', C) float32 and broadcastable solid angles."""
         key = (a, b)

@@ -10,15 +10,12 @@ that shape: :meth:`Plan.apply` builds the levels it reads and does one sparse pr
 :data:`PLANS` is the package's default, and a caller may own and pass its own.
 
 The taps (mip-mapped trilinear reads, sub-samples for small outputs, normalised convolution
-for probes) are made by :mod:`envshade.envmap.taps`.
+for probes) are made by :mod:`envshade.envmap.taps`. When both layouts share symmetries that act
+on texels as index permutations, the plan holds the taps of representative output texels only
+and :meth:`Plan.apply` multiplies the source's stacked images (:mod:`envshade.envmap.symmetry`).
 
-Symmetry (a reduction of the build and of the product)
-    See :mod:`envshade.envmap.symmetry`: when both layouts share a group of symmetries that act
-    on texels as index permutations, the plan holds the taps of representative output texels
-    only, and :meth:`Plan.apply` multiplies the stacked images of the source under the group.
-
-Power and memory: see :func:`envshade.envmap.convert.convert`. A plan stores 8 bytes (int32
-column, float32 weight) per tap, at most 8 taps per output texel (two levels x four).
+Power: see :mod:`envshade.envmap.convert`. A plan stores 8 bytes (int32 column, float32
+weight) per tap, at most 8 taps per output texel (two levels x four).
 """
 
 from __future__ import annotations
@@ -45,7 +42,6 @@ __all__ = [
 ]  # fmt: skip
 
 F32 = NDArray[np.float32]
-I32 = NDArray[np.int32]
 #: (source layout, source shape, target layout, target shape, rotation (9 floats) or None,
 #: filter, antialias).
 PlanKey = tuple[str, Shape, str, Shape, "tuple[float, ...] | None", str, bool]
@@ -157,14 +153,8 @@ def build_plan(key: PlanKey) -> Plan:
     if ss > 1:
         idx, w = tp.subsampled_taps(taps, dst, dst_shape, rows, ss, rot, filter)
     else:
-        k = 1 if filter == "nearest" else (8 if antialias else 4)
-        idx, w = np.empty((n_rows, k), np.int32), np.empty((n_rows, k), np.float32)
-        for c0 in range(0, n_rows, tp.CHUNK):
-            part = np.arange(c0, min(c0 + tp.CHUNK, n_rows))
-            texels = part if rows is None else rows[part]
-            d = tp.turn(tp.target_directions(dst, dst_shape, texels), rot)
-            foot = tp.target_footprints(dst, dst_shape, texels) if antialias else None
-            idx[part], w[part] = taps.read(d, filter, foot)
+        texels = np.arange(n_rows) if rows is None else rows
+        idx, w = tp.centre_taps(taps, dst, dst_shape, texels, rot, filter, antialias)
     matrix = tp.stencil_matrix(idx, w, taps.grid.total)
     return Plan(key, matrix, taps.used_levels(), rows, int(np.prod(dst_shape)))
 

@@ -138,13 +138,6 @@ def actions(layout: Layout, shape: Shape, check: bool = True) -> tuple[Action | 
     return tuple(out)
 
 
-def _elements(src: Layout, src_shape: Shape, dst: Layout, dst_shape: Shape) -> list[int]:
-    """Indices into GROUP of the elements both layouts admit (empty: no reduction)."""
-    mine, theirs = actions(src, src_shape), actions(dst, dst_shape)
-    both = [n for n in range(len(GROUP)) if mine[n] is not None and theirs[n] is not None]
-    return both if len(both) > 1 else []
-
-
 def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[np.intp]:
     """Flat indices of one output texel per orbit (see the module docstring), valid only."""
     P, H, W = shape
@@ -266,8 +259,9 @@ def symmetric_stencil(
         return None
     if antialias and tp.supersampling(src, src_shape, dst, dst_shape, n_dst) > 1:
         return None
-    elements = _elements(src, src_shape, dst, dst_shape)
-    if not elements:
+    mine, theirs = actions(src, src_shape), actions(dst, dst_shape)
+    elements = [n for n in range(len(GROUP)) if mine[n] is not None and theirs[n] is not None]
+    if len(elements) < 2:  # (the identity alone: no reduction)
         return None
     cap = None
     if src.name == "latlong" and any(GROUP[n][0] for n in elements):
@@ -276,14 +270,7 @@ def symmetric_stencil(
             elements, cap = [n for n in elements if GROUP[n][0] == 0], None
     taps = tp.Taps(src, src_shape, cap)
     reps = _representatives(dst, dst_shape, elements)
-    k = 8 if antialias else 4
-    idx, w = np.empty((len(reps), k), np.int32), np.empty((len(reps), k), np.float32)
-    for c0 in range(0, len(reps), tp.CHUNK):
-        part = slice(c0, c0 + tp.CHUNK)
-        foot = tp.target_footprints(dst, dst_shape, reps[part]) if antialias else None
-        idx[part], w[part] = taps.read(
-            tp.target_directions(dst, dst_shape, reps[part]), filter, foot
-        )
+    idx, w = tp.centre_taps(taps, dst, dst_shape, reps, None, filter, antialias)
     mark = np.zeros(taps.grid.total, bool)
     mark[idx[w != 0]] = True
     box = np.flatnonzero(mark)

@@ -35,7 +35,7 @@ from .layouts import Layout, Shape
 from .mips import Levels, compact_solid_angles, halvings
 
 __all__ = [
-    "SourceGrid", "Taps", "stencil_matrix", "supersampling", "subsampled_taps",
+    "SourceGrid", "Taps", "centre_taps", "stencil_matrix", "supersampling", "subsampled_taps",
     "target_directions", "target_footprints", "turn",
 ]  # fmt: skip
 
@@ -125,21 +125,19 @@ class SourceGrid:
         return (plane * ((H + 2) * (W + 2)) + (row + 1) * (W + 2) + col + 1).astype(np.int32)
 
 
-def validity(grid: SourceGrid) -> F32:
-    """(grid.total,) float32: 1 where a plan column holds data, 0 where not (the padded levels
-    of a masked source's validity; every level: masked sources are probes, small)."""
-    ones = Levels(grid.layout, grid.shape, np.ones(grid.shape + (1,), np.float32))
-    parts = [ones.padded(a, b).reshape(-1) > 0.5 for a, b in grid.keys]
-    return np.concatenate(parts).astype(np.float32)
-
-
 class Taps:
     """Makes the taps of one source (its grid, and the validity of a masked source)."""
 
     def __init__(self, layout: Layout, shape: Shape, max_u: int | None = None) -> None:
         self.grid = SourceGrid(layout, shape)
         self.max_u = self.grid.max_u if max_u is None else min(max_u, self.grid.max_u)
-        self.validity = validity(self.grid) if layout.masked else None
+        #: (grid.total,) float32 for a masked source: 1 where a column holds data, 0 where not
+        #: (the padded levels of its validity; every level: masked sources are probes, small).
+        self.validity: F32 | None = None
+        if layout.masked:
+            ones = Levels(layout, shape, np.ones(shape + (1,), np.float32))
+            parts = [ones.padded(a, b).reshape(-1) > 0.5 for a, b in self.grid.keys]
+            self.validity = np.concatenate(parts).astype(np.float32)
         self.used = np.zeros(len(self.grid.keys), bool)
 
     def used_levels(self) -> tuple[tuple[int, int], ...]:
@@ -257,6 +255,22 @@ def target_footprints(layout: Layout, shape: Shape, rows: NDArray | None) -> F32
     return edge if rows is None else edge[rows]
 
 
+def centre_taps(taps: Taps, dst: Layout, dst_shape: Shape, texels: NDArray,
+                rotation: NDArray | None, filter: str, antialias: bool
+                ) -> tuple[I32, F32]:  # fmt: skip
+    """Taps (n, k) of the output texels ``texels`` (flat indices, n) read at their centres,
+    CHUNK at a time: k = 1 (nearest), 4 (bilinear) or 8 (``antialias``: trilinear at their
+    footprints)."""
+    k = 1 if filter == "nearest" else (8 if antialias else 4)
+    idx, w = np.empty((len(texels), k), np.int32), np.empty((len(texels), k), np.float32)
+    for c0 in range(0, len(texels), CHUNK):
+        part = texels[c0 : c0 + CHUNK]
+        d = turn(target_directions(dst, dst_shape, part), rotation)
+        foot = target_footprints(dst, dst_shape, part) if antialias else None
+        idx[c0 : c0 + CHUNK], w[c0 : c0 + CHUNK] = taps.read(d, filter, foot)
+    return idx, w
+
+
 def supersampling(src: Layout, src_shape: Shape, dst: Layout, dst_shape: Shape, n_dst: int) -> int:
     """Sub-samples per output texel edge (module docstring), within _SAMPLE_BUDGET in all."""
     n_src = float(np.count_nonzero(src.valid(src_shape)))
@@ -295,8 +309,7 @@ def subsampled_taps(taps: Taps, dst: Layout, dst_shape: Shape, rows: NDArray | N
     w = (w64 / np.where(empty, 1.0, total)[:, None]).astype(np.float32)
     if empty.any():  # (no sub-sample inside: the texel centre alone)
         sub = np.flatnonzero(empty) if rows is None else np.asarray(rows)[empty]
-        d = turn(target_directions(dst, dst_shape, sub), rotation)
-        i_c, w_c = taps.read(d, filter, target_footprints(dst, dst_shape, sub))
+        i_c, w_c = centre_taps(taps, dst, dst_shape, sub, rotation, filter, True)
         where = np.flatnonzero(empty)
         w[where] = 0.0
         idx[where, : i_c.shape[1]], w[where, : i_c.shape[1]] = i_c, w_c
