@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from ..errors import EnvshadeError
+
 if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
@@ -38,7 +40,6 @@ def get_renderer(size: tuple[int, int] = (1024, 768), msaa: int = 4) -> Renderer
 def _camera(camera: Any, scene: Scene, aspect: float) -> Camera | None:
     import numpy as np
 
-    from ..errors import EnvshadeError
     from .camera import Camera, check_orbit
 
     if camera is None or isinstance(camera, Camera):
@@ -79,7 +80,6 @@ def render(
     calls with the same mesh, environment and size reuse the context, buffers and textures.
     """
     from ..checks import as_float
-    from ..errors import EnvshadeError
     from ..geom import Mesh
     from .camera import MAX_STOPS
     from .compose import composite_linear, parse_background
