@@ -65,6 +65,7 @@ class Renderer:
         # The environment's frame for the frame being drawn: world -> env rotation and gain.
         self._env_rot = np.eye(3)
         self._env_gain = 1.0
+        self._env_defines = "#define ENV_IDENTITY\n"
         self.frame_time = 0.0
         self._resolved: dict[tuple[Any, ...], dict[str, Any]] = {}
         self._last_scene: tuple[Any, Mesh, SceneObject] | None = None
@@ -100,8 +101,11 @@ class Renderer:
         return self.cache.env_mipmaps
 
     def program(self, vert: str, frag: str | None = None) -> Any:
-        """Compiled program ``VERT.vert.glsl`` + ``FRAG.frag.glsl`` (one argument: mesh + it)."""
-        return self.cache.program("mesh", vert) if frag is None else self.cache.program(vert, frag)
+        """Compiled program ``VERT.vert.glsl`` + ``FRAG.frag.glsl`` (one argument: mesh + it),
+        the variant for the current environment frame (ENV_IDENTITY: not turned)."""
+        if frag is None:
+            vert, frag = "mesh", vert
+        return self.cache.program(vert, frag, self._env_defines)
 
     def screen_vao(self, prog: Any) -> Any:
         """An attribute-less vertex array of ``prog`` for its full-screen triangle."""
@@ -140,6 +144,7 @@ class Renderer:
         """Take the environment's rotation and intensity of ``scene`` for the next draws."""
         rot = scene.env_rotation
         self._env_rot = np.eye(3) if rot is None else np.asarray(rot, np.float64).T
+        self._env_defines = "#define ENV_IDENTITY\n" if rot is None else ""
         self._env_gain = float(scene.env_intensity)
 
     def set_env_frame(self, prog: Any, world: bool = False) -> None:

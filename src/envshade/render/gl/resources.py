@@ -94,19 +94,21 @@ class GpuCache:
     def __init__(self, ctx: Any, env_mipmaps: bool = True) -> None:
         self.ctx = ctx
         self.env_mipmaps = bool(env_mipmaps)
-        self._programs: dict[tuple[str, str], Any] = {}
+        self._programs: dict[tuple[str, str, str], Any] = {}
         self.meshes: weakref.WeakKeyDictionary[Mesh, MeshBuffers] = weakref.WeakKeyDictionary()
         self._envs: weakref.WeakKeyDictionary[EnvMap, _EnvResources] = weakref.WeakKeyDictionary()
         self._ramps: dict[tuple[bytes, int, str], Any] = {}
         self._lut: Any = None
 
-    def program(self, vert: str, frag: str) -> Any:
-        """Compiled program ``VERT.vert.glsl`` + ``FRAG.frag.glsl`` (cached)."""
-        key = (vert, frag)
+    def program(self, vert: str, frag: str, defines: str = "") -> Any:
+        """Compiled program ``VERT.vert.glsl`` + ``FRAG.frag.glsl`` (cached); ``defines``:
+        preprocessor lines put after the fragment shader's ``#version`` line."""
+        key = (vert, frag, defines)
         if key not in self._programs:
+            head, rest = load_shader(f"{frag}.frag.glsl").split("\n", 1)
             self._programs[key] = self.ctx.program(
                 vertex_shader=load_shader(f"{vert}.vert.glsl"),
-                fragment_shader=load_shader(f"{frag}.frag.glsl"),
+                fragment_shader=f"{head}\n{defines}{rest}",
             )
         return self._programs[key]
 
