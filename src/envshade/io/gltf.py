@@ -11,7 +11,26 @@ from ..errors import EnvshadeError
 from ..geom import Mesh
 from .textfiles import require_file
 
-__all__ = ["read_gltf"]
+__all__ = ["read_gltf", "gltf_uris"]
+
+
+def gltf_uris(path: str | os.PathLike[str]) -> list[tuple[str, str]]:
+    """(section, uri) of the external ``buffers`` and ``images`` a .gltf names (``data:`` URIs
+    left out); [] for a file that cannot be read as JSON (:func:`read_gltf` reports it)."""
+    import json
+
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return []
+    out = []
+    for section in ("buffers", "images"):
+        items = doc.get(section) if isinstance(doc, dict) else None
+        for item in items if isinstance(items, list) else []:
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and not uri.startswith("data:"):
+                out.append((section, uri))
+    return out
 
 
 def read_gltf(path: str | os.PathLike[str]) -> Mesh:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import tomllib
 from pathlib import Path
+from typing import Any
 
 from ..errors import EnvshadeError
 
@@ -33,3 +35,19 @@ def read_text(path: str | os.PathLike[str], errors: str = "strict") -> str:
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise EnvshadeError(f"{p}: cannot read ({reason})") from exc
+
+
+def read_toml(path: str | os.PathLike[str], what: str = "file") -> dict[str, Any]:
+    """A TOML file's tables; EnvshadeError "PATH: no such WHAT", "is a directory", "cannot
+    read (...)" or "malformed TOML (...)" in one line."""
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise EnvshadeError(f"{p}: no such {what}") from None
+    except IsADirectoryError:
+        raise EnvshadeError(f"{p}: is a directory (a {what} is expected)") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise EnvshadeError(f"{p}: malformed TOML ({' '.join(str(exc).split())})") from None

@@ -34,8 +34,6 @@ symlinks resolved, unless ``allow_outside_paths`` (``--allow-outside-paths``) is
 from __future__ import annotations
 
 import functools
-import json
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -420,16 +418,10 @@ def _gltf_uris_inside(path: Path, ctx: _Ctx, what: str) -> None:
     the scene's folder too (embedded ``data:`` URIs are fine)."""
     if ctx.allow_outside or path.suffix.lower() != ".gltf" or not path.is_file():
         return
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
-        return  # read_gltf reports the malformed file
-    for section in ("buffers", "images"):
-        items = doc.get(section) if isinstance(doc, dict) else None
-        for item in items if isinstance(items, list) else []:
-            uri = item.get("uri") if isinstance(item, dict) else None
-            if isinstance(uri, str) and not uri.startswith("data:"):
-                _inside(path.parent / unquote(uri), uri, ctx, f"{what} {section} uri")
+    from ..io.gltf import gltf_uris
+
+    for section, uri in gltf_uris(path):
+        _inside(path.parent / unquote(uri), uri, ctx, f"{what} {section} uri")
 
 
 def _check_value(key: Key, value: Any, what: str, ctx: _Ctx) -> Any:
@@ -519,17 +511,10 @@ def load_scene(path: str | Path, detail: int = 16, *, allow_outside_paths: bool 
     of range are one-line errors naming the file and the key). Paths are relative to the scene
     file and must stay inside its folder (symlinks resolved) unless ``allow_outside_paths``.
     """
+    from ..io.textfiles import read_toml
+
     p = Path(path)
-    try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise EnvshadeError(f"{p}: no such scene file") from None
-    except IsADirectoryError:
-        raise EnvshadeError(f"{p}: is a directory (a scene file is expected)") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise EnvshadeError(f"{p}: cannot read ({exc})") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise EnvshadeError(f"{p}: malformed TOML ({' '.join(str(exc).split())})") from None
+    doc = read_toml(p, "scene file")
     ctx = _Ctx(p, p.parent, allow_outside_paths)
     extra = set(doc) - set(SCENE_KEYS)
     if extra:
