@@ -101,7 +101,7 @@ def register(app: typer.Typer) -> None:
         ] = "studio",
         layout: Annotated[str, typer.Option("--layout", help=LAYOUT_HINT_HELP)] = "auto",
         shader: Annotated[
-            str, typer.Option(help="mirror glass diffuse sh lights pbr toon")
+            str, typer.Option(help="mirror glass bubble diffuse sh lights pbr toon")
         ] = "mirror",
         scene: Annotated[
             Path | None, typer.Option(help="Scene TOML file (overrides --model/--shader)")

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..checks import nonfinite_message
 from ..errors import EnvshadeError
 
 __all__ = ["parse_ply", "FACE_LISTS", "UV_NAMES"]
@@ -105,14 +106,9 @@ def _columns(vert: Any, names: tuple[str, ...], p: Path) -> NDArray[np.float64]:
 
 
 def _finite(a: NDArray[np.float64], what: str, p: Path) -> None:
-    bad = ~np.isfinite(a)
-    if bad.any():
-        n = int(np.count_nonzero(bad))
-        first = int(np.argmax(bad.any(axis=1)))
-        raise EnvshadeError(
-            f"{p}: {n} non-finite value{'s' if n > 1 else ''} in vertex {what} "
-            f"(first at vertex {first})"
-        )
+    msg = nonfinite_message(f"vertex {what}", a)  # index (vertex, component)
+    if msg:
+        raise EnvshadeError(f"{p}: {msg}")
 
 
 def _faces(face: Any, n: int, p: Path) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
