@@ -2,7 +2,7 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-CORE := src/envshade/conventions.py src/envshade/limits.py src/envshade/checks.py src/envshade/envmap src/envshade/light \
+CORE := src/envshade/conventions.py src/envshade/limits.py src/envshade/checks.py src/envshade/threads.py src/envshade/envmap src/envshade/light \
         src/envshade/shade src/envshade/geom src/envshade/subdiv \
         src/envshade/capture
 # Debian/Ubuntu packages that give headless OpenGL through EGL (Mesa's llvmpipe on CPU-only machines).

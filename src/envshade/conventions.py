@@ -36,6 +36,10 @@ Mirror ball and angular probe (Debevec)
     probe), image up is +Y, image right is +X. Image coordinates (a, b) in [-1, 1]^2 with a to
     the right and b up; row 0 is the top (b = +1).
 
+Rotations
+    (yaw, pitch, roll) radians give R = R_y(yaw) R_x(pitch) R_z(roll) (:func:`rotation_matrix`);
+    a rotated environment shows at R d the radiance that came from d.
+
 Spherical harmonics
     Real, orthonormal over the sphere, no Condon-Shortley phase; coefficient index
     k = l (l + 1) + m. Band 1 is Y_{1,-1} ∝ y, Y_{1,0} ∝ z, Y_{1,1} ∝ x on world axes (the order
@@ -52,6 +56,8 @@ Trim loops (parameter space)
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -73,6 +79,7 @@ __all__ = [
     "sh_index",
     "LUMINANCE",
     "luminance",
+    "rotation_matrix",
 ]
 
 #: World up (+Y), camera forward (-Z) and right (+X).
@@ -82,6 +89,16 @@ RIGHT = np.array([1.0, 0.0, 0.0])
 
 #: Relative luminance of linear RGB (Rec. 709 / sRGB primaries, ITU-R BT.709 Y weights).
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> NDArray[np.float64]:
+    """R = R_y(yaw) R_x(pitch) R_z(roll), radians, right-handed: yaw turns about +Y (up),
+    pitch about +X (right), roll about +Z; a direction d moves to R d."""
+    cy, sy, cp, sp_, cr, sr = (f(a) for a in (yaw, pitch, roll) for f in (math.cos, math.sin))
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rx = np.array([[1, 0, 0], [0, cp, -sp_], [0, sp_, cp]])
+    rz = np.array([[cr, -sr, 0], [sr, cr, 0], [0, 0, 1]])
+    return ry @ rx @ rz
 
 
 def luminance(rgb: ArrayLike) -> NDArray[np.floating]:

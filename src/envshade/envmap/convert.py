@@ -21,16 +21,9 @@ from .plan import PLANS, PlanCache, rotation_matrix
 __all__ = ["convert", "rotate", "rotation_matrix", "default_size", "clear_plan_cache"]
 
 
-def convert(
-    env: EnvMap,
-    layout: str,
-    size: int | None = None,
-    *,
-    rotation: ArrayLike | None = None,
-    filter: str = "bilinear",
-    antialias: bool = True,
-    plans: PlanCache | None = None,
-) -> EnvMap:
+def convert(env: EnvMap, layout: str, size: int | None = None, *, rotation: ArrayLike | None = None,
+            filter: str = "bilinear", antialias: bool = True, plans: PlanCache | None = None
+            ) -> EnvMap:  # fmt: skip
     """Resample ``env`` into ``layout`` (any name in ALL_LAYOUTS) at ``size``.
 
     size : face edge for cube layouts, height for lat-long and paraboloid, edge for the square

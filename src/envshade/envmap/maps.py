@@ -138,21 +138,12 @@ class EnvMap:
         (see :func:`envshade.envmap.mip_chain`)."""
         ps = self.plane_shape
         levels = mip_chain(self.geometry, ps, self.data.reshape(ps + (self.channels,)), min_size)
-        out = [self]
-        for lev in levels[1:]:
-            out.append(self.with_data(lev if self.data.ndim == 4 else lev[0]))
-        return out
+        planar = self.data.ndim == 3
+        return [self] + [self.with_data(lev[0] if planar else lev) for lev in levels[1:]]
 
-    def convert(
-        self,
-        layout: str,
-        size: int | None = None,
-        *,
-        rotation: ArrayLike | None = None,
-        filter: str = "bilinear",
-        antialias: bool = True,
-        plans: PlanCache | None = None,
-    ) -> EnvMap:
+    def convert(self, layout: str, size: int | None = None, *, rotation: ArrayLike | None = None,
+                filter: str = "bilinear", antialias: bool = True, plans: PlanCache | None = None
+                ) -> EnvMap:  # fmt: skip
         """This map in another layout; see :func:`envshade.envmap.convert`."""
         name = "cube" if layout in CUBE_ARRANGEMENTS or layout == "faces" else layout
         dst = get_layout(layout)  # refuses an unknown name (cube arrangements: the cube's)

@@ -25,6 +25,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from ..threads import run_parts, split
 from .layouts import Layout, Shape
 
 __all__ = ["Levels", "mip_chain", "halvings", "polar_bands", "weighted_mean"]
@@ -97,9 +98,11 @@ def _halve(data: F32, w: F64, rows: bool, cols: bool, out: F32, row_runs: list[s
         share = np.repeat(share.astype(np.float32)[..., None], C if w.shape[2] > 1 else 1, axis=3)
     pairs = _pairs(C, 1.0 if share is not None else 0.5)
     step = max(1, _BLOCK_FLOATS // (W * C * P * (2 if rows else 1)))
-    for run in row_runs:
-        for r0 in range(run.start, run.stop, step):
-            r1 = min(r0 + step, run.stop)
+    blocks = [(r0, min(r0 + step, run.stop)) for run in row_runs
+              for r0 in range(run.start, run.stop, step)]  # fmt: skip
+
+    def halve_blocks(some: slice) -> None:
+        for r0, r1 in blocks[some]:
             src = slice(2 * r0, 2 * r1) if rows else slice(r0, r1)
             part = data[:, src]
             if share is not None:
@@ -110,6 +113,8 @@ def _halve(data: F32, w: F64, rows: bool, cols: bool, out: F32, row_runs: list[s
                 np.matmul(part.reshape(P, r1 - r0, W // 2, 2 * C), pairs, out=out[:, r0:r1])
             else:
                 out[:, r0:r1] = part
+
+    run_parts(halve_blocks, split(len(blocks)) if len(blocks) >= 4 else [slice(None)])
     return ws
 
 
@@ -144,14 +149,9 @@ class Levels:
     arrays); ``copy0``: level 0 is copied into its slot too (else only its border is filled).
     """
 
-    def __init__(
-        self,
-        layout: Layout,
-        shape: Shape,
-        data: F32,
-        slots: Callable[[tuple[int, int]], F32] | None = None,
-        copy0: bool = True,
-    ) -> None:
+    def __init__(self, layout: Layout, shape: Shape, data: F32,
+                 slots: Callable[[tuple[int, int]], F32] | None = None, copy0: bool = True
+                 ) -> None:  # fmt: skip
         self.layout, self.shape, self.slots, self.copy0 = layout, shape, slots, copy0
         P, H, W = shape
         self.latlong = layout.name == "latlong"

@@ -30,6 +30,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from ..checks import as_array
+from ..conventions import rotation_matrix
 from ..errors import EnvshadeError
 from . import symmetry
 from . import taps as tp
@@ -116,9 +117,10 @@ class Plan:
             store, levels = self._levels(data, C, fresh)
             if self.images is not None:
                 masked = get_layout(self.key[2]).masked
-                out = (np.zeros if masked else np.empty)((self.n_dst, C), np.float32)
+                out = (np.zeros if masked else np.empty)((self.n_dst + 1, C), np.float32)
                 level0 = levels.level(0, 0)[0]
                 self.images.apply(self.matrix, level0, store, out, self._scratch, fresh)
+                out = out[:-1]  # (the spare row: see symmetry.symmetric_stencil)
             else:
                 values = np.asarray(self.matrix @ store, np.float32)
                 out = values if self.rows is None else np.zeros((self.n_dst, C), np.float32)
@@ -220,16 +222,6 @@ PLANS = PlanCache()
 # -- resampling with the power kept -------------------------------------------------------------
 #: Largest correction of the final power scale (beyond it the scale is not applied).
 _MAX_POWER_SCALE = 0.1
-
-
-def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> NDArray[np.float64]:
-    """R = R_y(yaw) R_x(pitch) R_z(roll), radians, right-handed: yaw turns about +Y (up),
-    pitch about +X (right), roll about +Z; a direction d moves to R d."""
-    cy, sy, cp, sp_, cr, sr = (f(a) for a in (yaw, pitch, roll) for f in (math.cos, math.sin))
-    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    rx = np.array([[1, 0, 0], [0, cp, -sp_], [0, sp_, cp]])
-    rz = np.array([[cr, -sr, 0], [sr, cr, 0], [0, 0, 1]])
-    return ry @ rx @ rz
 
 
 def rotation_key(rotation: object) -> tuple[float, ...] | None:

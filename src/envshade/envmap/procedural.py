@@ -84,14 +84,9 @@ def _perez(theta_cos: F64, gamma: F64, coef: tuple[float, float, float, float, f
     )
 
 
-def sky(
-    sun_elevation: float = math.radians(30.0),
-    turbidity: float = 3.0,
-    height: int = 128,
-    sun_azimuth: float = 0.0,
-    ground_albedo: float = 0.3,
-    sun: bool = True,
-) -> LatLongMap:
+def sky(sun_elevation: float = math.radians(30.0), turbidity: float = 3.0, height: int = 128,
+        sun_azimuth: float = 0.0, ground_albedo: float = 0.3, sun: bool = True
+        ) -> LatLongMap:  # fmt: skip
     """Preetham et al. 1999 clear sky with a sun disc and a ground plane, in kcd/m^2.
 
     sun_elevation, sun_azimuth : radians (see :func:`sun_direction`); turbidity : 1.7 .. 10.

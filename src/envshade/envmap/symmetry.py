@@ -36,6 +36,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse._sparsetools import csr_matvecs  # (y += A X into a given y)
 
+from ..threads import run_parts, split
 from . import taps as tp
 from .layouts import Layout, Shape, get_layout
 from .mips import halvings
@@ -199,19 +200,24 @@ class Images:
         item = np.dtype((np.void, 4 * C))
         k, n0, n_rep = min(n_g, 4), len(self.raw), self.targets.shape[0]  # (k images at a time:
         stored, flat0 = store.reshape(-1).view(item), level0.reshape(-1).view(item)  # less memory)
-        stacked = scratch("stacked", (n_box, k), item, fresh)
-        values = scratch("values", (n_rep, k * C), np.float32, fresh)
-        for g in range(0, n_g, k):
-            np.take(flat0, self.raw[:, g : g + k], out=stacked[:n0], mode="clip")
-            if len(self.border):
-                border = self.border[self.border % n_g // k == g // k]  # (flat over n_g)
-                rows, cols = np.divmod(border, n_g)
-                stacked[rows, cols - g] = stored[self.sources[rows, cols]]
-            np.take(stored, self.sources[n0:, g : g + k], out=stacked[n0:], mode="clip")
-            values[...] = 0.0
-            csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
-                        stacked.view(np.float32).reshape(-1), values.reshape(-1))  # fmt: skip
-            np.put(out.view(item), self.targets[:, g : g + k], values.view(item), "clip")
+        groups = list(range(0, n_g, k))
+
+        def part(run: slice) -> None:  # (the groups of a run, on one thread's scratch)
+            stacked = scratch(f"stacked{run.start}", (n_box, k), item, fresh)
+            values = scratch(f"values{run.start}", (n_rep, k * C), np.float32, fresh)
+            for g in groups[run]:
+                np.take(flat0, self.raw[:, g : g + k], out=stacked[:n0], mode="clip")
+                if len(self.border):
+                    border = self.border[self.border % n_g // k == g // k]  # (flat over n_g)
+                    rows, cols = np.divmod(border, n_g)
+                    stacked[rows, cols - g] = stored[self.sources[rows, cols]]
+                np.take(stored, self.sources[n0:, g : g + k], out=stacked[n0:], mode="clip")
+                values[...] = 0.0
+                csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
+                            stacked.view(np.float32).reshape(-1), values.reshape(-1))  # fmt: skip
+                np.put(out.view(item), self.targets[:, g : g + k], values.view(item), "clip")
+
+        run_parts(part, split(len(groups)))
 
 
 def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[int]
@@ -223,28 +229,31 @@ def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[i
     level = np.searchsorted(grid.offset, box, side="right") - 1
     cuts = np.searchsorted(level, np.arange(len(grid.keys) + 1))
     raw = np.zeros((int(cuts[1]), len(elements)), np.int32)
-    level0 = _chosen(grid.layout, grid.shape, elements)
-    for lev in range(len(grid.keys)):
-        part = slice(cuts[lev], cuts[lev + 1])
-        if part.start == part.stop:
-            continue
+    level0, chunks = _chosen(grid.layout, grid.shape, elements), []
+    for lev in np.flatnonzero(np.diff(cuts)):  # (chunks of a plane of a level: small arrays)
         a, b = grid.keys[lev]
         P, H, W = grid.shape[0], grid.shape[1] >> b, grid.shape[2] >> a
-        rel = box[part] - int(grid.offset[lev])
-        p, rest = np.divmod(rel, (H + 2) * (W + 2))
-        j, i = (v - 1 for v in np.divmod(rest, W + 2))  # (padded: rows and columns from -1)
-        planes, acts = np.searchsorted(p, np.arange(P + 1)), _on_level(level0, a, b)
-        chunks = [(q, c0) for q in range(P) for c0 in range(planes[q], planes[q + 1], tp.CHUNK)]
-        for q, c0 in chunks:  # (small temporaries: no fresh pages)
-            on_q = slice(c0, min(c0 + tp.CHUNK, planes[q + 1]))
-            q2, j2, i2 = _images(acts, q, j[on_q], i[on_q])
-            rows = slice(part.start + on_q.start, part.start + on_q.stop)
+        p = (box[cuts[lev] : cuts[lev + 1]] - int(grid.offset[lev])) // ((H + 2) * (W + 2))
+        planes, acts = np.searchsorted(p, np.arange(P + 1)) + cuts[lev], _on_level(level0, a, b)
+        for q in range(P):
+            ends = range(planes[q], planes[q + 1], tp.CHUNK)
+            chunks += [(lev, acts, q, slice(c, min(c + tp.CHUNK, planes[q + 1]))) for c in ends]
+
+    def make(some: slice) -> None:
+        for lev, acts, q, rows in chunks[some]:
+            (a, b), off = grid.keys[lev], int(grid.offset[lev])
+            H, W = grid.shape[1] >> b, grid.shape[2] >> a
+            rest = (box[rows] - off) % ((H + 2) * (W + 2))
+            j, i = (v - 1 for v in np.divmod(rest, W + 2))  # (padded: rows and columns from -1)
+            q2, j2, i2 = _images(acts, q, j, i)
             flat = j2 * (W + 2)  # (the padded position, made (E, n): long inner loops)
-            flat += i2 + (int(grid.offset[lev]) + W + 3 + q2 * ((H + 2) * (W + 2)))
+            flat += i2 + (off + W + 3 + q2 * ((H + 2) * (W + 2)))
             out[rows] = flat.T
             if lev == 0:
                 inside = (j2 >= 0) & (j2 < H) & (i2 >= 0) & (i2 < W)
                 raw[rows] = np.where(inside, (q2 * H + j2) * W + i2, -1).T
+
+    run_parts(make, split(len(chunks)))
     border = np.flatnonzero(raw < 0)
     return out, raw, border
 
@@ -288,6 +297,14 @@ def symmetric_stencil(
         pl = slice(planes[q], planes[q + 1])
         q2, j2, i2 = _images(acts, q, j[pl], i[pl])
         targets[pl] = ((q2 * H + j2) * W + i2).T
+    # A texel fixed by some element is the image of its representative under several: only
+    # the last of them writes it (threads apply the elements in parallel), the others write
+    # the spare row n_dst. (Rows with a repeat hold the representative itself beyond column 0.)
+    fixed = np.flatnonzero((targets[:, 1:] == targets[:, :1]).any(axis=1))
+    sub = targets[fixed]
+    later = [(sub[:, g + 1 :] == sub[:, g : g + 1]).any(axis=1) for g in range(sub.shape[1])]
+    sub[np.stack(later, axis=1)] = n_dst
+    targets[fixed] = sub
     sources, raw, border = _source_images(taps.grid, box, elements)
     images = Images(sources, targets, raw, border)
     return matrix, taps.used_levels(), images

@@ -31,6 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from ..threads import run_parts, split
 from .layouts import Layout, Shape
 from .mips import Levels, compact_solid_angles, halvings
 
@@ -147,7 +148,7 @@ class Taps:
     def bilinear(self, level: NDArray[np.int16], p: NDArray, x: F32, y: F32, scale: F32
                  ) -> tuple[I32, F32]:  # fmt: skip
         """:meth:`SourceGrid.bilinear`, recording the levels read."""
-        self.used |= np.bincount(level, minlength=len(self.used)) > 0
+        self.used[np.bincount(level, minlength=len(self.used)) > 0] = True  # (threads: no |=)
         return self.grid.bilinear(level, p, x, y, scale)
 
     def coords(self, dirs: F32, sizes: bool) -> tuple[NDArray, F32, F32, F32 | None, F32 | None]:
@@ -265,11 +266,16 @@ def centre_taps(taps: Taps, dst: Layout, dst_shape: Shape, texels: NDArray,
     footprints)."""
     k = 1 if filter == "nearest" else (8 if antialias else 4)
     idx, w = np.empty((len(texels), k), np.int32), np.empty((len(texels), k), np.float32)
-    for c0 in range(0, len(texels), CHUNK):
-        part = texels[c0 : c0 + CHUNK]
-        d = turn(target_directions(dst, dst_shape, part), rotation)
-        foot = target_footprints(dst, dst_shape, part) if antialias else None
-        idx[c0 : c0 + CHUNK], w[c0 : c0 + CHUNK] = taps.read(d, filter, foot)
+    starts = range(0, len(texels), CHUNK)
+
+    def make(some: slice) -> None:
+        for c0 in starts[some]:
+            part = texels[c0 : c0 + CHUNK]
+            d = turn(target_directions(dst, dst_shape, part), rotation)
+            foot = target_footprints(dst, dst_shape, part) if antialias else None
+            idx[c0 : c0 + CHUNK], w[c0 : c0 + CHUNK] = taps.read(d, filter, foot)
+
+    run_parts(make, split(len(starts)))
     return idx, w
 
 
