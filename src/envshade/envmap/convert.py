@@ -14,8 +14,7 @@ from __future__ import annotations
 from numpy.typing import ArrayLike
 
 from ..checks import as_instance, finite_map
-from ._budget import ENV_HINT
-from .maps import EnvMap, default_size
+from .maps import ENV_HINT, EnvMap, default_size
 from .plan import PLANS, PlanCache, rotation_matrix
 
 __all__ = ["convert", "rotate", "rotation_matrix", "default_size", "clear_plan_cache"]

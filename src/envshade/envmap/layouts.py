@@ -350,9 +350,11 @@ class CubeLayout(Layout):
         return (4.0 / (n * n)) / (1.0 + sc * sc + tc * tc) ** 1.5
 
     def _solid(self, shape: Shape) -> F64:
-        e = np.linspace(-1.0, 1.0, shape[1] + 1)
-        x, y = np.meshgrid(e, e, indexing="ij")
-        area = np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))
+        n = shape[1]  # corners at e = k / n, k = 2 i - n; the area is odd in x and in y
+        k = 2 * np.arange(n + 1) - n
+        x, y = np.meshgrid(np.arange(n % 2, n + 1, 2) / n, np.arange(n % 2, n + 1, 2) / n)
+        quadrant = np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))  # (at |e|: a quarter)
+        area = np.sign(k)[:, None] * np.sign(k) * quadrant[np.ix_(abs(k) // 2, abs(k) // 2)]
         w = area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
         return np.broadcast_to(np.ascontiguousarray(w.T), shape)  # (one face, shared)
 

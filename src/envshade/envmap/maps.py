@@ -15,9 +15,10 @@ from typing import ClassVar, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..checks import as_int
 from ..conventions import luminance
 from ..errors import EnvshadeError
-from ._budget import check_convert
+from ..limits import check_memory
 from .cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
 from .layouts import LAYOUTS, Layout, Shape, get_layout
 from .mips import mip_chain
@@ -29,6 +30,30 @@ __all__ = [
 ]  # fmt: skip
 
 E = TypeVar("E", bound="EnvMap")
+
+#: How to get an environment map, for the TypeError of a public function given something else.
+ENV_HINT = (
+    "wrap an array with envshade.envmap.LatLongMap(array) (or CubeMap, MirrorBallMap, ...) "
+    "or load a file with envshade.load_env(path)"
+)
+
+
+def check_convert(env: object, layout: str, size: object) -> int:
+    """``size`` as a whole number >= 1 whose conversion into ``layout`` fits the memory budget:
+    48 bytes per RGB output texel of a cube or lat-long map, 160 for the other layouts (measured
+    peaks, bench/README.md), plus 16 per source texel and channel (its mips, padded copies)."""
+    n = as_int("size", size, lo=1)
+    c = int(env.data.shape[-1])  # type: ignore[attr-defined]
+    src = int(env.data.size // c)  # type: ignore[attr-defined]
+    per = (48 if layout in ("cube", "latlong") else 160) * max(1.0, c / 3)
+
+    def need(s: int) -> float:
+        p, h, w = get_layout(layout).shape(s)
+        return float(p * h * w) * per + 16.0 * src * c
+
+    check_memory(need(n), f"converting to a {layout} map of size {n}", option="size",
+                 estimate_of=need)  # fmt: skip
+    return n
 
 
 @dataclass(frozen=True, eq=False)

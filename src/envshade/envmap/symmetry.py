@@ -285,7 +285,12 @@ def symmetric_stencil(
     # (sorted, not marked in a table of every padded level: its pages grow with the source)
     box = np.sort(idx[w != 0])
     box = box[np.flatnonzero(np.diff(box, prepend=-1))]  # (np.unique hashes: several x slower)
-    rank = np.minimum(np.searchsorted(box, idx), len(box) - 1).astype(np.int32)  # (w = 0: any)
+    rank = np.empty(idx.shape, np.int32)  # (w = 0: any column)
+
+    def find(some: slice) -> None:
+        rank[some] = np.minimum(np.searchsorted(box, idx[some]), len(box) - 1)
+
+    run_parts(find, split(len(idx)))
     matrix = tp.stencil_matrix(rank, w, len(box))
     acts = _chosen(dst, dst_shape, elements)
     P, H, W = dst_shape
@@ -293,10 +298,15 @@ def symmetric_stencil(
     j, i = np.divmod(rest, W)
     planes = np.searchsorted(p, np.arange(P + 1))
     targets = np.empty((len(reps), len(elements)), np.int32)
-    for q in range(P):
-        pl = slice(planes[q], planes[q + 1])
-        q2, j2, i2 = _images(acts, q, j[pl], i[pl])
-        targets[pl] = ((q2 * H + j2) * W + i2).T
+    parts = [(q, slice(c, min(c + tp.CHUNK, planes[q + 1])))
+             for q in range(P) for c in range(planes[q], planes[q + 1], tp.CHUNK)]  # fmt: skip
+
+    def place(some: slice) -> None:
+        for q, pl in parts[some]:
+            q2, j2, i2 = _images(acts, q, j[pl], i[pl])
+            targets[pl] = ((q2 * H + j2) * W + i2).T
+
+    run_parts(place, split(len(parts)))
     # A texel fixed by some element is the image of its representative under several: only
     # the last of them writes it (threads apply the elements in parallel), the others write
     # the spare row n_dst. (Rows with a repeat hold the representative itself beyond column 0.)

@@ -16,7 +16,7 @@ from typing import Any
 
 from ..checks import as_choice, as_instance, as_int, finite_map
 from ..envmap import EnvMap
-from ..envmap._budget import ENV_HINT
+from ..envmap.maps import ENV_HINT
 from ..errors import EnvshadeError
 from ..limits import check_memory
 
