@@ -56,3 +56,17 @@ def test_frames_of_a_turntable(client: Any, tmp_path: Path, capsys) -> None:  # 
     summary = json.loads(cap.out)
     assert [it["status"] for it in summary["items"]] == ["ok", "ok"]  # frames 0 and 2
     assert cap.err.strip().splitlines()[-1].startswith("envshade: error: --frames '5:9'")
+
+
+def test_transfer_is_not_a_batch_option(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A transfer file holds one mesh; batch render draws the models it is given: the option
+    does not exist there (one line, exit 2, nothing written)."""
+    out = tmp_path / "frames"
+    try:
+        main(["batch", "render", "teapot", "-o", str(out), "--transfer", "t.npz"])
+        code = 0
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--transfer" in err[0]
+    assert not out.exists()

@@ -138,7 +138,7 @@ def batch_bake(
 
 
 @batch_app.command("render")
-@with_options(render, exclude=("out", "model", "scene", "turntable", "fps"))
+@with_options(render, exclude=("out", "model", "scene", "turntable", "fps", "transfer"))
 def batch_render(
     inputs: Annotated[
         list[str],
