@@ -144,21 +144,26 @@ def test_cli_on_a_scheduler_and_bad_inputs(
 def _worker_state(dask_worker: Any) -> dict[str, Any]:
     import dask
 
+    from envshade.threads import thread_count
+
     return {
         "callbacks": {k: pc.callback_time for k, pc in dask_worker.periodic_callbacks.items()},
         "malloc": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+        "threads": thread_count(),
         "config": {k: dask.config.get(k) for k in LOCAL_SETTINGS},
     }
 
 
 def test_local_cluster_settings_reach_the_workers(client: Any) -> None:
     """The settings set in the parent before the cluster starts are those of each worker
-    process: no stack profiler, no Dask malloc variable, the slower monitors."""
+    process: no stack profiler, no Dask malloc variable, one envshade thread, the slower
+    monitors."""
     states = client.run(_worker_state)
     assert len(states) == 2
     for state in states.values():
         assert state["config"] == LOCAL_SETTINGS
         assert state["malloc"] is None
+        assert state["threads"] == 1  # (ENVSHADE_THREADS=1: one item per worker, one thread)
         every = state["callbacks"]  # ms
         assert "profile" not in every and "profile-cycle" not in every and "heartbeat" in every
         assert every["tick"] == 500 and every["monitor"] == 5000

@@ -33,6 +33,8 @@ LOCAL_SETTINGS: dict[str, object] = {
     # dynamic mmap threshold, so that every large NumPy temporary is a fresh mmap and its
     # page faults: a bake ran 2.5-4x slower in a worker than in a plain process.
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    # one thread per item (envshade.threads): the batch's parallelism is one item per worker
+    "distributed.nanny.pre-spawn-environ.ENVSHADE_THREADS": "1",
     # The cluster's own CPU while items run (one item takes seconds): by default each worker
     # samples its running thread's stack every 10 ms for the dashboard's profile, every
     # server checks its event loop every 20 ms and samples the system and the disks every
