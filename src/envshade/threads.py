@@ -4,7 +4,9 @@ NumPy and SciPy release the GIL inside large array operations (ufuncs, ``take``,
 sparse products, BLAS), so a job cut into a few parts of a millisecond or more runs in
 parallel on threads without copying its arrays; many small calls would only trade the GIL.
 The parts of one job are run by :func:`run_parts`: the first in the calling thread, the others
-on a shared pool, and the results come back in order (an exception in any part is raised).
+on a shared pool, and the results come back in order (an exception in any part is raised). A
+part that itself splits its work runs those parts in its own thread (no pool thread waits on
+the pool).
 
 The thread count is the CPUs this process may use, or ``ENVSHADE_THREADS`` when it is set (a
 positive integer; 1 runs everything in the calling thread: a Dask worker of a batch gets 1,
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
@@ -26,6 +29,7 @@ __all__ = ["THREADS_VAR", "thread_count", "run_parts", "split"]
 T = TypeVar("T")
 #: The environment variable that sets the thread count.
 THREADS_VAR = "ENVSHADE_THREADS"
+_PREFIX = "envshade-part"
 
 
 def thread_count() -> int:
@@ -43,12 +47,13 @@ def thread_count() -> int:
 
 @functools.lru_cache(maxsize=4)
 def _pool(workers: int) -> ThreadPoolExecutor:
-    return ThreadPoolExecutor(workers, thread_name_prefix="envshade")
+    return ThreadPoolExecutor(workers, thread_name_prefix=_PREFIX)
 
 
 def run_parts(fn: Callable[[T], object], parts: Sequence[T]) -> list[object]:
     """``[fn(p) for p in parts]``, the parts after the first on the shared pool."""
-    if len(parts) <= 1 or thread_count() == 1:
+    nested = threading.current_thread().name.startswith(_PREFIX)  # (a part of a part: here)
+    if len(parts) <= 1 or nested or thread_count() == 1:
         return [fn(p) for p in parts]
     futures = [_pool(max(1, thread_count() - 1)).submit(fn, p) for p in parts[1:]]
     try:

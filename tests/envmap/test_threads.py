@@ -3,6 +3,8 @@ count and the part runner behave as documented."""
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -85,3 +87,19 @@ def test_run_parts_order_and_errors(monkeypatch: pytest.MonkeyPatch) -> None:
 
     with pytest.raises(ValueError, match="part three"):
         run_parts(fails_on_three, [1, 2, 3])
+
+
+def test_parts_of_parts_run_in_their_thread(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A part that splits again (a mip chain inside a tile of a prefilter) does not wait on
+    the pool it runs in: with one pool thread, this would never return otherwise."""
+    monkeypatch.setenv(THREADS_VAR, "2")  # (a pool of one thread)
+
+    def outer(n: int) -> list[object]:
+        return run_parts(lambda k: n * 10 + k, [1, 2, 3])
+
+    result: list[object] = []
+    job = threading.Thread(target=lambda: result.append(run_parts(outer, [1, 2, 3])), daemon=True)
+    job.start()
+    job.join(timeout=30)
+    assert not job.is_alive(), "run_parts deadlocked on its own pool"
+    assert result == [[[11, 12, 13], [21, 22, 23], [31, 32, 33]]]
