@@ -108,8 +108,13 @@ def _wait(d, script: str, timeout: float = 120.0):
 
 
 def _settled(d, after: int) -> None:
-    """Wait until a frame later than ``after`` has been drawn and none is pending."""
-    _wait(d, f"const v = window.envshade.viewer; return v && v.frames > {after} && !v.drawing")
+    """Wait until a frame later than ``after`` has been drawn, none is pending and the page
+    is ready (its panel is built after the first frame)."""
+    _wait(
+        d,
+        f"const v = window.envshade.viewer; return v && v.frames > {after} && !v.drawing"
+        " && window.envshade.ready",
+    )
 
 
 def _canvas(d, mode: str = "RGB") -> np.ndarray:

@@ -31,26 +31,31 @@ export async function source(name) {
   return lines.join('\n');
 }
 
-function compile(gl, type, src, name) {
+function compile(gl, type, src) {
   const s = gl.createShader(type);
   gl.shaderSource(s, src);
   gl.compileShader(s);
-  if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) {
-    throw new Error(`${name}: ${gl.getShaderInfoLog(s)}`);
-  }
   return s;
 }
 
 // A linked program of VERT.vert.glsl + FRAG.frag.glsl with in_position at 0, in_normal at 1.
+// Only the link status is asked for (each query waits for the GPU process); the shaders'
+// own logs are read when it failed.
 export async function program(gl, vert, frag) {
   const [vs, fs] = await Promise.all([source(`${vert}.vert.glsl`), source(`${frag}.frag.glsl`)]);
   const p = gl.createProgram();
-  gl.attachShader(p, compile(gl, gl.VERTEX_SHADER, vs, vert));
-  gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, fs, frag));
+  const shaders = [[vert, compile(gl, gl.VERTEX_SHADER, vs)],
+    [frag, compile(gl, gl.FRAGMENT_SHADER, fs)]];
+  shaders.forEach(([, s]) => gl.attachShader(p, s));
   gl.bindAttribLocation(p, 0, 'in_position');
   gl.bindAttribLocation(p, 1, 'in_normal');
   gl.linkProgram(p);
   if (!gl.getProgramParameter(p, gl.LINK_STATUS)) {
+    for (const [name, s] of shaders) {
+      if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) {
+        throw new Error(`${name}: ${gl.getShaderInfoLog(s)}`);
+      }
+    }
     throw new Error(`${vert}+${frag}: ${gl.getProgramInfoLog(p)}`);
   }
   // Active uniforms: name -> {loc, type}; every sampler gets its own texture unit (as the

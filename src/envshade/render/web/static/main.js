@@ -85,7 +85,8 @@ export class Viewer {
     this.frames = 0;
     this.frameMs = 0;
     this.listeners = [];
-    this.status = () => {};
+    this.message = ''; // the last status line, kept until the panel shows it
+    this.status = (msg) => { this.message = msg; };
   }
 
   async load() {
@@ -297,16 +298,20 @@ async function main() {
   const ui = new URLSearchParams(location.search).get('ui') !== '0';
   document.body.classList.toggle('bare', !ui);
   const canvas = document.getElementById('view');
-  const api = { frames: 0, error: null, marks };
+  const api = { frames: 0, error: null, ready: false, marks };
   window.envshade = api;
   try {
-    // The GL context first: making it blocks this thread for a while under SwiftShader, and
-    // the scene, the mesh, the cube and the common shaders download meanwhile (preloaded).
+    // The context was made as the page was parsed (index.html); the common programs are
+    // compiled while the scene, the mesh and the cube download (preloaded), the scene's own
+    // as soon as it names them.
     const state = getJSON('api/state');
     const renderer = new Renderer(canvas);
-    mark('context');
+    marks.context = window.envshadeContext.made;
+    renderer.prog('fullscreen', 'display').catch(() => {}); // (load() reports errors)
+    renderer.prog('fullscreen', 'skybox').catch(() => {});
     const doc = await state;
     mark('state');
+    doc.objects.forEach((o) => renderer.prog('mesh', o.shader).catch(() => {}));
     prefetch(doc);
     const viewer = new Viewer(doc, canvas, renderer);
     api.viewer = viewer;
@@ -315,8 +320,14 @@ async function main() {
     api.png = () => viewer.png();
     viewer.listeners.push(() => { api.frames = viewer.frames; });
     attachControls(viewer, canvas);
-    if (ui) buildPanel(viewer, document.getElementById('panel'));
     await viewer.load();
+    // The panel and the canvas's checkerboard once the first frame is on screen: in a fresh
+    // browser, their raster (Skia on SwiftShader, on the GPU process's thread that also runs
+    // WebGL) compiles programs of its own, which would delay the frame.
+    await new Promise((done) => requestAnimationFrame(() => setTimeout(done)));
+    canvas.classList.add('drawn');
+    if (ui) buildPanel(viewer, document.getElementById('panel'));
+    api.ready = true;
   } catch (err) {
     api.error = String(err.message || err);
     const box = document.getElementById('status');

@@ -28,10 +28,10 @@ function roundHalfEven(x) {
 
 export class Renderer {
   constructor(canvas) {
-    const gl = canvas.getContext('webgl2', {
-      antialias: false, alpha: true, depth: false, preserveDrawingBuffer: true,
-      premultipliedAlpha: false,
-    });
+    // The page made the context as it was parsed (index.html, with the viewer's attributes:
+    // no antialias or depth of its own, straight alpha, the drawing buffer kept for
+    // screenshots); getContext returns that one.
+    const gl = canvas.getContext('webgl2');
     if (!gl) throw new Error('this browser has no WebGL2');
     if (!gl.getExtension('EXT_color_buffer_float')) {
       throw new Error('WebGL2 without EXT_color_buffer_float: cannot draw into float targets');

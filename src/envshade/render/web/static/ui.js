@@ -197,6 +197,7 @@ export function buildPanel(viewer, panel) {
   };
   const status = el('div', { id: 'status-line' });
   viewer.status = (msg) => { status.textContent = msg; status.className = msg ? 'error' : ''; };
+  viewer.status(viewer.message);
   panel.append(
     el('h2', { text: 'envshade view' }),
     ...(viewer.doc.objects.length > 1 ? [row('object', '', objSel)] : []),
@@ -218,6 +219,11 @@ export function buildPanel(viewer, panel) {
     fillEnvs();
     fillParams();
   };
+  if (viewer.frames > 0) {
+    ready();
+    viewer.listeners.forEach((f) => f('frame')); // the frame time and the command line
+    return;
+  }
   viewer.listeners.push(function once(what) {
     if (what !== 'frame') return;
     viewer.listeners.splice(viewer.listeners.indexOf(once), 1);
