@@ -152,6 +152,7 @@ function viewRows(viewer) {
   ];
 }
 
+// The control panel of VIEWER in the element PANEL, built once the first frame is drawn.
 export function buildPanel(viewer, panel) {
   const schema = viewer.doc.schema;
   const params = el('div', { id: 'params' });
@@ -214,19 +215,9 @@ export function buildPanel(viewer, panel) {
     cmd, timing, status,
     el('p', { class: 'help', text: 'drag: orbit · right/shift-drag: pan · wheel/pinch: zoom · arrows, +/-, R: keys' }),
   );
-  const ready = () => {
-    shaderSel.value = viewer.objects[current].shader;
-    fillEnvs();
-    fillParams();
-  };
-  if (viewer.frames > 0) {
-    ready();
-    viewer.listeners.forEach((f) => f('frame')); // the frame time and the command line
-    return;
-  }
-  viewer.listeners.push(function once(what) {
-    if (what !== 'frame') return;
-    viewer.listeners.splice(viewer.listeners.indexOf(once), 1);
-    ready();
-  });
+  // Built after the first frame (main.js): filled now, kept current by the listeners.
+  shaderSel.value = viewer.objects[current].shader;
+  fillEnvs();
+  fillParams();
+  viewer.listeners.forEach((f) => f('frame'));
 }
