@@ -152,6 +152,7 @@ function viewRows(viewer) {
   ];
 }
 
+// The control panel of VIEWER in the element PANEL, built once the first frame is drawn.
 export function buildPanel(viewer, panel) {
   const schema = viewer.doc.schema;
   const params = el('div', { id: 'params' });
@@ -197,6 +198,7 @@ export function buildPanel(viewer, panel) {
   };
   const status = el('div', { id: 'status-line' });
   viewer.status = (msg) => { status.textContent = msg; status.className = msg ? 'error' : ''; };
+  viewer.status(viewer.message);
   panel.append(
     el('h2', { text: 'envshade view' }),
     ...(viewer.doc.objects.length > 1 ? [row('object', '', objSel)] : []),
@@ -213,14 +215,9 @@ export function buildPanel(viewer, panel) {
     cmd, timing, status,
     el('p', { class: 'help', text: 'drag: orbit · right/shift-drag: pan · wheel/pinch: zoom · arrows, +/-, R: keys' }),
   );
-  const ready = () => {
-    shaderSel.value = viewer.objects[current].shader;
-    fillEnvs();
-    fillParams();
-  };
-  viewer.listeners.push(function once(what) {
-    if (what !== 'frame') return;
-    viewer.listeners.splice(viewer.listeners.indexOf(once), 1);
-    ready();
-  });
+  // Built after the first frame (main.js): filled now, kept current by the listeners.
+  shaderSel.value = viewer.objects[current].shader;
+  fillEnvs();
+  fillParams();
+  viewer.listeners.forEach((f) => f('frame'));
 }
