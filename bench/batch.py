@@ -8,20 +8,31 @@ plain loop of the same bakes in one process, for tiny and for realistic items.
    Also checks that the settings reached the worker process.
 2. **Items**: ``tiny``: ``--maps`` maps (the six shared panoramas averaged down to 512 x 256,
    and each turned by half a turn: different bytes, the same work) with
-   ``--specular 16 --irradiance 32 --lut 64`` (~0.4 s of CPU each: the fixed costs of an item
+   ``--specular 16 --irradiance 32 --lut 64`` (~0.3 s of CPU each: the fixed costs of an item
    weigh most); ``real``: ``--real-maps`` of the six shared 1024 x 512 panoramas with the
-   default options of ``envshade bake`` (~4 s each: what a probe library bakes). Each is baked by
-   a plain loop of ``envshade.batch.bake_file`` (read, ``envshade.light.bake``, write the set)
-   in this process with one BLAS/OpenMP thread (what each worker gets), and by ``bake_all`` on
-   a LocalCluster of 1 and of 2 workers (started and warmed on both cases before the clock).
+   default options of ``envshade bake`` (~2-2.5 s each: what a probe library bakes). Each is
+   baked by a plain loop of ``envshade.batch.bake_file`` (read, ``envshade.light.bake``, write
+   the set) in this process with one BLAS/OpenMP thread (what each worker gets), and by
+   ``bake_all`` on a new LocalCluster of 1 and of 2 workers. Each run of a case is preceded by
+   one untimed bake of its first map in the loop's process and on every worker (imports,
+   caches, first touches of fresh memory): the numbers are per item in a steady state; the
+   first item of a worker and the cluster's start-up are a cost per batch, printed apart.
+3. **Rounds**: ``--rounds`` rounds of (loop, 1 worker, 2 workers), the order turned by one
+   each round. The same bakes vary by 10-25 % of CPU from one minute to the next on a shared
+   machine, so one loop and one batch run minutes apart cannot resolve a 10 % goal; each
+   round's ratios pair runs next to each other in time, and the medians and ranges over the
+   rounds are the result.
 
 CPU is process time of every process of the run (psutil, this process and its children), so
 a busy machine does not hide the batch's own cost; wall times and the 2-vs-1 speed-up need an
-idle machine (the load average is printed before and after, and "cores" is CPU / wall: a
-2-worker run that got two cores shows ~2). About 2 minutes on an idle 2-core machine.
+idle machine (the load average is printed, and "cores" is CPU / wall: a 2-worker run that got
+two cores shows ~2). Also per map: system CPU and minor page faults (of every process), and
+the CPU of the bake's own thread in a task against the loop's. The worker processes inherit
+this process's environment: ``MALLOC_ARENA_MAX=1 .venv/bin/python bench/batch.py`` runs the
+same with one malloc arena everywhere. About 3 minutes on an idle 2-core machine.
 
     .venv/bin/python bench/batch.py [--maps 12] [--real-maps 4] [--cases tiny,real]
-        [--no-background]
+        [--rounds 3] [--no-background]
 """
 
 from __future__ import annotations
@@ -29,6 +40,7 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import statistics as st
 import tempfile
 import time
 from collections.abc import Iterator
@@ -42,7 +54,9 @@ import psutil
 from threadpoolctl import threadpool_limits
 
 from envshade.batch import bake_all, bake_file, bake_spec
+from envshade.batch.bake import bake_item
 from envshade.batch.cluster import LOCAL_SETTINGS, batch_client, local_cluster
+from envshade.batch.run import Item
 from envshade.io import load_env, write_image
 
 HDRI = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
@@ -50,19 +64,6 @@ CASES: dict[str, dict[str, Any]] = {
     "tiny": {"specular": 16, "irradiance": 32, "lut": 64},
     "real": {},  # envshade bake's defaults
 }
-
-
-def tree_cpu() -> float:
-    """User + system CPU seconds of this process and all its live descendants."""
-    me = psutil.Process()
-    total = 0.0
-    for p in [me, *me.children(recursive=True)]:
-        try:
-            t = p.cpu_times()
-        except psutil.Error:  # a process that ended meanwhile
-            continue
-        total += t.user + t.system
-    return total
 
 
 def make_maps(folder: Path, case: str, count: int) -> list[Path]:
@@ -109,69 +110,152 @@ def background(idle_s: float = 3.0, busy_cpu: float = 2.0) -> None:
         with plain_cluster(settings) as c:
             c.submit(spin, 0.1, pure=False).result()  # imports
             time.sleep(1.0)
-            t0, c0 = time.perf_counter(), tree_cpu()
+            t0, c0 = time.perf_counter(), usage()[0]
             time.sleep(idle_s)
-            idle = (tree_cpu() - c0) / (time.perf_counter() - t0)
-            t0, c0 = time.perf_counter(), tree_cpu()
+            idle = (usage()[0] - c0) / (time.perf_counter() - t0)
+            t0, c0 = time.perf_counter(), usage()[0]
             used = c.submit(spin, busy_cpu, pure=False).result()
-            busy = (tree_cpu() - c0 - used) / (time.perf_counter() - t0)
+            busy = (usage()[0] - c0 - used) / (time.perf_counter() - t0)
             prof = c.run(lambda: dask.config.get("distributed.worker.profile.enabled"))
         print(f"| {label} | {idle * 1e3:.1f} | {busy * 1e3:.1f} | {sorted(set(prof.values()))} |")
 
 
-def loop(paths: list[Path], out: Path, options: dict[str, Any]) -> tuple[float, float, float]:
-    """Wall s, CPU s and CPU s of the calling thread of the plain loop (no cluster alive in
-    this process; the rest is the bake's own helper threads, e.g. the EXR writer's)."""
+def usage() -> tuple[float, float, int]:
+    """(CPU s, of it system s, minor page faults) of this process and its live descendants."""
+    cpu = sys_ = 0.0
+    faults = 0
+    me = psutil.Process()
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+            with open(f"/proc/{p.pid}/stat") as f:  # field 10: minflt (psutil has no getter)
+                faults += int(f.read().rsplit(")", 1)[1].split()[7])
+        except (psutil.Error, OSError):  # a process that ended meanwhile
+            continue
+        cpu, sys_ = cpu + t.user + t.system, sys_ + t.system
+    return cpu, sys_, faults
+
+
+#: One timed run of a case: wall s, CPU s of every process, CPU s of the bakes' own threads
+#: (the loop's calling thread, or the tasks'), system CPU s, minor page faults; all in total.
+Run = tuple[float, float, float, float, int]
+
+
+def loop(paths: list[Path], out: Path, options: dict[str, Any]) -> Run:
+    """The plain loop in this process (no cluster alive), after one bake of the first map (the
+    warm-up each worker gets too); its bakes' own thread is this one."""
     spec = bake_spec(**options)
-    t0, c0, h0 = time.perf_counter(), time.process_time(), time.thread_time()
     with threadpool_limits(1):
+        bake_file(paths[0], out / "warm", spec)
+        t0, (c0, s0, f0), h0 = time.perf_counter(), usage(), time.thread_time()
         for p in paths:
             bake_file(p, out / p.stem, spec)
-    return time.perf_counter() - t0, time.process_time() - c0, time.thread_time() - h0
+        h, (c, s, f) = time.thread_time() - h0, usage()
+    return time.perf_counter() - t0, c - c0, h, s - s0, f - f0
 
 
-def on_cluster(
-    maps: dict[str, list[Path]], out: Path, workers: int
-) -> dict[str, tuple[float, float, float]]:
-    """Per case: wall s, CPU s of all processes, CPU s inside the tasks; and the start-up."""
+def warm_each(client: Any, path: Path, out: Path, options: dict[str, Any]) -> None:
+    """One bake of ``path`` on every worker (pinned there): imports, caches, first touches."""
+    spec = bake_spec(**options)
+    futs = [
+        client.submit(bake_item, Item(f"w{k}", str(path), str(out / f"w{k}")), spec, True,
+                      workers=[addr], allow_other_workers=False, pure=False)
+        for k, addr in enumerate(sorted(client.scheduler_info()["workers"]))
+    ]  # fmt: skip
+    assert all(r["status"] == "ok" for r in client.gather(futs))
+
+
+def on_cluster(maps: dict[str, list[Path]], out: Path, workers: int) -> dict[str, Any]:
+    """Per case a :data:`Run` of ``bake_all`` on a new LocalCluster of ``workers`` processes,
+    each warmed on that case first; and the start-up seconds."""
     t0 = time.perf_counter()
-    res: dict[str, tuple[float, float, float]] = {}
+    res: dict[str, Any] = {}
     with batch_client(workers=workers) as client:
-        res["start-up"] = (time.perf_counter() - t0, 0.0, 0.0)
-        for case, paths in maps.items():  # imports, caches, the first call of each size
-            bake_all(paths[:workers], out / f"warm-{case}", client=client, **CASES[case])
+        res["start-up"] = time.perf_counter() - t0
         for case, paths in maps.items():
-            t0, c0 = time.perf_counter(), tree_cpu()
+            warm_each(client, paths[0], out / f"warm-{case}", CASES[case])
+            t0, (c0, s0, f0) = time.perf_counter(), usage()
             s = bake_all(paths, out / case, client=client, **CASES[case])
-            wall, cpu = time.perf_counter() - t0, tree_cpu() - c0
+            wall, (c, sy, f) = time.perf_counter() - t0, usage()
             assert s["counts"]["ok"] == len(paths), s["counts"]
-            res[case] = (wall, cpu, sum(it["cpu_seconds"] for it in s["items"]))
+            tasks = sum(it["cpu_seconds"] for it in s["items"])
+            res[case] = (wall, c - c0, tasks, sy - s0, f - f0)
     return res
 
 
-def report(case: str, n: int, plain: tuple[float, float, float], runs: dict[int, Any]) -> None:
-    """Print one case's table and ratios."""
-    (tl, cl, hl), (t1, c1, k1), (t2, c2, k2) = plain, runs[1][case], runs[2][case]
+def ratios(n: int, plain: Run, one: Run, two: Run) -> dict[str, float]:
+    """The numbers of one round: overheads of 1 worker vs the loop (%), the batch's own CPU per
+    map (ms; all processes minus the bakes' threads minus the loop's helper threads), the bake
+    in a task vs in the loop (thread CPU, %), the speed-up and the 2-worker batch's cores."""
+    helpers = plain[1] - plain[2]  # the bake's helper threads (EXR writer), as in the loop
+    return {
+        "wall": 100 * (one[0] / plain[0] - 1),
+        "cpu": 100 * (one[1] / plain[1] - 1),
+        "own1": 1e3 * (one[1] - one[2] - helpers) / n,
+        "own2": 1e3 * (two[1] - two[2] - helpers) / n,
+        "task": 100 * (one[2] / plain[2] - 1),
+        "speed-up": one[0] / two[0],
+        "cores": two[1] / two[0],
+    }
+
+
+def report(case: str, n: int, rounds: list[dict[Any, Any]]) -> None:
+    """Print one case's table (a row per round) and the medians and ranges."""
     print(f"## {case}: {n} maps, options {CASES[case] or 'the defaults of envshade bake'}")
-    print("| run | wall s | wall per map s | CPU s, all processes | CPU per map s | cores |")
-    print("| --- | --- | --- | --- | --- | --- |")
-    rows = [("plain loop, 1 process, 1 thread", tl, cl), ("batch, 1 worker", t1, c1)]
-    for label, t, c in [*rows, ("batch, 2 workers", t2, c2)]:
-        print(f"| {label} | {t:.2f} | {t / n:.3f} | {c:.2f} | {c / n:.3f} | {c / t:.2f} |")
-    helpers = (cl - hl) / n  # the bake's own helper threads, per map
-    ms = [1e3 * ((c - k) / n - helpers) for c, k in ((c1, k1), (c2, k2))]
     print(
-        f"CPU per map: loop {cl / n:.3f} s (calling thread {hl / n:.3f} s, the bake's helper "
-        f"threads {helpers * 1e3:.0f} ms); the batch's own cost (all processes minus the tasks' "
-        f"threads minus those helpers): {ms[0]:+.0f} ms per map with 1 worker "
-        f"({100 * ms[0] / 1e3 / (cl / n):+.1f} % of the loop's), {ms[1]:+.0f} ms with 2"
+        "| round | load | loop wall / CPU per map s | 1 worker | 2 workers | sys ms / minor "
+        "faults per map, loop; 1 worker | bake's thread CPU, task vs loop | batch's own CPU "
+        "per map, 1 / 2 workers | overhead 1 worker vs loop, wall / CPU | speed-up | cores |"
     )
+    print("| --- " * 11 + "|")
+    rows = []
+    for k, r in enumerate(rounds):
+        p, one, two = r["loop"][case], r[1][case], r[2][case]
+        q = ratios(n, p, one, two)
+        rows.append(q)
+        wc = " | ".join(f"{x[0] / n:.3f} / {x[1] / n:.3f}" for x in (p, one, two))
+        sf = "; ".join(f"{1e3 * x[3] / n:.0f} / {x[4] / n:.0f}" for x in (p, one))
+        print(
+            f"| {k} | {r['load']:.1f} | {wc} | {sf} | {q['task']:+.1f} % | {q['own1']:.0f} / "
+            f"{q['own2']:.0f} ms | {q['wall']:+.1f} / {q['cpu']:+.1f} % | "
+            f"{q['speed-up']:.2f}x | {q['cores']:.2f} |"
+        )
+
+    def med(key: str, fmt: str) -> str:
+        v = sorted(q[key] for q in rows)
+        return f"{st.median(v):{fmt}} ({v[0]:{fmt}} to {v[-1]:{fmt}})"
+
     print(
-        f"overhead, batch (1 worker) vs the loop: CPU {100 * (c1 / cl - 1):+.1f} % "
-        f"({(c1 - cl) / n * 1e3:+.0f} ms per map; goal <= 10 %), wall {100 * (t1 / tl - 1):+.1f} %"
-        f"; 2 workers: CPU {100 * (c2 / cl - 1):+.1f} %"
+        f"median (range) over {len(rows)} rounds: overhead of 1 worker vs the loop, wall "
+        f"{med('wall', '+.1f')} %, CPU {med('cpu', '+.1f')} % (goal <= 10 %); the batch's own "
+        f"CPU {med('own1', '.0f')} ms per map; the bake's own thread in a task vs in the loop "
+        f"{med('task', '+.1f')} %; speed-up 2 workers vs 1 {med('speed-up', '.2f')}x "
+        f"(goal >= 1.6x) on {med('cores', '.2f')} cores"
     )
-    print(f"speed-up 2 workers vs 1 (wall): {t1 / t2:.2f}x (goal >= 1.6x)")
+
+
+def rounds_of(maps: dict[str, list[Path]], tmp: Path, count: int) -> list[dict[Any, Any]]:
+    """``count`` rounds of the loop, 1 worker and 2 workers, the order turned by one each
+    round (loop-1-2, 1-2-loop, 2-loop-1), so that a slow minute of the machine does not fall on
+    one of them only."""
+    out: list[dict[Any, Any]] = []
+    for k in range(count):
+        r: dict[Any, Any] = {"load": os.getloadavg()[0]}
+        here = tmp / f"round{k}"
+        order: list[Any] = ["loop", 1, 2]
+        for what in order[k % 3 :] + order[: k % 3]:
+            if what == "loop":
+                r["loop"] = {c: loop(ps, here / f"loop-{c}", CASES[c]) for c, ps in maps.items()}
+            else:
+                r[what] = on_cluster(maps, here / f"w{what}", what)
+        out.append(r)
+        shutil.rmtree(here, ignore_errors=True)
+        print(
+            f"round {k}: load {r['load']:.2f} -> {os.getloadavg()[0]:.2f}, cluster start-up "
+            f"{r[1]['start-up']:.1f} s / {r[2]['start-up']:.1f} s (not timed)",
+            flush=True,
+        )
+    return out
 
 
 def main() -> None:
@@ -179,6 +263,7 @@ def main() -> None:
     ap.add_argument("--maps", type=int, default=12, help="maps of the tiny case (at most 12)")
     ap.add_argument("--real-maps", type=int, default=4, help="maps of the real case (at most 6)")
     ap.add_argument("--cases", default="tiny,real", help="comma-separated: tiny, real")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of loop, 1 and 2 workers")
     ap.add_argument("--no-background", action="store_true")
     args = ap.parse_args()
     cases = [c for c in args.cases.split(",") if c]
@@ -192,17 +277,9 @@ def main() -> None:
         maps = {
             c: make_maps(tmp / c, c, args.maps if c == "tiny" else args.real_maps) for c in cases
         }
-        plain = {}
+        rounds = rounds_of(maps, tmp, args.rounds)
         for c in cases:
-            loop(maps[c][:1], tmp / "warm", CASES[c])  # imports and caches, as the warm-ups
-            plain[c] = loop(maps[c], tmp / f"loop-{c}", CASES[c])
-        runs = {w: on_cluster(maps, tmp / f"w{w}", w) for w in (1, 2)}
-        print(
-            f"cluster start-up: 1 worker {runs[1]['start-up'][0]:.1f} s, "
-            f"2 workers {runs[2]['start-up'][0]:.1f} s (not in the times below)"
-        )
-        for c in cases:
-            report(c, len(maps[c]), plain[c], runs)
+            report(c, len(maps[c]), rounds)
         print(
             f"load average after: {os.getloadavg()[0]:.2f}; "
             f"bench took {time.perf_counter() - t_start:.0f} s"
