@@ -38,6 +38,7 @@ same with one malloc arena everywhere. About 3 minutes on an idle 2-core machine
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import shutil
 import statistics as st
@@ -258,6 +259,48 @@ def rounds_of(maps: dict[str, list[Path]], tmp: Path, count: int) -> list[dict[A
     return out
 
 
+def plain_process(conn: Any) -> None:
+    """The plain process of :func:`side_by_side`: runs :func:`loop` on each job it is sent and
+    answers the loop's thread CPU per map (s)."""
+    while (job := conn.recv()) is not None:
+        conn.send(loop(*job)[2] / len(job[0]))
+
+
+def side_by_side(maps: dict[str, list[Path]], tmp: Path, rounds: int) -> None:
+    """A plain process and a 1-worker batch bake the same maps at the same time (each after one
+    untimed bake), so that the machine's minute-to-minute changes fall on both: the CPU of the
+    bake's own thread per map in each, on a new cluster each round."""
+    ctx = multiprocessing.get_context("spawn")
+    mine, theirs = ctx.Pipe()
+    proc = ctx.Process(target=plain_process, args=(theirs,), daemon=True)
+    proc.start()
+    print("## side by side: the bake's thread CPU per map, a plain process and a 1-worker batch")
+    print("| round | case | load | plain process s | task of the batch s | task vs plain |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    diffs: dict[str, list[float]] = {c: [] for c in maps}
+    for k in range(rounds):
+        with batch_client(workers=1) as client:
+            for case, paths in maps.items():
+                out = tmp / f"side{k}"
+                mine.send((paths, out / "plain", CASES[case]))
+                warm_each(client, paths[0], out / "warm", CASES[case])
+                s = bake_all(paths, out / "batch", client=client, **CASES[case])
+                plain, task = mine.recv(), sum(it["cpu_seconds"] for it in s["items"]) / len(paths)
+                diffs[case].append(100 * (task / plain - 1))
+                print(
+                    f"| {k} | {case} | {os.getloadavg()[0]:.1f} | {plain:.3f} | {task:.3f} | "
+                    f"{diffs[case][-1]:+.1f} % |",
+                    flush=True,
+                )
+                shutil.rmtree(out, ignore_errors=True)
+    mine.send(None)
+    proc.join()
+    for case, d in diffs.items():
+        print(
+            f"{case}: task vs plain, median {st.median(d):+.1f} % ({min(d):+.1f} to {max(d):+.1f})"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--maps", type=int, default=12, help="maps of the tiny case (at most 12)")
@@ -265,6 +308,7 @@ def main() -> None:
     ap.add_argument("--cases", default="tiny,real", help="comma-separated: tiny, real")
     ap.add_argument("--rounds", type=int, default=3, help="rounds of loop, 1 and 2 workers")
     ap.add_argument("--no-background", action="store_true")
+    ap.add_argument("--side-rounds", type=int, default=2, help="rounds side by side (0: none)")
     args = ap.parse_args()
     cases = [c for c in args.cases.split(",") if c]
     assert set(cases) <= set(CASES), cases
@@ -277,6 +321,8 @@ def main() -> None:
         maps = {
             c: make_maps(tmp / c, c, args.maps if c == "tiny" else args.real_maps) for c in cases
         }
+        if args.side_rounds > 0:
+            side_by_side(maps, tmp, args.side_rounds)
         rounds = rounds_of(maps, tmp, args.rounds)
         for c in cases:
             report(c, len(maps[c]), rounds)
