@@ -121,12 +121,15 @@ def background(idle_s: float = 3.0, busy_cpu: float = 2.0) -> None:
         print(f"| {label} | {idle * 1e3:.1f} | {busy * 1e3:.1f} | {sorted(set(prof.values()))} |")
 
 
-def usage() -> tuple[float, float, int]:
-    """(CPU s, of it system s, minor page faults) of this process and its live descendants."""
+def usage(skip: int | None = None) -> tuple[float, float, int]:
+    """(CPU s, of it system s, minor page faults) of this process and its live descendants,
+    but the process ``skip``."""
     cpu = sys_ = 0.0
     faults = 0
     me = psutil.Process()
     for p in [me, *me.children(recursive=True)]:
+        if p.pid == skip:
+            continue
         try:
             t = p.cpu_times()
             with open(f"/proc/{p.pid}/stat") as f:  # field 10: minflt (psutil has no getter)
@@ -261,43 +264,56 @@ def rounds_of(maps: dict[str, list[Path]], tmp: Path, count: int) -> list[dict[A
 
 def plain_process(conn: Any) -> None:
     """The plain process of :func:`side_by_side`: runs :func:`loop` on each job it is sent and
-    answers the loop's thread CPU per map (s)."""
+    answers its CPU per map (s): the loop's thread's, and the whole process's."""
     while (job := conn.recv()) is not None:
-        conn.send(loop(*job)[2] / len(job[0]))
+        run = loop(*job)
+        conn.send((run[2] / len(job[0]), run[1] / len(job[0])))
 
 
 def side_by_side(maps: dict[str, list[Path]], tmp: Path, rounds: int) -> None:
     """A plain process and a 1-worker batch bake the same maps at the same time (each after one
-    untimed bake), so that the machine's minute-to-minute changes fall on both: the CPU of the
-    bake's own thread per map in each, on a new cluster each round."""
+    untimed bake), so that the machine's minute-to-minute changes fall on both: the CPU per map
+    of the bake's own thread in each, and of all processes of each (the batch: all but the
+    plain one), on a new cluster each round."""
     ctx = multiprocessing.get_context("spawn")
     mine, theirs = ctx.Pipe()
     proc = ctx.Process(target=plain_process, args=(theirs,), daemon=True)
     proc.start()
-    print("## side by side: the bake's thread CPU per map, a plain process and a 1-worker batch")
-    print("| round | case | load | plain process s | task of the batch s | task vs plain |")
-    print("| --- | --- | --- | --- | --- | --- |")
-    diffs: dict[str, list[float]] = {c: [] for c in maps}
+    print("## side by side: CPU per map of a plain process and a 1-worker batch at the same time")
+    print(
+        "| round | case | load | bake's thread, plain / task s | task vs plain | all processes, "
+        "plain / batch s | overhead, batch vs plain |"
+    )
+    print("| --- " * 7 + "|")
+    diffs: dict[str, list[tuple[float, float]]] = {c: [] for c in maps}
     for k in range(rounds):
         with batch_client(workers=1) as client:
             for case, paths in maps.items():
                 out = tmp / f"side{k}"
                 mine.send((paths, out / "plain", CASES[case]))
                 warm_each(client, paths[0], out / "warm", CASES[case])
+                c0 = usage(skip=proc.pid)[0]
                 s = bake_all(paths, out / "batch", client=client, **CASES[case])
-                plain, task = mine.recv(), sum(it["cpu_seconds"] for it in s["items"]) / len(paths)
-                diffs[case].append(100 * (task / plain - 1))
+                cpu = (usage(skip=proc.pid)[0] - c0) / len(paths)
+                (plain, plain_cpu), task = mine.recv(), sum(it["cpu_seconds"] for it in s["items"])
+                task /= len(paths)
+                diffs[case].append((100 * (task / plain - 1), 100 * (cpu / plain_cpu - 1)))
                 print(
-                    f"| {k} | {case} | {os.getloadavg()[0]:.1f} | {plain:.3f} | {task:.3f} | "
-                    f"{diffs[case][-1]:+.1f} % |",
+                    f"| {k} | {case} | {os.getloadavg()[0]:.1f} | {plain:.3f} / {task:.3f} | "
+                    f"{diffs[case][-1][0]:+.1f} % | {plain_cpu:.3f} / {cpu:.3f} | "
+                    f"{diffs[case][-1][1]:+.1f} % |",
                     flush=True,
                 )
                 shutil.rmtree(out, ignore_errors=True)
     mine.send(None)
     proc.join()
     for case, d in diffs.items():
+        t, o = sorted(x[0] for x in d), sorted(x[1] for x in d)
         print(
-            f"{case}: task vs plain, median {st.median(d):+.1f} % ({min(d):+.1f} to {max(d):+.1f})"
+            f"{case}: the bake's thread in a task vs in the plain process, median "
+            f"{st.median(t):+.1f} % ({t[0]:+.1f} to {t[-1]:+.1f}); overhead of the batch by CPU "
+            f"of all its processes, median {st.median(o):+.1f} % ({o[0]:+.1f} to {o[-1]:+.1f}; "
+            "goal <= 10 %)"
         )
 
 
@@ -324,7 +340,7 @@ def main() -> None:
         if args.side_rounds > 0:
             side_by_side(maps, tmp, args.side_rounds)
         rounds = rounds_of(maps, tmp, args.rounds)
-        for c in cases:
+        for c in cases if rounds else []:
             report(c, len(maps[c]), rounds)
         print(
             f"load average after: {os.getloadavg()[0]:.2f}; "
