@@ -12,7 +12,8 @@ plain loop of the same bakes in one process, for tiny and for realistic items.
    weigh most); ``real``: ``--real-maps`` of the six shared 1024 x 512 panoramas with the
    default options of ``envshade bake`` (~2-2.5 s each: what a probe library bakes). Each is
    baked by a plain loop of ``envshade.batch.bake_file`` (read, ``envshade.light.bake``, write
-   the set) in this process with one BLAS/OpenMP thread (what each worker gets), and by
+   the set) in this process with one BLAS/OpenMP thread and ``ENVSHADE_THREADS=1`` (what each worker
+   gets), and by
    ``bake_all`` on a new LocalCluster of 1 and of 2 workers. Each run of a case is preceded by
    one untimed bake of its first map in the loop's process and on every worker (imports,
    caches, first touches of fresh memory): the numbers are per item in a steady state; the
@@ -59,6 +60,10 @@ from envshade.batch.bake import bake_item
 from envshade.batch.cluster import LOCAL_SETTINGS, batch_client, local_cluster
 from envshade.batch.run import Item
 from envshade.io import load_env, write_image
+
+# The plain loop bakes on one thread, as every worker does (LOCAL_SETTINGS): envshade.threads
+# reads this at each call, and the workers inherit it too.
+os.environ["ENVSHADE_THREADS"] = "1"
 
 HDRI = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri"
 CASES: dict[str, dict[str, Any]] = {
