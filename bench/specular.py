@@ -1,6 +1,6 @@
 """Specular prefilter at the size ``envshade bake`` writes: 256^2, 9 mips, full-size panoramas.
 
-Per-mip CPU time (and the total wall time) of ``prefilter_specular`` and, per mip with faces
+Per-mip CPU time (of every thread) and wall time of ``prefilter_specular`` and, per mip with faces
 >= 4 (lat-long rows >= 8), the mean / max relative luminance error against the brute force
 (``lobe_reference``: the sum over every source texel) at ``--texels`` random texel centres
 (every texel where there are fewer than twice as many). ``--upsample 2`` times a 2048 x 1024
@@ -41,17 +41,18 @@ def main() -> None:
         f = args.upsample
         env = LatLongMap(np.repeat(np.repeat(env.data, f, axis=0), f, axis=1))
     wall = time.perf_counter()
-    marks = [time.process_time()]
+    marks = [(time.process_time(), wall)]
     out = prefilter_specular(
         env, 256, 9, args.model, layout=args.layout,
-        progress=lambda done, total: marks.append(time.process_time()),
+        progress=lambda done, total: marks.append((time.process_time(), time.perf_counter())),
     )  # fmt: skip
     wall = time.perf_counter() - wall
-    per_mip = " ".join(f"{b - a:.2f}" for a, b in zip(marks, marks[1:], strict=False))
+    cpu = " ".join(f"{b[0] - a[0]:.2f}" for a, b in zip(marks, marks[1:], strict=False))
+    walls = " ".join(f"{b[1] - a[1]:.2f}" for a, b in zip(marks, marks[1:], strict=False))
     print(
         f"{args.panorama} {env.data.shape[1]}x{env.data.shape[0]} {args.model} {args.layout}: "
-        f"CPU {marks[-1] - marks[0]:.2f} s (per mip {per_mip}), wall {wall:.2f} s; "
-        f"load {os.getloadavg()[0]:.1f}"
+        f"CPU {marks[-1][0] - marks[0][0]:.2f} s (per mip {cpu}), wall {wall:.2f} s "
+        f"(per mip {walls}); load {os.getloadavg()[0]:.1f}"
     )
     if args.no_errors:
         return

@@ -10,10 +10,18 @@ import pytest
 from scipy.integrate import dblquad
 
 from envshade.conventions import luminance
-from envshade.envmap import CubeMap, EnvMap, LatLongMap, cube_lookup, procedural
+from envshade.envmap import (
+    CubeMap,
+    EnvMap,
+    LatLongMap,
+    cube_lookup,
+    cube_texel_directions,
+    procedural,
+)
 from envshade.io import load_env
 from envshade.light import brdf_lut, cube_to_latlong, ggx_reference, prefilter_specular, specular
-from envshade.light.lobes import lobe_kernel, lobe_norm, lobe_reference
+from envshade.light.cellsum import CellPyramid, lobe_sums
+from envshade.light.lobes import lobe_kernel, lobe_norm, lobe_reference, lobe_width
 from envshade.light.specular import mip_sizes
 
 from ..conftest import HDRI
@@ -156,6 +164,23 @@ def test_phong_and_blinn_every_texel_matches_brute_force(model: str, name: str) 
     for k in (1, 2, 3):
         mean, worst = _errors(env, mips[k], model, k, 6)
         assert mean <= 0.01 and worst <= 0.05, (name, model, k, mean, worst)
+
+
+@pytest.mark.parametrize("model", ["ggx", "phong"])
+def test_threads_give_the_one_thread_sums(model: str) -> None:
+    # lobe_sums shares the output tiles among threads (every threads-th tile to each): a tile's
+    # cells, one-by-one texels and sums are its own, so any thread count gives the same bits.
+    env = _map("sunset")
+    points = specular._Points(env)
+    pyramid = CellPyramid(env, 64).without(points.index)
+    nrm = cube_texel_directions(16).reshape(-1, 3).astype(np.float64)
+    width = lobe_width(model, 2, 6)
+    one_by_one = (points.dirs, points.weights)
+    args = (pyramid, nrm, model, 2, 6, width, 2.5, 0.5, 0.3, one_by_one)
+    one = lobe_sums(*args, threads=1)
+    assert np.isfinite(one).all() and (one[:, -1] > 0).all()
+    for threads in (2, 3, 7):  # 216 tiles of 0.3 rad: shares of 31 or 30 tiles for 7
+        np.testing.assert_array_equal(lobe_sums(*args, threads=threads), one)
 
 
 def test_no_seams_at_face_edges() -> None:

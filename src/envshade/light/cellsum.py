@@ -27,6 +27,8 @@ sum, made with the same cells.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -186,6 +188,7 @@ def lobe_sums(
     open_ratio: float = 0.4,
     tile: float | None = None,
     points: tuple[NDArray[np.float32], NDArray[np.float32]] | None = None,
+    threads: int | None = None,
 ) -> NDArray[np.float64]:
     """[sum K(n . d) L dOmega, sum K(n . d) dOmega] at normals (N, 3) -> (N, C + 1), float64.
 
@@ -194,6 +197,8 @@ def lobe_sums(
     extent is below ``open_ratio`` x its distance to the tile; tiles about ``tile`` radians
     (default 6 widths, within [0.1, pi / 2]). ``points``: directions (P, 3) and weights
     (P, C + 1) summed one by one besides the cells, by each tile within the lobe's reach.
+    The tiles are shared among ``threads`` threads (default: the CPUs this process may use);
+    the result does not depend on their number.
     """
     finest = pyramid.finest_for(int(np.ceil(2.0 * cells_per_width / max(width, 1e-9))))
     size = tile if tile is not None else float(np.clip(6.0 * width, 0.1, np.pi / 2))
@@ -205,20 +210,30 @@ def lobe_sums(
     nearest = np.minimum.reduceat(np.einsum("ij,ij->i", members, centres[of_tile]), cuts[:-1])
     radii = np.arccos(np.clip(nearest, -1.0, 1.0))
     lobe = _Lobe(model, k, mips)
-    owner, cells = _walk(pyramid, finest, centres, radii, open_ratio, lobe)
-    dirs, weights = pyramid.centroids[cells], pyramid.sums[cells]
-    split = np.searchsorted(owner, np.arange(len(cuts)))
     reach = np.cos(np.minimum(radii + lobe.reach, np.pi)) - 1e-6
     out = np.empty((nrm.shape[0], pyramid.channels + 1))
-    for t in range(len(cuts) - 1):
-        a, b = split[t], split[t + 1]
-        idx = order[cuts[t] : cuts[t + 1]]
-        d_t, w_t = dirs[a:b], weights[a:b]
-        if points is not None:
-            near = points[0] @ centres[t].astype(np.float32) >= reach[t]
-            d_t = np.concatenate([d_t, points[0][near]])
-            w_t = np.concatenate([w_t, points[1][near]])
-        out[idx] = kernel_sum(nrm[idx], d_t, w_t, model, k, mips)
+
+    def sum_tiles(tiles: NDArray[np.intp]) -> None:
+        # Each tile's cells and sums do not depend on the other tiles: any split gives the
+        # same bits. The walk's (tile x cell) arrays shrink with the share of tiles.
+        owner, cells = _walk(pyramid, finest, centres[tiles], radii[tiles], open_ratio, lobe)
+        dirs, weights = pyramid.centroids[cells], pyramid.sums[cells]
+        split = np.searchsorted(owner, np.arange(tiles.size + 1))
+        for i, t in enumerate(tiles):
+            idx = order[cuts[t] : cuts[t + 1]]
+            d_t, w_t = dirs[split[i] : split[i + 1]], weights[split[i] : split[i + 1]]
+            if points is not None:
+                near = points[0] @ centres[t].astype(np.float32) >= reach[t]
+                d_t = np.concatenate([d_t, points[0][near]])
+                w_t = np.concatenate([w_t, points[1][near]])
+            out[idx] = kernel_sum(nrm[idx], d_t, w_t, model, k, mips)
+
+    # Every threads-th tile to each thread (neighbours, of similar cost, go to different
+    # threads); NumPy and BLAS release the GIL in the walk's and the kernel's large arrays.
+    count = min(threads if threads is not None else len(os.sched_getaffinity(0)), len(cuts) - 1)
+    shares = [np.arange(i, len(cuts) - 1, count) for i in range(count)]
+    with ThreadPoolExecutor(count) as pool:
+        list(pool.map(sum_tiles, shares))
     return out
 
 
