@@ -27,8 +27,6 @@ sum, made with the same cells.
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +34,7 @@ from numpy.typing import NDArray
 
 from ..conventions import luminance
 from ..envmap import LAYOUTS, EnvMap, cube_lookup
+from ..threads import run_parts, thread_count
 from .lobes import lobe_kernel
 
 __all__ = ["CellPyramid", "kernel_sum", "lobe_sums"]
@@ -197,8 +196,8 @@ def lobe_sums(
     extent is below ``open_ratio`` x its distance to the tile; tiles about ``tile`` radians
     (default 6 widths, within [0.1, pi / 2]). ``points``: directions (P, 3) and weights
     (P, C + 1) summed one by one besides the cells, by each tile within the lobe's reach.
-    The tiles are shared among ``threads`` threads (default: the CPUs this process may use);
-    the result does not depend on their number.
+    The tiles are shared among ``threads`` parts (default :func:`envshade.threads.thread_count`)
+    run by :func:`envshade.threads.run_parts`; the result does not depend on their number.
     """
     finest = pyramid.finest_for(int(np.ceil(2.0 * cells_per_width / max(width, 1e-9))))
     size = tile if tile is not None else float(np.clip(6.0 * width, 0.1, np.pi / 2))
@@ -230,10 +229,8 @@ def lobe_sums(
 
     # Every threads-th tile to each thread (neighbours, of similar cost, go to different
     # threads); NumPy and BLAS release the GIL in the walk's and the kernel's large arrays.
-    count = min(threads if threads is not None else len(os.sched_getaffinity(0)), len(cuts) - 1)
-    shares = [np.arange(i, len(cuts) - 1, count) for i in range(count)]
-    with ThreadPoolExecutor(count) as pool:
-        list(pool.map(sum_tiles, shares))
+    count = max(1, min(thread_count() if threads is None else threads, len(cuts) - 1))
+    run_parts(sum_tiles, [np.arange(i, len(cuts) - 1, count) for i in range(count)])
     return out
 
 
