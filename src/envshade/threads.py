@@ -24,7 +24,7 @@ from typing import TypeVar
 
 from .errors import EnvshadeError
 
-__all__ = ["THREADS_VAR", "thread_count", "run_parts", "split"]
+__all__ = ["THREADS_VAR", "cpus", "thread_count", "run_parts", "split"]
 
 T = TypeVar("T")
 #: The environment variable that sets the thread count.
@@ -32,17 +32,22 @@ THREADS_VAR = "ENVSHADE_THREADS"
 _PREFIX = "envshade-part"
 
 
+def cpus() -> int:
+    """The CPUs this process may run on (its affinity)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def thread_count() -> int:
-    """Threads a job may use: ``ENVSHADE_THREADS`` or the CPUs of this process's affinity."""
+    """Threads a job may use: ``ENVSHADE_THREADS`` or :func:`cpus`."""
     text = os.environ.get(THREADS_VAR, "").strip()
     if text:
         if not text.isdigit() or int(text) < 1:
             raise EnvshadeError(f"{THREADS_VAR} must be a positive integer, not {text!r}")
         return int(text)
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
+    return cpus()
 
 
 @functools.lru_cache(maxsize=4)

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 from collections.abc import Iterator
 from typing import Any
 
 from ..checks import as_float, as_int
 from ..errors import EnvshadeError
+from ..threads import cpus
 
 __all__ = ["ALLOWED_FAILURES", "LOCAL_SETTINGS", "batch_client", "local_cluster"]
 
@@ -52,13 +52,6 @@ LOCAL_SETTINGS: dict[str, object] = {
     # item queued behind a long one (maps of mixed sizes) to a free worker
     "distributed.scheduler.active-memory-manager.start": False,
 }
-
-
-def _cpus() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def local_cluster(n_workers: int, settings: dict[str, object] | None = None) -> Any:
@@ -111,7 +104,7 @@ def batch_client(
         with contextlib.closing(c):
             yield c
         return
-    n = _cpus() if workers is None else as_int("--workers", workers, lo=1, hi=1024)
+    n = cpus() if workers is None else as_int("--workers", workers, lo=1, hi=1024)
     cluster = local_cluster(n)
     with contextlib.closing(cluster), Client(cluster, set_as_default=False) as c:
         yield c

@@ -220,6 +220,12 @@ class Images:
         run_parts(part, split(len(groups)))
 
 
+def _plane_chunks(planes: NDArray) -> list[tuple[int, slice]]:
+    """(plane, rows) pieces of at most tp.CHUNK rows sorted by plane (plane q: planes[q] on)."""
+    return [(q, slice(c, min(c + tp.CHUNK, planes[q + 1]))) for q in range(len(planes) - 1)
+            for c in range(planes[q], planes[q + 1], tp.CHUNK)]  # fmt: skip
+
+
 def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[int]
                    ) -> tuple[NDArray, NDArray, NDArray]:  # fmt: skip
     """(n_box, |G|) int32: the padded positions of the images of sorted positions ``box``;
@@ -235,9 +241,7 @@ def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[i
         P, H, W = grid.shape[0], grid.shape[1] >> b, grid.shape[2] >> a
         p = (box[cuts[lev] : cuts[lev + 1]] - int(grid.offset[lev])) // ((H + 2) * (W + 2))
         planes, acts = np.searchsorted(p, np.arange(P + 1)) + cuts[lev], _on_level(level0, a, b)
-        for q in range(P):
-            ends = range(planes[q], planes[q + 1], tp.CHUNK)
-            chunks += [(lev, acts, q, slice(c, min(c + tp.CHUNK, planes[q + 1]))) for c in ends]
+        chunks += [(lev, acts, q, rows) for q, rows in _plane_chunks(planes)]
 
     def make(some: slice) -> None:
         for lev, acts, q, rows in chunks[some]:
@@ -297,9 +301,7 @@ def symmetric_stencil(
     p, rest = np.divmod(reps, H * W)
     j, i = np.divmod(rest, W)
     planes = np.searchsorted(p, np.arange(P + 1))
-    targets = np.empty((len(reps), len(elements)), np.int32)
-    parts = [(q, slice(c, min(c + tp.CHUNK, planes[q + 1])))
-             for q in range(P) for c in range(planes[q], planes[q + 1], tp.CHUNK)]  # fmt: skip
+    targets, parts = np.empty((len(reps), len(elements)), np.int32), _plane_chunks(planes)
 
     def place(some: slice) -> None:
         for q, pl in parts[some]:
@@ -307,9 +309,8 @@ def symmetric_stencil(
             targets[pl] = ((q2 * H + j2) * W + i2).T
 
     run_parts(place, split(len(parts)))
-    # A texel fixed by some element is the image of its representative under several: only
-    # the last of them writes it (threads apply the elements in parallel), the others write
-    # the spare row n_dst. (Rows with a repeat hold the representative itself beyond column 0.)
+    # A texel fixed by an element is its representative's image under several (its row repeats
+    # column 0): the last writes it, the others the spare row n_dst (threads: one writer each).
     fixed = np.flatnonzero((targets[:, 1:] == targets[:, :1]).any(axis=1))
     sub = targets[fixed]
     later = [(sub[:, g + 1 :] == sub[:, g : g + 1]).any(axis=1) for g in range(sub.shape[1])]
