@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import DTypeLike, NDArray
 
 from .errors import EnvshadeError
+from .threads import run_parts, split
 
 
 def _range_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
@@ -76,11 +77,15 @@ def as_float(
 def nonfinite_message(name: str, arr: NDArray[Any]) -> str | None:
     """'3 non-finite values in NAME (first at index (2, 0))', or None when all are finite.
 
-    The minimum and the maximum (NaN propagates, infinities are extremes) answer the common
-    all-finite case without a full-size boolean mask."""
+    A finite sum answers the common all-finite case in one pass, without a full-size boolean
+    mask (NaN and infinities propagate; a sum that overflows is checked texel by texel)."""
     arr = np.asarray(arr)
     if arr.size and np.issubdtype(arr.dtype, np.floating):
-        if np.isfinite(arr.min()) and np.isfinite(arr.max()):
+        flat = arr.reshape(-1) if arr.flags.c_contiguous else arr
+        parts = split(len(flat)) if flat.ndim == 1 and flat.size >= 1 << 20 else [slice(None)]
+        with np.errstate(over="ignore", invalid="ignore"):
+            sums = run_parts(lambda part: flat[part].sum(), parts)
+        if np.isfinite(sums).all():
             return None
     bad = ~np.isfinite(arr)
     count = int(np.count_nonzero(bad))

@@ -54,7 +54,7 @@ def test_each_output_texel_has_one_writer(src: str, src_shape, dst: str, dst_sha
     key = (src, src_shape, dst, dst_shape, None, "bilinear", True)
     plan = build_plan(key)
     assert plan.images is not None
-    targets = plan.images.targets.reshape(-1)
+    targets = np.concatenate(plan.images.targets, axis=1).reshape(-1)
     written = targets[targets < plan.n_dst]
     valid = np.flatnonzero(get_layout(dst).valid(dst_shape))
     assert len(written) == len(np.unique(written)) == len(valid)

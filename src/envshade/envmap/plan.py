@@ -20,7 +20,6 @@ weight) per tap, at most 8 taps per output texel (two levels x four).
 
 from __future__ import annotations
 
-import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -35,7 +34,7 @@ from ..errors import EnvshadeError
 from . import symmetry
 from . import taps as tp
 from .layouts import Layout, Shape, get_layout
-from .mips import Levels, compact_solid_angles, weighted_mean
+from .mips import Levels, compact_solid_angles, power_scale, scale_rows, weighted_mean
 
 __all__ = [
     "Plan", "PlanCache", "PlanKey", "PLANS", "build_plan", "direction_plan", "resample",
@@ -108,33 +107,30 @@ class Plan:
     def apply(self, data: F32, match_power: bool = False) -> F32:
         """The source texels ``data`` (source array shape, C channels) resampled: (n_dst, C)
         float32 (zeros at output texels outside ``rows``); with ``match_power``, each channel
-        scaled so that the solid-angle-weighted mean radiance is the source's (skipped beyond
-        a 10 % correction: signed or near-zero data)."""
+        scaled so that the solid-angle-weighted mean radiance is the source's
+        (:func:`~envshade.envmap.mips.power_scale`)."""
         data = np.asarray(data, np.float32)
         C = data.shape[-1]
         fresh = not self.lock.acquire(blocking=False)
         try:
             store, levels = self._levels(data, C, fresh)
+            source_mean = levels.mean()[:C] if match_power else None
             if self.images is not None:
                 masked = get_layout(self.key[2]).masked
                 out = (np.zeros if masked else np.empty)((self.n_dst + 1, C), np.float32)
                 level0 = levels.level(0, 0)[0]
-                self.images.apply(self.matrix, level0, store, out, self._scratch, fresh)
-                out = out[:-1]  # (the spare row: see symmetry.symmetric_stencil)
-            else:
-                values = np.asarray(self.matrix @ store, np.float32)
-                out = values if self.rows is None else np.zeros((self.n_dst, C), np.float32)
-                if self.rows is not None:
-                    out[self.rows] = values
-            if match_power:
-                dst, (P, H, W) = get_layout(self.key[2]), self.key[3]
-                mean = weighted_mean(out.reshape(P, H, W, C), compact_solid_angles(dst, (P, H, W)))
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    scale = levels.mean()[:C] / mean
-                ok = np.isfinite(scale) & (np.abs(scale - 1.0) < _MAX_POWER_SCALE)
-                if ok.any():  # (as rows of m texels: an (n, 3) * (3,) product is slow)
-                    rows = out.reshape(-1, math.gcd(len(out), 1024) * C)
-                    rows *= np.tile(np.where(ok, scale, 1.0).astype(np.float32), rows.shape[1] // C)
+                images, scratch = self.images, self._scratch
+                images.apply(self.matrix, level0, store, out, scratch, fresh, source_mean)
+                return out[:-1]  # (the spare row: see symmetry.symmetric_stencil)
+            values = np.asarray(self.matrix @ store, np.float32)
+            out = values if self.rows is None else np.zeros((self.n_dst, C), np.float32)
+            if self.rows is not None:
+                out[self.rows] = values
+            if source_mean is not None:
+                dst, shape = get_layout(self.key[2]), self.key[3]
+                mean = weighted_mean(out.reshape(shape + (C,)), compact_solid_angles(dst, shape))
+                if (factors := power_scale(source_mean, mean)) is not None:
+                    scale_rows(out, factors)
             return out
         finally:
             if not fresh:
@@ -220,10 +216,6 @@ PLANS = PlanCache()
 
 
 # -- resampling with the power kept -------------------------------------------------------------
-#: Largest correction of the final power scale (beyond it the scale is not applied).
-_MAX_POWER_SCALE = 0.1
-
-
 def rotation_key(rotation: object) -> tuple[float, ...] | None:
     """A rotation (3x3 orthonormal, or (yaw, pitch, roll) radians) as 9 floats; None for the
     identity or None."""

@@ -15,10 +15,10 @@ the taps of t. So the taps are made only for representative output texels F (one
 orbit: per plane orbit, the texels smallest in row-major order among their images under the
 plane's stabiliser), and :meth:`Images.apply` computes
 
-1. S (n_box, |G| C'): the source's padded levels at the images under every g of the positions
-   the taps of F read (one gather; texels as complex128 pairs of float32, C' = C rounded up to
-   4), 2. R = M S, one CSR product with |G| C' right-hand columns (several times faster per
-   tap than with C columns), 3. R's |G| column groups written to the images of F (one scatter).
+1. S (n_box, k C) for each group of k elements: the source's padded levels at the images of
+   the positions the taps of F read (one gather of C-float texels), 2. R = M S, one CSR
+   product with k C right-hand columns (several times faster per tap than with C columns),
+   3. R's k column groups, power-matched, written to the images of F (one scatter).
 
 A lat-long source's u-levels then stop where the level's width is a multiple of 4 (W / 4
 texels for 2048 columns), so the few output texels nearest the poles average over a quarter of
@@ -39,10 +39,12 @@ from scipy.sparse._sparsetools import csr_matvecs  # (y += A X into a given y)
 from ..threads import run_parts, split
 from . import taps as tp
 from .layouts import Layout, Shape, get_layout
-from .mips import halvings
+from .mips import compact_solid_angles, halvings, power_scale, scale_rows
 
 __all__ = ["GROUP", "group_matrix", "actions", "symmetric_stencil", "Images"]
 
+#: Rows of a group's values summed at a time in float32 for the output's mean.
+_SUM_ROWS = 4096
 #: An element (k, f, m): g = M^f R^k X^m.
 GROUP: tuple[tuple[int, int, int], ...] = tuple(
     (k, f, m) for m in (0, 1) for f in (0, 1) for k in range(4)
@@ -177,47 +179,81 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
 
 @dataclass(frozen=True, eq=False)
 class Images:
-    """The stacked images of a symmetric plan: ``sources`` (n_box, |G|) padded source
-    positions (of the first ``n_level0`` box positions, those on level 0, ``raw`` gives the
-    map's own texel where it is one: level 0 is read in place, not copied), ``targets``
-    (n_F, |G|) output texels."""
+    """The stacked images of a symmetric plan, by groups of k elements (k = min(|G|, 4)), each
+    array contiguous intp (numpy's take and put then convert no indices):
 
-    sources: NDArray[np.int32]
-    targets: NDArray[np.int32]
-    raw: NDArray[np.int32]
-    border: NDArray[np.intp]  # flat indices into raw of positions on level 0's border
+    raw[g] (n_level0, k): the map's own texel of each image of the first box positions (those
+    on level 0: level 0 is read in place, not copied), 0 where the image is on level 0's border,
+    whose positions border[g] = (rows, columns of stacked, store positions) fill; sources[g]
+    (n_box - n_level0, k): the store positions of the images of the other box positions;
+    targets[g] (n_F, k): output texels; weights (n_F,) float32: each representative's solid
+    angle over its stabiliser's order, so that the output's weighted sum is
+    sum_g weights . values_g and its solid angles sum to |G| sum(weights).
+    """
+
+    raw: tuple[NDArray[np.intp], ...]
+    sources: tuple[NDArray[np.intp], ...]
+    border: tuple[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]], ...]
+    targets: tuple[NDArray[np.intp], ...]
+    weights: NDArray[np.float32]
 
     @property
     def nbytes(self) -> int:
-        return int(self.sources.nbytes + self.targets.nbytes + self.raw.nbytes)
+        arrays = [*self.raw, *self.sources, *self.targets, *(a for b in self.border for a in b)]
+        return int(sum(a.nbytes for a in arrays) + self.weights.nbytes)
 
     def apply(self, matrix: sp.csr_matrix, level0: NDArray, store: NDArray, out: NDArray,
-              scratch: Callable[..., NDArray], fresh: bool) -> None:  # fmt: skip
+              scratch: Callable[..., NDArray], fresh: bool,
+              source_mean: NDArray[np.float64] | None) -> None:  # fmt: skip
         """``out`` (n_dst, C) from level 0 (P, H, W, C) and the padded ``store`` (rows, C),
-        through arrays from ``scratch(name, shape, dtype, fresh)``. Texels move as single
-        C-float items (numpy's take and put of whole rows)."""
-        C, (n_box, n_g) = store.shape[1], self.sources.shape
+        through arrays from ``scratch(name, shape, dtype, fresh)``; with ``source_mean`` (C,),
+        power-matched (:func:`~envshade.envmap.mips.power_scale`: each group's values are
+        scaled before they are written). Texels move as single C-float items (numpy's take and
+        put of whole rows)."""
+        C, k, n0 = store.shape[1], self.targets[0].shape[1], self.raw[0].shape[0]
+        n_box, n_rep, n_groups = n0 + len(self.sources[0]), len(self.weights), len(self.targets)
         item = np.dtype((np.void, 4 * C))
-        k, n0, n_rep = min(n_g, 4), len(self.raw), self.targets.shape[0]  # (k images at a time:
-        stored, flat0 = store.reshape(-1).view(item), level0.reshape(-1).view(item)  # less memory)
-        groups = list(range(0, n_g, k))
+        stored, flat0 = store.reshape(-1).view(item), level0.reshape(-1).view(item)
+        sums = np.zeros((n_groups, C))
+        values = [scratch(f"values{g}", (n_rep, k * C), np.float32, fresh) for g in range(n_groups)]
 
-        def part(run: slice) -> None:  # (the groups of a run, on one thread's scratch)
+        def compute(run: slice) -> None:  # (the groups of a run, on one thread's scratch)
             stacked = scratch(f"stacked{run.start}", (n_box, k), item, fresh)
-            values = scratch(f"values{run.start}", (n_rep, k * C), np.float32, fresh)
-            for g in groups[run]:
-                np.take(flat0, self.raw[:, g : g + k], out=stacked[:n0], mode="clip")
-                if len(self.border):
-                    border = self.border[self.border % n_g // k == g // k]  # (flat over n_g)
-                    rows, cols = np.divmod(border, n_g)
-                    stacked[rows, cols - g] = stored[self.sources[rows, cols]]
-                np.take(stored, self.sources[n0:, g : g + k], out=stacked[n0:], mode="clip")
-                values[...] = 0.0
+            for g in range(n_groups)[run]:
+                np.take(flat0, self.raw[g], out=stacked[:n0], mode="clip")
+                rows, cols, positions = self.border[g]
+                if len(rows):
+                    stacked[rows, cols] = stored[positions]
+                np.take(stored, self.sources[g], out=stacked[n0:], mode="clip")
+                product = values[g]
+                product[...] = 0.0
                 csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
-                            stacked.view(np.float32).reshape(-1), values.reshape(-1))  # fmt: skip
-                np.put(out.view(item), self.targets[:, g : g + k], values.view(item), "clip")
+                            stacked.view(np.float32).reshape(-1), product.reshape(-1))  # fmt: skip
+                if source_mean is not None:
+                    sums[g] = _weighted_sum(self.weights, product).reshape(k, C).sum(axis=0)
 
-        run_parts(part, split(len(groups)))
+        def place(run: slice) -> None:
+            for g in range(n_groups)[run]:
+                if factors is not None:
+                    scale_rows(values[g], np.tile(factors, k))
+                np.put(out.view(item), self.targets[g], values[g].view(item), "clip")
+
+        run_parts(compute, split(n_groups))
+        factors = None
+        if source_mean is not None:
+            total = n_groups * k * float(self.weights.sum(dtype=np.float64))
+            factors = power_scale(source_mean, sums.sum(axis=0) / total)
+        run_parts(place, split(n_groups))
+
+
+def _weighted_sum(weights: NDArray[np.float32], values: NDArray[np.float32]) -> NDArray:
+    """weights . values ((n,) . (n, m) -> (m,) float64): float32 products over blocks of
+    _SUM_ROWS rows, the blocks added in float64."""
+    n, m = values.shape
+    full = n - n % _SUM_ROWS
+    head = np.matmul(weights[:full].reshape(-1, 1, _SUM_ROWS),
+                     values[:full].reshape(-1, _SUM_ROWS, m))  # fmt: skip
+    return head.sum(axis=(0, 1), dtype=np.float64) + weights[full:] @ values[full:]
 
 
 def _plane_chunks(planes: NDArray) -> list[tuple[int, slice]]:
@@ -313,9 +349,33 @@ def symmetric_stencil(
     # column 0): the last writes it, the others the spare row n_dst (threads: one writer each).
     fixed = np.flatnonzero((targets[:, 1:] == targets[:, :1]).any(axis=1))
     sub = targets[fixed]
+    stabiliser = np.ones(len(reps), np.float32)  # (the elements that fix each representative)
+    stabiliser[fixed] += (sub[:, 1:] == sub[:, :1]).sum(axis=1)
     later = [(sub[:, g + 1 :] == sub[:, g : g + 1]).any(axis=1) for g in range(sub.shape[1])]
     sub[np.stack(later, axis=1)] = n_dst
     targets[fixed] = sub
     sources, raw, border = _source_images(taps.grid, box, elements)
-    images = Images(sources, targets, raw, border)
+    n0, n_g, k = len(raw), len(elements), min(len(elements), 4)
+    cut = [slice(g, g + k) for g in range(0, n_g, k)]
+
+    def grouped(a: NDArray) -> tuple[NDArray[np.intp], ...]:
+        return tuple(np.ascontiguousarray(a[:, c], np.intp) for c in cut)
+
+    rows, cols = np.divmod(border, n_g)
+    fills = []
+    for c in cut:
+        m = cols // k == c.start // k
+        fills.append((rows[m], cols[m] - c.start, sources[rows[m], cols[m]].astype(np.intp)))
+    weights = _weights(dst, dst_shape, reps) / stabiliser
+    images = Images(grouped(raw), grouped(sources[n0:]), tuple(fills), grouped(targets), weights)
     return matrix, taps.used_levels(), images
+
+
+def _weights(dst: Layout, shape: Shape, texels: NDArray[np.intp]) -> NDArray[np.float32]:
+    """Solid angles (n,) float32 of the output texels ``texels`` (flat indices)."""
+    w = compact_solid_angles(dst, shape)
+    P, H, W = shape
+    p, rest = np.divmod(texels, H * W)
+    j, i = np.divmod(rest, W)
+    at = tuple(v if n > 1 else 0 for v, n in zip((p, j, i), w.shape, strict=True))
+    return w[at].astype(np.float32)
