@@ -100,7 +100,7 @@ class Plan:
         C = data.shape[-1]
         levels = Levels(layout, shape, data.reshape(shape + (C,)), slot, self.images is None)
         for a, b in self.levels:  # (level 0 read in place: its border only if it is read)
-            if (a, b) != (0, 0) or self.images is None or len(self.images.border):
+            if (a, b) != (0, 0) or self.images is None or self.images.reads_border:
                 levels.padded(a, b)
         return store, levels
 

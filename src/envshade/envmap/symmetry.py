@@ -179,28 +179,34 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
 
 @dataclass(frozen=True, eq=False)
 class Images:
-    """The stacked images of a symmetric plan, by groups of k elements (k = min(|G|, 4)), each
-    array contiguous intp (numpy's take and put then convert no indices):
+    """The stacked images of a symmetric plan, by groups of k elements (k = min(|G|, 4)), int32
+    and group-major (each group's (n, k) block contiguous: numpy's take and put read strided
+    index columns slowly):
 
     raw[g] (n_level0, k): the map's own texel of each image of the first box positions (those
-    on level 0: level 0 is read in place, not copied), 0 where the image is on level 0's border,
-    whose positions border[g] = (rows, columns of stacked, store positions) fill; sources[g]
-    (n_box - n_level0, k): the store positions of the images of the other box positions;
+    on level 0: level 0 is read in place, not copied), -1 where the image is on level 0's
+    border, whose positions border[g] = (rows, columns of stacked, store positions) fill;
+    sources[g] (n_box, k): the store positions of the images of every box position;
     targets[g] (n_F, k): output texels; weights (n_F,) float32: each representative's solid
     angle over its stabiliser's order, so that the output's weighted sum is
     sum_g weights . values_g and its solid angles sum to |G| sum(weights).
     """
 
-    raw: tuple[NDArray[np.intp], ...]
-    sources: tuple[NDArray[np.intp], ...]
-    border: tuple[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]], ...]
-    targets: tuple[NDArray[np.intp], ...]
+    raw: NDArray[np.int32]  # (n_groups, n_level0, k)
+    sources: NDArray[np.int32]  # (n_groups, n_box, k)
+    border: tuple[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int32]], ...]
+    targets: NDArray[np.int32]  # (n_groups, n_F, k)
     weights: NDArray[np.float32]
 
     @property
+    def reads_border(self) -> bool:
+        """Whether some image lies on level 0's border (which must then be filled)."""
+        return any(len(rows) for rows, _, _ in self.border)
+
+    @property
     def nbytes(self) -> int:
-        arrays = [*self.raw, *self.sources, *self.targets, *(a for b in self.border for a in b)]
-        return int(sum(a.nbytes for a in arrays) + self.weights.nbytes)
+        arrays = [self.raw, self.sources, self.targets, self.weights, *sum(self.border, ())]
+        return int(sum(a.nbytes for a in arrays))
 
     def apply(self, matrix: sp.csr_matrix, level0: NDArray, store: NDArray, out: NDArray,
               scratch: Callable[..., NDArray], fresh: bool,
@@ -210,8 +216,8 @@ class Images:
         power-matched (:func:`~envshade.envmap.mips.power_scale`: each group's values are
         scaled before they are written). Texels move as single C-float items (numpy's take and
         put of whole rows)."""
-        C, k, n0 = store.shape[1], self.targets[0].shape[1], self.raw[0].shape[0]
-        n_box, n_rep, n_groups = n0 + len(self.sources[0]), len(self.weights), len(self.targets)
+        C, (n_groups, n_rep, k) = store.shape[1], self.targets.shape
+        n0, n_box = self.raw.shape[1], self.sources.shape[1]
         item = np.dtype((np.void, 4 * C))
         stored, flat0 = store.reshape(-1).view(item), level0.reshape(-1).view(item)
         sums = np.zeros((n_groups, C))
@@ -224,7 +230,7 @@ class Images:
                 rows, cols, positions = self.border[g]
                 if len(rows):
                     stacked[rows, cols] = stored[positions]
-                np.take(stored, self.sources[g], out=stacked[n0:], mode="clip")
+                np.take(stored, self.sources[g, n0:], out=stacked[n0:], mode="clip")
                 product = values[g]
                 product[...] = 0.0
                 csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
@@ -262,15 +268,19 @@ def _plane_chunks(planes: NDArray) -> list[tuple[int, slice]]:
             for c in range(planes[q], planes[q + 1], tp.CHUNK)]  # fmt: skip
 
 
-def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[int]
-                   ) -> tuple[NDArray, NDArray, NDArray]:  # fmt: skip
-    """(n_box, |G|) int32: the padded positions of the images of sorted positions ``box``;
-    and for those on level 0, the texel of the map itself (where not on the border) and the
-    flat indices of the border ones."""
-    out = np.empty((len(box), len(elements)), np.int32)
+def _grouped(images: NDArray[np.int32], k: int) -> NDArray[np.int32]:
+    """Images (E, n) as (E / k, n, k): group-major (see :class:`Images`)."""
+    return images.reshape(len(images) // k, k, -1).transpose(0, 2, 1)
+
+
+def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[int], k: int
+                   ) -> tuple[NDArray, NDArray, tuple]:  # fmt: skip
+    """The sources, raw texels and border fills of :class:`Images` for sorted positions
+    ``box``."""
+    out = np.empty((len(elements) // k, len(box), k), np.int32)
     level = np.searchsorted(grid.offset, box, side="right") - 1
     cuts = np.searchsorted(level, np.arange(len(grid.keys) + 1))
-    raw = np.zeros((int(cuts[1]), len(elements)), np.int32)
+    raw = np.zeros((len(elements) // k, int(cuts[1]), k), np.int32)
     level0, chunks = _chosen(grid.layout, grid.shape, elements), []
     for lev in np.flatnonzero(np.diff(cuts)):  # (chunks of a plane of a level: small arrays)
         a, b = grid.keys[lev]
@@ -288,14 +298,14 @@ def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[i
             q2, j2, i2 = _images(acts, q, j, i)
             flat = j2 * (W + 2)  # (the padded position, made (E, n): long inner loops)
             flat += i2 + (off + W + 3 + q2 * ((H + 2) * (W + 2)))
-            out[rows] = flat.T
+            out[:, rows] = _grouped(flat, k)
             if lev == 0:
                 inside = (j2 >= 0) & (j2 < H) & (i2 >= 0) & (i2 < W)
-                raw[rows] = np.where(inside, (q2 * H + j2) * W + i2, -1).T
+                raw[:, rows] = _grouped(np.where(inside, (q2 * H + j2) * W + i2, -1), k)
 
     run_parts(make, split(len(chunks)))
-    border = np.flatnonzero(raw < 0)
-    return out, raw, border
+    fills = tuple((r, c, out[g][r, c]) for g, (r, c) in enumerate(np.nonzero(x < 0) for x in raw))
+    return out, raw, fills
 
 
 def symmetric_stencil(
@@ -337,38 +347,28 @@ def symmetric_stencil(
     p, rest = np.divmod(reps, H * W)
     j, i = np.divmod(rest, W)
     planes = np.searchsorted(p, np.arange(P + 1))
-    targets, parts = np.empty((len(reps), len(elements)), np.int32), _plane_chunks(planes)
+    n_g, k = len(elements), min(len(elements), 4)
+    targets = np.empty((n_g // k, len(reps), k), np.int32)
+    stabiliser = np.ones(len(reps), np.float32)  # (the elements that fix each representative)
+    parts = _plane_chunks(planes)
 
     def place(some: slice) -> None:
         for q, pl in parts[some]:
             q2, j2, i2 = _images(acts, q, j[pl], i[pl])
-            targets[pl] = ((q2 * H + j2) * W + i2).T
+            flat = (q2 * H + j2) * W + i2
+            # A texel fixed by an element is its representative's image under several: the
+            # last writes it, the others the spare row n_dst (threads: one writer each).
+            fixed = np.flatnonzero((flat[1:] == flat[0]).any(axis=0))
+            sub = flat[:, fixed]
+            stabiliser[pl][fixed] += (sub[1:] == sub[0]).sum(axis=0)
+            sub[np.stack([(sub[g + 1 :] == sub[g]).any(axis=0) for g in range(n_g)])] = n_dst
+            flat[:, fixed] = sub
+            targets[:, pl] = _grouped(flat, k)
 
     run_parts(place, split(len(parts)))
-    # A texel fixed by an element is its representative's image under several (its row repeats
-    # column 0): the last writes it, the others the spare row n_dst (threads: one writer each).
-    fixed = np.flatnonzero((targets[:, 1:] == targets[:, :1]).any(axis=1))
-    sub = targets[fixed]
-    stabiliser = np.ones(len(reps), np.float32)  # (the elements that fix each representative)
-    stabiliser[fixed] += (sub[:, 1:] == sub[:, :1]).sum(axis=1)
-    later = [(sub[:, g + 1 :] == sub[:, g : g + 1]).any(axis=1) for g in range(sub.shape[1])]
-    sub[np.stack(later, axis=1)] = n_dst
-    targets[fixed] = sub
-    sources, raw, border = _source_images(taps.grid, box, elements)
-    n0, n_g, k = len(raw), len(elements), min(len(elements), 4)
-    cut = [slice(g, g + k) for g in range(0, n_g, k)]
-
-    def grouped(a: NDArray) -> tuple[NDArray[np.intp], ...]:
-        return tuple(np.ascontiguousarray(a[:, c], np.intp) for c in cut)
-
-    rows, cols = np.divmod(border, n_g)
-    fills = []
-    for c in cut:
-        m = cols // k == c.start // k
-        fills.append((rows[m], cols[m] - c.start, sources[rows[m], cols[m]].astype(np.intp)))
+    sources, raw, border = _source_images(taps.grid, box, elements, k)
     weights = _weights(dst, dst_shape, reps) / stabiliser
-    images = Images(grouped(raw), grouped(sources[n0:]), tuple(fills), grouped(targets), weights)
-    return matrix, taps.used_levels(), images
+    return matrix, taps.used_levels(), Images(raw, sources, border, targets, weights)
 
 
 def _weights(dst: Layout, shape: Shape, texels: NDArray[np.intp]) -> NDArray[np.float32]:
