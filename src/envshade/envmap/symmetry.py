@@ -113,35 +113,29 @@ def actions(layout: Layout, shape: Shape) -> tuple[Action | None, ...]:
     y = np.tile([jc + 0.5, jc + 0.5, jc + 0.75], P)
     d = np.einsum("gab,nb->gna", _MATRICES, layout.texel_to_dir(p, x, y, shape)[0])
     p2, x2, y2 = (v.reshape(len(GROUP), P, 3) for v in layout.dir_to_texel(d, shape))
+    # Every element at once: (G, P) planes and row and column maps, from the quarter steps.
+    dx, dy = 4.0 * (x2[..., 1:] - x2[..., :1]), 4.0 * (y2[..., 1:] - y2[..., :1])
+    steps = np.rint(np.stack([dy[..., 1], dy[..., 0], dx[..., 1], dx[..., 0]])).astype(np.intp)
+    j0, i0 = np.floor(y2[..., 0]).astype(np.intp), np.floor(x2[..., 0]).astype(np.intp)
+    row = np.stack([j0 - steps[0] * jc - steps[1] * ic, steps[0], steps[1]], -1)
+    col = np.stack([i0 - steps[2] * jc - steps[3] * ic, steps[2], steps[3]], -1)
+    wrap = W if layout.name == "latlong" else 0
+    # The check: 12 texels per plane move as the matrices move their centres.
     jj, ii = np.random.default_rng(0).integers(0, (H, W), (P, 12, 2)).transpose(2, 0, 1)
-    pp = np.repeat(np.arange(P), 12).reshape(P, 12)  # (12 sample texels per plane)
+    pp = np.repeat(np.arange(P), 12).reshape(P, 12)
+    j2 = row[:, pp, 0] + row[:, pp, 1] * jj + row[:, pp, 2] * ii  # (G, P, 12)
+    i2 = col[:, pp, 0] + col[:, pp, 1] * jj + col[:, pp, 2] * ii
+    i2 = i2 % wrap if wrap else i2
+    inside = ((j2 >= 0) & (j2 < H) & (i2 >= 0) & (i2 < W)).all(axis=(1, 2))
     ok = layout.valid(shape)[pp, jj, ii]
-    samples = (pp, jj, ii, ok, layout.texel_to_dir(pp[ok], ii[ok] + 0.5, jj[ok] + 0.5, shape)[0])
-    out: list[Action | None] = []
-    for n in range(len(GROUP)):
-        if (p2[n] != p2[n][:, :1]).any():
-            out.append(None)
-            continue
-        dx, dy = 4.0 * (x2[n, :, 1:] - x2[n, :, :1]), 4.0 * (y2[n, :, 1:] - y2[n, :, :1])
-        steps = np.rint(np.stack([dy[:, 1], dy[:, 0], dx[:, 1], dx[:, 0]], 1)).astype(np.intp)
-        j0, i0 = np.floor(y2[n, :, 0]).astype(np.intp), np.floor(x2[n, :, 0]).astype(np.intp)
-        row = np.stack([j0 - steps[:, 0] * jc - steps[:, 1] * ic, *steps[:, :2].T], 1)
-        col = np.stack([i0 - steps[:, 2] * jc - steps[:, 3] * ic, *steps[:, 2:].T], 1)
-        act = Action(p2[n, :, 0].astype(np.intp), row, col, W if layout.name == "latlong" else 0)
-        out.append(act if _agrees(layout, shape, _MATRICES[n], act, samples) else None)
-    return tuple(out)
-
-
-def _agrees(layout: Layout, shape: Shape, matrix: NDArray, act: Action, samples: tuple) -> bool:
-    """Whether ``act`` moves ``samples`` (planes, rows, columns, valid, centres) as ``matrix``."""
-    (_, H, W), (pp, jj, ii, ok, dirs) = shape, samples
-    (r0, rj, ri), (c0, cj, ci) = np.moveaxis(act.row[pp], -1, 0), np.moveaxis(act.col[pp], -1, 0)
-    j2, i2 = r0 + rj * jj + ri * ii, c0 + cj * jj + ci * ii
-    i2 = i2 % act.wrap if act.wrap else i2
-    if (j2 < 0).any() or (j2 >= H).any() or (i2 < 0).any() or (i2 >= W).any():
-        return False
-    image = layout.texel_to_dir(act.plane[pp[ok]], i2[ok] + 0.5, j2[ok] + 0.5, shape)[0]
-    return bool(np.allclose(dirs @ matrix.T, image, atol=1e-6))
+    q2, j2, i2 = p2[:, pp[ok], 0], np.clip(j2[:, ok], 0, H - 1), np.clip(i2[:, ok], 0, W - 1)
+    image = layout.texel_to_dir(q2, i2 + 0.5, j2 + 0.5, shape)[0]  # (G, n, 3)
+    centres = layout.texel_to_dir(pp[ok], ii[ok] + 0.5, jj[ok] + 0.5, shape)[0]
+    moved = np.einsum("gab,nb->gna", _MATRICES, centres)
+    close = (np.abs(image - moved) <= 1e-6 + 1e-5 * np.abs(moved)).all(axis=(1, 2))
+    agree = inside & close & (p2 == p2[..., :1]).all(axis=(1, 2))
+    return tuple(Action(p2[n, :, 0].astype(np.intp), row[n], col[n], wrap) if agree[n] else None
+                 for n in range(len(GROUP)))  # fmt: skip
 
 
 def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[np.intp]:
@@ -332,16 +326,23 @@ def symmetric_stencil(
     taps = tp.Taps(src, src_shape, cap)
     reps = _representatives(dst, dst_shape, elements)
     idx, w = tp.centre_taps(taps, dst, dst_shape, reps, None, filter, antialias)
-    # (sorted, not marked in a table of every padded level: its pages grow with the source)
-    box = np.sort(idx[w != 0])
-    box = box[np.flatnonzero(np.diff(box, prepend=-1))]  # (np.unique hashes: several x slower)
-    rank = np.empty(idx.shape, np.int32)  # (w = 0: any column)
+    # The columns: the positions read, sorted (not marked in a table of every padded level:
+    # its pages grow with the source; np.unique hashes: several times slower).
+    used = w != 0
+    read = idx[used]
+    box = np.sort(read)
+    first = np.ones(len(box), bool)  # (the first of each run of equal positions)
+    np.not_equal(box[1:], box[:-1], out=first[1:])
+    box = box[first]
+    rank = np.empty(len(read), np.int32)
 
     def find(some: slice) -> None:
-        rank[some] = np.minimum(np.searchsorted(box, idx[some]), len(box) - 1)
+        rank[some] = np.searchsorted(box, read[some])
 
-    run_parts(find, split(len(idx)))
-    matrix = tp.stencil_matrix(rank, w, len(box))
+    run_parts(find, split(len(read)))
+    indptr = np.zeros(len(idx) + 1, np.int32)
+    np.cumsum(used.sum(axis=1), out=indptr[1:])
+    matrix = sp.csr_matrix((w[used], rank, indptr), shape=(len(idx), len(box)))
     acts = _chosen(dst, dst_shape, elements)
     P, H, W = dst_shape
     p, rest = np.divmod(reps, H * W)
