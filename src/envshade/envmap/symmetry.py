@@ -180,14 +180,14 @@ class Images:
     raw[g] (n_level0, k): the map's own texel of each image of the first box positions (those
     on level 0: level 0 is read in place, not copied), -1 where the image is on level 0's
     border, whose positions border[g] = (rows, columns of stacked, store positions) fill;
-    sources[g] (n_box, k): the store positions of the images of every box position;
+    sources[g] (n_box - n_level0, k): the store positions of the images of the others;
     targets[g] (n_F, k): output texels; weights (n_F,) float32: each representative's solid
     angle over its stabiliser's order, so that the output's weighted sum is
     sum_g weights . values_g and its solid angles sum to |G| sum(weights).
     """
 
     raw: NDArray[np.int32]  # (n_groups, n_level0, k)
-    sources: NDArray[np.int32]  # (n_groups, n_box, k)
+    sources: NDArray[np.int32]  # (n_groups, n_box - n_level0, k)
     border: tuple[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int32]], ...]
     targets: NDArray[np.int32]  # (n_groups, n_F, k)
     weights: NDArray[np.float32]
@@ -211,7 +211,7 @@ class Images:
         scaled before they are written). Texels move as single C-float items (numpy's take and
         put of whole rows)."""
         C, (n_groups, n_rep, k) = store.shape[1], self.targets.shape
-        n0, n_box = self.raw.shape[1], self.sources.shape[1]
+        n0, n_box = self.raw.shape[1], self.raw.shape[1] + self.sources.shape[1]
         item = np.dtype((np.void, 4 * C))
         stored, flat0 = store.reshape(-1).view(item), level0.reshape(-1).view(item)
         sums = np.zeros((n_groups, C))
@@ -224,7 +224,7 @@ class Images:
                 rows, cols, positions = self.border[g]
                 if len(rows):
                     stacked[rows, cols] = stored[positions]
-                np.take(stored, self.sources[g, n0:], out=stacked[n0:], mode="clip")
+                np.take(stored, self.sources[g], out=stacked[n0:], mode="clip")
                 product = values[g]
                 product[...] = 0.0
                 csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
@@ -271,11 +271,12 @@ def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[i
                    ) -> tuple[NDArray, NDArray, tuple]:  # fmt: skip
     """The sources, raw texels and border fills of :class:`Images` for sorted positions
     ``box``."""
-    out = np.empty((len(elements) // k, len(box), k), np.int32)
     level = np.searchsorted(grid.offset, box, side="right") - 1
     cuts = np.searchsorted(level, np.arange(len(grid.keys) + 1))
-    raw = np.zeros((len(elements) // k, int(cuts[1]), k), np.int32)
-    level0, chunks = _chosen(grid.layout, grid.shape, elements), []
+    n_groups, n0 = len(elements) // k, int(cuts[1])
+    raw = np.empty((n_groups, n0, k), np.int32)
+    out = np.empty((n_groups, len(box) - n0, k), np.int32)
+    level0, chunks, edges = _chosen(grid.layout, grid.shape, elements), [], []
     for lev in np.flatnonzero(np.diff(cuts)):  # (chunks of a plane of a level: small arrays)
         a, b = grid.keys[lev]
         P, H, W = grid.shape[0], grid.shape[1] >> b, grid.shape[2] >> a
@@ -290,15 +291,21 @@ def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[i
             rest = (box[rows] - off) % ((H + 2) * (W + 2))
             j, i = (v - 1 for v in np.divmod(rest, W + 2))  # (padded: rows and columns from -1)
             q2, j2, i2 = _images(acts, q, j, i)
-            flat = j2 * (W + 2)  # (the padded position, made (E, n): long inner loops)
-            flat += i2 + (off + W + 3 + q2 * ((H + 2) * (W + 2)))
-            out[:, rows] = _grouped(flat, k)
-            if lev == 0:
-                inside = (j2 >= 0) & (j2 < H) & (i2 >= 0) & (i2 < W)
-                raw[:, rows] = _grouped(np.where(inside, (q2 * H + j2) * W + i2, -1), k)
+            padded = off + W + 3 + q2 * ((H + 2) * (W + 2))  # (+ j2 (W + 2) + i2)
+            if lev:
+                flat = j2 * (W + 2)  # ((E, n): long inner loops)
+                flat += i2 + padded
+                out[:, rows.start - n0 : rows.stop - n0] = _grouped(flat, k)
+                continue
+            inside = (j2 >= 0) & (j2 < H) & (i2 >= 0) & (i2 < W)
+            raw[:, rows] = _grouped(np.where(inside, (q2 * H + j2) * W + i2, -1), k)
+            e, n = np.nonzero(~inside)  # (images on level 0's border: read from its padding)
+            edges.append((e, n + rows.start, j2[e, n] * (W + 2) + i2[e, n] + padded[e, 0]))
 
     run_parts(make, split(len(chunks)))
-    fills = tuple((r, c, out[g][r, c]) for g, (r, c) in enumerate(np.nonzero(x < 0) for x in raw))
+    e, n, at = (np.concatenate([x[m] for x in edges] or [np.zeros(0, np.intp)]) for m in range(3))
+    fills = tuple((n[e // k == g], e[e // k == g] - g * k, at[e // k == g].astype(np.int32))
+                  for g in range(n_groups))  # fmt: skip
     return out, raw, fills
 
 
