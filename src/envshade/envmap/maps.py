@@ -240,11 +240,6 @@ class CubeMap(EnvMap):
             raise EnvshadeError(f"a cube map is (6, N, N, C), got {arr.shape}")
         super().__post_init__()
 
-    def to_cube(self, size: int, supersample: int = 2, antialias: bool = True) -> CubeMap:
-        if size == self.size:
-            return self
-        return super().to_cube(size, supersample, antialias)
-
     def preview(self) -> NDArray[np.float32]:
         """Horizontal cross (4:3) view of the faces, black where there is no face."""
         return pack_cube(self.data, "hcross")

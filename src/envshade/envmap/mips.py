@@ -28,9 +28,8 @@ from numpy.typing import NDArray
 from ..threads import run_parts, split
 from .layouts import Layout, Shape
 
-__all__ = [
-    "Levels", "mip_chain", "halvings", "polar_bands", "weighted_mean", "power_scale", "scale_rows",
-]  # fmt: skip
+__all__ = ["Levels", "mip_chain", "halvings", "polar_bands", "weighted_mean", "power_scale",
+           "scale_rows"]  # fmt: skip
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -142,26 +141,19 @@ def weighted_mean(texels: F32, w: F64) -> F64:
     return total / (float(w.sum()) * (P * H * W // w.size))  # (each w broadcast alike)
 
 
-#: Largest correction of a resampling's power scale (beyond it the scale is not applied).
-MAX_POWER_SCALE = 0.1
-
-
 def power_scale(source_mean: F64, mean: F64) -> F32 | None:
-    """Per-channel factors (C,) float32 that give a resampled map of mean radiance ``mean``
-    its source's ``source_mean``; 1 where the correction exceeds MAX_POWER_SCALE (signed or
-    near-zero data); None where no channel is corrected."""
+    """Factors (C,) float32 that give a resampled map of mean radiance ``mean`` its source's;
+    1 beyond a 10 % correction (signed or near-zero data); None where none is made."""
     with np.errstate(divide="ignore", invalid="ignore"):
         scale = source_mean / mean
-    ok = np.isfinite(scale) & (np.abs(scale - 1.0) < MAX_POWER_SCALE)
+    ok = np.isfinite(scale) & (np.abs(scale - 1.0) < 0.1)
     return np.where(ok, scale, 1.0).astype(np.float32) if ok.any() else None
 
 
 def scale_rows(values: F32, factors: F32) -> None:
-    """``values`` (n, m) times ``factors`` (m,) in place, as rows of many texels (an (n, 3) *
-    (3,) product is slow)."""
-    n, m = values.shape
-    rows = values.reshape(-1, math.gcd(n, 1024) * m)
-    rows *= np.tile(factors, rows.shape[1] // m)
+    """``values`` (n, m) *= ``factors`` (m,), as rows of many texels ((n, 3) * (3,) is slow)."""
+    rows = values.reshape(-1, math.gcd(len(values), 1024) * values.shape[1])
+    rows *= np.tile(factors, rows.shape[1] // values.shape[1])
 
 
 class Levels:

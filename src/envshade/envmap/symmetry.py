@@ -43,8 +43,6 @@ from .mips import compact_solid_angles, halvings, power_scale, scale_rows
 
 __all__ = ["GROUP", "group_matrix", "actions", "symmetric_stencil", "Images"]
 
-#: Rows of a group's values summed at a time in float32 for the output's mean.
-_SUM_ROWS = 4096
 #: An element (k, f, m): g = M^f R^k X^m.
 GROUP: tuple[tuple[int, int, int], ...] = tuple(
     (k, f, m) for m in (0, 1) for f in (0, 1) for k in range(4)
@@ -173,29 +171,19 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
 
 @dataclass(frozen=True, eq=False)
 class Images:
-    """The stacked images of a symmetric plan, by groups of k elements (k = min(|G|, 4)), int32
-    and group-major (each group's (n, k) block contiguous: numpy's take and put read strided
-    index columns slowly):
-
-    raw[g] (n_level0, k): the map's own texel of each image of the first box positions (those
-    on level 0: level 0 is read in place, not copied), -1 where the image is on level 0's
-    border, whose positions border[g] = (rows, columns of stacked, store positions) fill;
-    sources[g] (n_box - n_level0, k): the store positions of the images of the others;
-    targets[g] (n_F, k): output texels; weights (n_F,) float32: each representative's solid
-    angle over its stabiliser's order, so that the output's weighted sum is
-    sum_g weights . values_g and its solid angles sum to |G| sum(weights).
-    """
+    """The stacked images of a symmetric plan by groups g of k = min(|G|, 4) elements, int32,
+    each group's (n, k) block contiguous (take and put read strided indices slowly): raw[g]
+    the map's own texel of the images of the box positions on level 0 (read in place), -1 on
+    its border, which border[g] = (rows, columns of stacked, store positions) fill; sources[g]
+    the store positions of the images of the others; targets[g] (n_F, k) output texels;
+    weights (n_F,): each representative's solid angle over its stabiliser's order (the
+    output's weighted sum is sum_g weights . values_g, its solid angles |G| sum(weights))."""
 
     raw: NDArray[np.int32]  # (n_groups, n_level0, k)
     sources: NDArray[np.int32]  # (n_groups, n_box - n_level0, k)
     border: tuple[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int32]], ...]
     targets: NDArray[np.int32]  # (n_groups, n_F, k)
     weights: NDArray[np.float32]
-
-    @property
-    def reads_border(self) -> bool:
-        """Whether some image lies on level 0's border (which must then be filled)."""
-        return any(len(rows) for rows, _, _ in self.border)
 
     @property
     def nbytes(self) -> int:
@@ -206,10 +194,9 @@ class Images:
               scratch: Callable[..., NDArray], fresh: bool,
               source_mean: NDArray[np.float64] | None) -> None:  # fmt: skip
         """``out`` (n_dst, C) from level 0 (P, H, W, C) and the padded ``store`` (rows, C),
-        through arrays from ``scratch(name, shape, dtype, fresh)``; with ``source_mean`` (C,),
-        power-matched (:func:`~envshade.envmap.mips.power_scale`: each group's values are
-        scaled before they are written). Texels move as single C-float items (numpy's take and
-        put of whole rows)."""
+        through arrays from ``scratch(name, shape, dtype, fresh)``; with ``source_mean`` (C,)
+        power-matched (:func:`~envshade.envmap.mips.power_scale`) before the scatter. Texels
+        move as single C-float items (numpy's take and put of whole rows)."""
         C, (n_groups, n_rep, k) = store.shape[1], self.targets.shape
         n0, n_box = self.raw.shape[1], self.raw.shape[1] + self.sources.shape[1]
         item = np.dtype((np.void, 4 * C))
@@ -230,7 +217,7 @@ class Images:
                 csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
                             stacked.view(np.float32).reshape(-1), product.reshape(-1))  # fmt: skip
                 if source_mean is not None:
-                    sums[g] = _weighted_sum(self.weights, product).reshape(k, C).sum(axis=0)
+                    sums[g] = (self.weights @ product).reshape(k, C).sum(axis=0)
 
         def place(run: slice) -> None:
             for g in range(n_groups)[run]:
@@ -244,16 +231,6 @@ class Images:
             total = n_groups * k * float(self.weights.sum(dtype=np.float64))
             factors = power_scale(source_mean, sums.sum(axis=0) / total)
         run_parts(place, split(n_groups))
-
-
-def _weighted_sum(weights: NDArray[np.float32], values: NDArray[np.float32]) -> NDArray:
-    """weights . values ((n,) . (n, m) -> (m,) float64): float32 products over blocks of
-    _SUM_ROWS rows, the blocks added in float64."""
-    n, m = values.shape
-    full = n - n % _SUM_ROWS
-    head = np.matmul(weights[:full].reshape(-1, 1, _SUM_ROWS),
-                     values[:full].reshape(-1, _SUM_ROWS, m))  # fmt: skip
-    return head.sum(axis=(0, 1), dtype=np.float64) + weights[full:] @ values[full:]
 
 
 def _plane_chunks(planes: NDArray) -> list[tuple[int, slice]]:
@@ -375,15 +352,7 @@ def symmetric_stencil(
 
     run_parts(place, split(len(parts)))
     sources, raw, border = _source_images(taps.grid, box, elements, k)
-    weights = _weights(dst, dst_shape, reps) / stabiliser
+    omega = compact_solid_angles(dst, dst_shape)  # (broadcastable: index 0 along its 1s)
+    at = tuple(v if n > 1 else 0 for v, n in zip((p, j, i), omega.shape, strict=True))
+    weights = omega[at].astype(np.float32) / stabiliser
     return matrix, taps.used_levels(), Images(raw, sources, border, targets, weights)
-
-
-def _weights(dst: Layout, shape: Shape, texels: NDArray[np.intp]) -> NDArray[np.float32]:
-    """Solid angles (n,) float32 of the output texels ``texels`` (flat indices)."""
-    w = compact_solid_angles(dst, shape)
-    P, H, W = shape
-    p, rest = np.divmod(texels, H * W)
-    j, i = np.divmod(rest, W)
-    at = tuple(v if n > 1 else 0 for v, n in zip((p, j, i), w.shape, strict=True))
-    return w[at].astype(np.float32)
