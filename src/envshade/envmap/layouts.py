@@ -137,9 +137,9 @@ class Layout:
         return _texel_directions(self, tuple(shape), np.dtype(dtype))[0]
 
     def valid(self, shape: Shape) -> NDArray[np.bool_]:
-        """(P, H, W) bool: the texels that hold data (read-only where masked)."""
+        """(P, H, W) bool, read-only: the texels that hold data (all: a broadcast True)."""
         if not self.masked:
-            return np.ones(shape, bool)
+            return np.broadcast_to(np.True_, shape)
         return _texel_directions(self, tuple(shape), np.dtype(np.float64))[1]
 
     def solid_angles(self, shape: Shape) -> F64:

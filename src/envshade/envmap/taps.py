@@ -281,7 +281,7 @@ def centre_taps(taps: Taps, dst: Layout, dst_shape: Shape, texels: NDArray,
 
 def supersampling(src: Layout, src_shape: Shape, dst: Layout, dst_shape: Shape, n_dst: int) -> int:
     """Sub-samples per output texel edge (module docstring), within _SAMPLE_BUDGET in all."""
-    n_src = float(np.count_nonzero(src.valid(src_shape)))
+    n_src = float(np.count_nonzero(src.valid(src_shape)) if src.masked else np.prod(src_shape))
     want = max(4, math.ceil(1.5 * math.sqrt(n_src / max(n_dst, 1)))) if n_src > n_dst else 1
     if dst.masked:
         want = 16
