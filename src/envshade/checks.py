@@ -83,9 +83,12 @@ def nonfinite_message(name: str, arr: NDArray[Any]) -> str | None:
     if arr.size and np.issubdtype(arr.dtype, np.floating):
         flat = arr.reshape(-1) if arr.flags.c_contiguous else arr
         parts = split(len(flat)) if flat.ndim == 1 and flat.size >= 1 << 20 else [slice(None)]
-        with np.errstate(over="ignore", invalid="ignore"):
-            sums = run_parts(lambda part: flat[part].sum(), parts)
-        if np.isfinite(sums).all():
+
+        def total(part: slice) -> Any:
+            with np.errstate(over="ignore", invalid="ignore"):  # (per thread)
+                return flat[part].sum()
+
+        if np.isfinite(np.array(run_parts(total, parts), np.float64)).all():
             return None
     bad = ~np.isfinite(arr)
     count = int(np.count_nonzero(bad))

@@ -1,12 +1,11 @@
 """Environment maps: layouts, direction<->texel maps, solid angles, one sampler, one mip chain.
 
 ``layouts`` (geometry of every layout), ``mips`` (the mip / rip chain), ``plan`` (resampling
-plans: the one sampler and resampler, and their cache), ``maps`` (the map containers),
-``convert`` (conversion and rotation), ``cubelayouts`` (cube file arrangements), ``procedural``.
+plans: the one sampler and resampler, and their cache), ``maps`` (the map containers,
+conversion and rotation), ``cubelayouts`` (cube file arrangements), ``procedural``.
 """
 
 from . import procedural, symmetry
-from .convert import clear_plan_cache, convert, default_size, rotate, rotation_matrix
 from .cubelayouts import (
     CUBE_ARRANGEMENTS,
     cube_direction,
@@ -36,11 +35,15 @@ from .maps import (
     OctahedralMap,
     ParaboloidMap,
     SphereMap,
+    clear_plan_cache,
+    convert,
+    default_size,
     make_env,
+    rotate,
     sample_latlong,
 )
 from .mips import Levels, mip_chain
-from .plan import PLANS, Plan, PlanCache
+from .plan import PLANS, Plan, PlanCache, rotation_matrix
 
 __all__ = [
     "ALL_LAYOUTS", "CUBE_ARRANGEMENTS", "CUBE_FILE_LAYOUTS", "IMAGE_LAYOUTS", "LAYOUTS",

@@ -1,9 +1,10 @@
-"""Environment-map containers: radiance images with their layout's geometry.
+"""Environment-map containers, and conversion between any two layouts.
 
 Every map type holds linear radiance ``data`` (float32, read-only) in its layout's array shape
 and knows its geometry (:mod:`envshade.envmap.layouts`): texel directions, solid angles, the
-one seamless sampler and resampler (:mod:`envshade.envmap.plan`), the one mip chain
-(:mod:`envshade.envmap.mips`), statistics (power, brightest direction).
+one seamless sampler and resampler (:mod:`envshade.envmap.plan`: mip-mapped, anti-aliased,
+power-kept), the one mip chain (:mod:`envshade.envmap.mips`), statistics (power, brightest
+direction). :func:`convert` and :func:`rotate` are the public entry points of resampling.
 """
 
 from __future__ import annotations
@@ -15,18 +16,19 @@ from typing import ClassVar, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..checks import as_int
+from ..checks import as_instance, as_int, finite_map
 from ..conventions import luminance
 from ..errors import EnvshadeError
 from ..limits import check_memory
 from .cubelayouts import CUBE_ARRANGEMENTS, pack_cube, unpack_cube
 from .layouts import LAYOUTS, Layout, Shape, get_layout
 from .mips import mip_chain
-from .plan import PlanCache, direction_plan, resample, rotation_key
+from .plan import PLANS, PlanCache, direction_plan, resample, rotation_key
 
 __all__ = [
     "EnvMap", "LatLongMap", "CubeMap", "MirrorBallMap", "AngularMap", "SphereMap",
     "ParaboloidMap", "OctahedralMap", "MAP_TYPES", "make_env", "default_size", "sample_latlong",
+    "convert", "rotate", "clear_plan_cache",
 ]  # fmt: skip
 
 E = TypeVar("E", bound="EnvMap")
@@ -315,3 +317,34 @@ def sample_latlong(
     """Sample an (H, W, C) lat-long image in directions (..., 3) -> (..., C): the one sampler
     (:meth:`EnvMap.sample`)."""
     return LatLongMap(np.asarray(image)).sample(dirs, filter)
+
+
+def convert(env: EnvMap, layout: str, size: int | None = None, *, rotation: ArrayLike | None = None,
+            filter: str = "bilinear", antialias: bool = True, plans: PlanCache | None = None
+            ) -> EnvMap:  # fmt: skip
+    """Resample ``env`` into ``layout`` (any name in ALL_LAYOUTS) at ``size``.
+
+    size : face edge for cube layouts, height for lat-long and paraboloid, edge for the square
+        layouts; default :func:`default_size`. Cube file arrangements (hcross, vcross, hstrip,
+        vstrip, faces) give a :class:`CubeMap`; :func:`envshade.io.save_env` arranges it.
+    rotation : 3x3 rotation matrix or (yaw, pitch, roll) radians: radiance from d moves to R d.
+    filter : ``bilinear`` (anti-aliased, power-preserving trilinear mip-mapping when
+        ``antialias``; plain seamless bilinear otherwise) or ``nearest``.
+    plans : the :class:`~envshade.envmap.plan.PlanCache` to take the plan from (default the
+        package's :data:`~envshade.envmap.plan.PLANS`).
+    Returns a new map; converting to the same layout and size with no rotation returns ``env``.
+    """
+    finite_map("env", as_instance("env", env, EnvMap, ENV_HINT))
+    return env.convert(
+        layout, size, rotation=rotation, filter=filter, antialias=antialias, plans=plans
+    )
+
+
+def rotate(env: EnvMap, rotation: ArrayLike) -> EnvMap:
+    """``env`` turned by a 3x3 rotation or (yaw, pitch, roll) radians, same layout and size."""
+    return convert(env, env.layout, env.size, rotation=rotation)
+
+
+def clear_plan_cache() -> None:
+    """Forget every plan of the package's default cache."""
+    PLANS.clear()

@@ -258,18 +258,14 @@ def _ring(
     return where, np.unravel_index(np.maximum(texels, 0), shape), inside
 
 
-def mip_chain(
-    layout: Layout, shape: Shape, data: F32, min_size: int = 1, max_levels: int | None = None
-) -> list[F32]:
+def mip_chain(layout: Layout, shape: Shape, data: F32, min_size: int = 1) -> list[F32]:
     """Square mip levels (P, H', W', C) float32 of ``data`` (P, H, W, C), level 0 first:
     solid-angle-weighted 2 x 2 boxes, power-exact. Stops when a side is odd or would drop
-    below ``min_size``, or after ``max_levels`` halvings."""
+    below ``min_size``."""
     levels = Levels(layout, shape, data)
     out = [levels.level(0, 0)[0]]
     H, W = shape[1], shape[2]
     while H % 2 == 0 and W % 2 == 0 and min(H, W) // 2 >= max(1, min_size):
-        if max_levels is not None and len(out) > max_levels:
-            break
         out.append(levels.level(len(out), len(out))[0])
         H, W = H // 2, W // 2
     return out

@@ -14,8 +14,12 @@ for probes) are made by :mod:`envshade.envmap.taps`. When both layouts share sym
 on texels as index permutations, the plan holds the taps of representative output texels only
 and :meth:`Plan.apply` multiplies the source's stacked images (:mod:`envshade.envmap.symmetry`).
 
-Power: see :mod:`envshade.envmap.convert`. A plan stores 8 bytes (int32 column, float32
-weight) per tap, at most 8 taps per output texel (two levels x four).
+Power: with ``antialias`` each channel is finally scaled so that the output's solid-angle-
+weighted mean radiance equals the source's (total power sum(omega L) then matches to the
+difference of the two layouts' solid-angle sums, under 1e-4); constant maps stay exact (the
+white furnace: every output texel is a convex combination of source texels). The scale is
+skipped beyond 10 % (the taps' own power error: bench/README.md). A plan stores 8 bytes (int32
+column, float32 weight) per tap, at most 8 taps per output texel (two levels x four).
 """
 
 from __future__ import annotations
@@ -186,9 +190,6 @@ class PlanCache:
 
     def __len__(self) -> int:
         return len(self._plans)
-
-    def __contains__(self, key: object) -> bool:
-        return key in self._plans
 
     def get(self, key: PlanKey) -> Plan:
         """The plan of ``key``, built (and kept) on a miss."""

@@ -343,8 +343,8 @@ def _out_map(size: int, layout: str) -> EnvMap:
         return CubeMap(np.zeros((6, size, size, 1), np.float32))
     if layout == "latlong":
         return LatLongMap(np.zeros((size, 2 * size, 1), np.float32))
-    from ..envmap.convert import convert
     from ..envmap.layouts import IMAGE_LAYOUTS
+    from ..envmap.maps import convert
 
     if layout not in IMAGE_LAYOUTS:
         raise ValueError(
