@@ -45,12 +45,11 @@ from .maps import (
 from .mips import Levels, mip_chain
 from .plan import PLANS, Plan, PlanCache, rotation_matrix
 
-__all__ = [
-    "ALL_LAYOUTS", "CUBE_ARRANGEMENTS", "CUBE_FILE_LAYOUTS", "IMAGE_LAYOUTS", "LAYOUTS",
-    "MAP_TYPES", "PLANS", "AngularMap", "CubeMap", "EnvMap", "LatLongMap", "Layout", "Levels",
-    "MirrorBallMap", "OctahedralMap", "ParaboloidMap", "Plan", "PlanCache", "SphereMap",
-    "clear_plan_cache", "convert", "cube_direction", "cube_lookup", "cube_solid_angles",
-    "cube_texel_directions", "default_size", "get_layout", "latlong_solid_angles",
-    "latlong_texel_directions", "make_env", "mip_chain", "pack_cube", "procedural", "rotate",
-    "rotation_matrix", "sample_latlong", "symmetry", "unpack_cube",
-]  # fmt: skip
+__all__ = ["ALL_LAYOUTS", "CUBE_ARRANGEMENTS", "CUBE_FILE_LAYOUTS", "IMAGE_LAYOUTS", "LAYOUTS",
+           "MAP_TYPES", "PLANS", "AngularMap", "CubeMap", "EnvMap", "LatLongMap", "Layout",
+           "Levels", "MirrorBallMap", "OctahedralMap", "ParaboloidMap", "Plan", "PlanCache",
+           "SphereMap", "clear_plan_cache", "convert", "cube_direction", "cube_lookup",
+           "cube_solid_angles", "cube_texel_directions", "default_size", "get_layout",
+           "latlong_solid_angles", "latlong_texel_directions", "make_env", "mip_chain", "pack_cube",
+           "procedural", "rotate", "rotation_matrix", "sample_latlong", "symmetry",
+           "unpack_cube"]  # fmt: skip

@@ -24,10 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .layouts import LAYOUTS
 
-__all__ = [
-    "cube_lookup", "cube_direction", "cube_texel_directions", "cube_solid_angles",
-    "CUBE_ARRANGEMENTS", "pack_cube", "unpack_cube", "arrangement_face_size",
-]  # fmt: skip
+__all__ = ["cube_lookup", "cube_direction", "cube_texel_directions", "cube_solid_angles",
+           "CUBE_ARRANGEMENTS", "pack_cube", "unpack_cube", "arrangement_face_size"]  # fmt: skip
 
 
 def cube_lookup(

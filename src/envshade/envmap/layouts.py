@@ -48,10 +48,8 @@ from numpy.typing import ArrayLike, NDArray
 from ..conventions import CUBE_MAJOR_AXIS, CUBE_MAJOR_SIGN, CUBE_SC, CUBE_TC
 from ..errors import EnvshadeError
 
-__all__ = [
-    "Layout", "LAYOUTS", "IMAGE_LAYOUTS", "CUBE_FILE_LAYOUTS", "ALL_LAYOUTS", "get_layout",
-    "latlong_texel_directions", "latlong_solid_angles",
-]  # fmt: skip
+__all__ = ["Layout", "LAYOUTS", "IMAGE_LAYOUTS", "CUBE_FILE_LAYOUTS", "ALL_LAYOUTS", "get_layout",
+           "latlong_texel_directions", "latlong_solid_angles"]  # fmt: skip
 
 Array = NDArray[np.floating]
 F64 = NDArray[np.float64]

@@ -25,11 +25,9 @@ from .layouts import LAYOUTS, Layout, Shape, get_layout
 from .mips import mip_chain
 from .plan import PLANS, PlanCache, direction_plan, resample, rotation_key
 
-__all__ = [
-    "EnvMap", "LatLongMap", "CubeMap", "MirrorBallMap", "AngularMap", "SphereMap",
-    "ParaboloidMap", "OctahedralMap", "MAP_TYPES", "make_env", "default_size", "sample_latlong",
-    "convert", "rotate", "clear_plan_cache",
-]  # fmt: skip
+__all__ = ["EnvMap", "LatLongMap", "CubeMap", "MirrorBallMap", "AngularMap", "SphereMap",
+           "ParaboloidMap", "OctahedralMap", "MAP_TYPES", "make_env", "default_size",
+           "sample_latlong", "convert", "rotate", "clear_plan_cache"]  # fmt: skip
 
 E = TypeVar("E", bound="EnvMap")
 
@@ -200,11 +198,8 @@ class EnvMap:
         return out
 
     def to_cube(self, size: int, supersample: int = 2, antialias: bool = True) -> CubeMap:
-        """Resample to an OpenGL cube of ``size``^2 faces (anti-aliased, power-preserving).
-
-        ``supersample`` is kept for compatibility (the resampler picks its sub-samples).
-        ``antialias=False`` is plain seamless bilinear (no mip-mapping, no power correction).
-        """
+        """Resample to an OpenGL cube of ``size``^2 faces (anti-aliased, power-kept; without
+        ``antialias`` plain seamless bilinear). ``supersample`` is ignored (kept for callers)."""
         out = self.convert("cube", size, antialias=antialias)
         assert isinstance(out, CubeMap)
         return out

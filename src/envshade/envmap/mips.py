@@ -76,9 +76,7 @@ def polar_bands(height: int, extra_halvings: int, aspect: float) -> list[slice]:
 def _pairs(channels: int, weight: float) -> F32:
     """(2C, C): ``weight`` times the sum of two texels of C channels side by side in a row
     (a matrix product runs one long loop per row, not numpy's C-float inner loops)."""
-    m = np.zeros((2 * channels, channels), np.float32)
-    m[np.arange(channels), np.arange(channels)] = weight
-    m[channels + np.arange(channels), np.arange(channels)] = weight
+    m = np.tile(np.eye(channels, dtype=np.float32) * np.float32(weight), (2, 1))
     m.setflags(write=False)
     return m
 
@@ -243,9 +241,7 @@ class Levels:
 
 
 @functools.lru_cache(maxsize=64)
-def _ring(
-    layout: Layout, shape: Shape
-) -> tuple[tuple[NDArray[np.intp], ...], tuple[NDArray[np.intp], ...], NDArray[np.bool_]]:
+def _ring(layout: Layout, shape: Shape) -> tuple[tuple, tuple, NDArray[np.bool_]]:
     """The border of a padded level: its positions (plane, row, column), the texel each reads
     (plane, row, column) and whether there is one (not where there is no data, nor at a cube
     corner, which is filled apart)."""
@@ -254,8 +250,7 @@ def _ring(
     border[:, 1:-1, 1:-1] = False
     where = np.nonzero(border)
     texels = table[where]
-    inside = texels >= 0
-    return where, np.unravel_index(np.maximum(texels, 0), shape), inside
+    return where, np.unravel_index(np.maximum(texels, 0), shape), texels >= 0
 
 
 def mip_chain(layout: Layout, shape: Shape, data: F32, min_size: int = 1) -> list[F32]:

@@ -40,10 +40,8 @@ from . import taps as tp
 from .layouts import Layout, Shape, get_layout
 from .mips import Levels, compact_solid_angles, power_scale, scale_rows, weighted_mean
 
-__all__ = [
-    "Plan", "PlanCache", "PlanKey", "PLANS", "build_plan", "direction_plan", "resample",
-    "rotation_matrix",
-]  # fmt: skip
+__all__ = ["Plan", "PlanCache", "PlanKey", "PLANS", "build_plan", "direction_plan", "resample",
+           "rotation_matrix"]  # fmt: skip
 
 F32 = NDArray[np.float32]
 #: (source layout, source shape, target layout, target shape, rotation (9 floats) or None,

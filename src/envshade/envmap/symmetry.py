@@ -147,13 +147,11 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
             continue  # another plane of this orbit holds the representatives
         here = [a for a, q in zip(acts, planes[p], strict=True) if q == p]
         rows, cols = ({tuple(getattr(a, n)[p]) for a in here} for n in ("row", "col"))
-        if (
-            all(r[2] == 0 for r in rows)
-            and all(c[1] == 0 for c in cols)
-            and (len(rows) * len(cols) == len({(tuple(a.row[p]), tuple(a.col[p])) for a in here}))
-        ):
-            # No transposes, and every row map goes with every column map: the orbit's least
-            # texel has the least row and the least column (1-D minima).
+        pairs = {(tuple(a.row[p]), tuple(a.col[p])) for a in here}
+        separable = all(r[2] == 0 for r in rows) and all(c[1] == 0 for c in cols)
+        if separable and len(rows) * len(cols) == len(pairs):
+            # No transposes, every row map with every column map: the orbit's least texel has
+            # the least row and the least column (1-D minima).
             wrap = here[0].wrap or 1 << 62
             j0 = np.min([r0 + rj * np.arange(H) for r0, rj, _ in rows], axis=0)
             i0 = np.min([(c0 + ci * np.arange(W)) % wrap for c0, _, ci in cols], axis=0)
@@ -209,8 +207,7 @@ class Images:
             for g in range(n_groups)[run]:
                 np.take(flat0, self.raw[g], out=stacked[:n0], mode="clip")
                 rows, cols, positions = self.border[g]
-                if len(rows):
-                    stacked[rows, cols] = stored[positions]
+                stacked[rows, cols] = stored[positions]  # (often none)
                 np.take(stored, self.sources[g], out=stacked[n0:], mode="clip")
                 product = values[g]
                 product[...] = 0.0
@@ -246,8 +243,7 @@ def _grouped(images: NDArray[np.int32], k: int) -> NDArray[np.int32]:
 
 def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[int], k: int
                    ) -> tuple[NDArray, NDArray, tuple]:  # fmt: skip
-    """The sources, raw texels and border fills of :class:`Images` for sorted positions
-    ``box``."""
+    """The sources, raw texels and border fills of :class:`Images` for sorted ``box``."""
     level = np.searchsorted(grid.offset, box, side="right") - 1
     cuts = np.searchsorted(level, np.arange(len(grid.keys) + 1))
     n_groups, n0 = len(elements) // k, int(cuts[1])
@@ -286,9 +282,7 @@ def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[i
     return out, raw, fills
 
 
-def symmetric_stencil(
-    key: tuple,  # (a PlanKey: see envshade.envmap.plan)
-) -> tuple[sp.csr_matrix, tuple[tuple[int, int], ...], Images] | None:
+def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, tuple, Images] | None:
     """The representatives' stencil matrix, the levels it reads and the images, for plan
     ``key`` by the reduction above; None where the reduction does not apply."""
     src_name, src_shape, dst_name, dst_shape, rotation, filter, antialias = key

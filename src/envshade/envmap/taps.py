@@ -35,10 +35,8 @@ from ..threads import run_parts, split
 from .layouts import Layout, Shape
 from .mips import Levels, compact_solid_angles, halvings
 
-__all__ = [
-    "SourceGrid", "Taps", "centre_taps", "stencil_matrix", "supersampling", "subsampled_taps",
-    "target_directions", "target_footprints", "turn",
-]  # fmt: skip
+__all__ = ["SourceGrid", "Taps", "centre_taps", "stencil_matrix", "supersampling",
+           "subsampled_taps", "target_directions", "target_footprints", "turn"]  # fmt: skip
 
 F32 = NDArray[np.float32]
 I32 = NDArray[np.int32]
