@@ -6,7 +6,9 @@ page of an already started ``envshade view --no-browser``, first in fresh browse
 process and profile per load: what a user's ``envshade view`` usually starts), then several
 times in one running browser. The time is from navigation start to the first frame's pixels
 read back (the page's own ``first frame`` mark; Selenium's wall time, which adds its polling,
-beside it), with the frame's own time and the GPU and renderer processes' CPU seconds.
+beside it), and to the first anti-aliased frame's (under SwiftShader the viewer draws a quick
+frame without multisampling first: progressive anti-aliasing), with the anti-aliased frame's
+own time and the GPU and renderer processes' CPU seconds.
 peer: ``envshade render`` of the same options in a fresh process (import, load, draw, write).
 The map is sunset.hdr resampled to 2048x1024 by ``envshade convert``.
 
@@ -98,7 +100,8 @@ def page_load(d: Any, url: str, profile: str) -> dict[str, Any]:
     t = time.perf_counter()
     d.get(url)
     while not d.execute_script(
-        "return window.envshade && (window.envshade.marks['first frame'] || window.envshade.error)"
+        "return window.envshade && (window.envshade.marks['first anti-aliased frame'] "
+        "|| window.envshade.error)"
     ):
         time.sleep(0.01)
     wall = time.perf_counter() - t
@@ -108,6 +111,7 @@ def page_load(d: Any, url: str, profile: str) -> dict[str, Any]:
     return {
         "wall": wall,
         "page": timeline["marks"]["first frame"] / 1000,
+        "sharp": timeline["marks"]["first anti-aliased frame"] / 1000,
         "frame": d.execute_script("return window.envshade.viewer.frameMs"),
         "gpu": cpu1.get("gpu-process", 0) - cpu0.get("gpu-process", 0),
         "renderer": cpu1.get("renderer", 0) - cpu0.get("renderer", 0),
@@ -123,8 +127,10 @@ def describe(name: str, loads: list[dict[str, Any]]) -> None:
         return f"{v[0]:.2f}-{v[-1]:.2f} {unit}" if unit == "s" else f"{v[0]:.0f}-{v[-1]:.0f} ms"
 
     pages = ", ".join(f"{x['page']:.2f}" for x in loads)
-    print(f"envshade view, {name} ({len(loads)} runs): page to first frame {pages} s "
-          f"(Selenium: {rng('wall')}); its frame {rng('frame', 'ms')}; "
+    sharp = ", ".join(f"{x['sharp']:.2f}" for x in loads)
+    print(f"envshade view, {name} ({len(loads)} runs): page to first frame {pages} s, to the "
+          f"first anti-aliased frame {sharp} s (Selenium: {rng('wall')}); the anti-aliased "
+          f"frame {rng('frame', 'ms')}; "
           f"GPU process CPU {rng('gpu')}, renderer CPU {rng('renderer')}")  # fmt: skip
 
 

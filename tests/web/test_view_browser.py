@@ -147,6 +147,13 @@ def test_first_frame_is_envshade_render(browser, viewer, tmp_path: Path) -> None
     want = _render(f"envshade render --size {SIZE} -o ref.png", tmp_path)
     assert _mad(shot, want) <= 3.0
     assert shot.std() > 20  # a teapot in a studio, not a blank canvas
+    # Progressive anti-aliasing: under SwiftShader the first frame is drawn without
+    # multisampling, then the anti-aliased one (the frame compared above) replaces it.
+    marks, samples, frames = browser.execute_script(
+        "const e = window.envshade; return [e.marks, e.viewer.renderer.samples, e.frames]"
+    )
+    assert samples > 1 and frames >= 2
+    assert marks["first frame"] < marks["first anti-aliased frame"]
     # The panel is there, and ?ui=0 hides it: the canvas alone, at the requested size.
     assert browser.find_element("id", "shader").is_displayed()
     browser.get(viewer + "?ui=0")

@@ -67,6 +67,9 @@ function quote(s) {
 
 function num(x) { return String(Number(x.toPrecision(10))); }
 
+// Multisampled frames slower than this are preceded by a quick one (Viewer.redraw).
+const QUICK_ABOVE_MS = 50;
+
 export class Viewer {
   constructor(doc, canvas, renderer) {
     this.doc = doc;
@@ -234,20 +237,33 @@ export class Viewer {
       envToWorld: (d) => apply3(r, d) };
   }
 
+  // Progressive anti-aliasing: where multisampled frames are slow (SwiftShader on a CPU),
+  // the view is first drawn without multisampling, then, once no input is pending, again
+  // with it; so are the first frame and the frames of a drag.
+  quickFirst() {
+    return this.renderer.samples > 1 && !(this.sharpMs <= QUICK_ABOVE_MS);
+  }
+
   async redraw() {
     if (this.drawing) { this.again = true; return this.drawing; }
     this.drawing = (async () => {
+      let quick = this.quickFirst();
       do {
         this.again = false;
         const env = await this.env(this.envId, this.needs());
         const t0 = performance.now();
-        await this.renderer.draw(this.frameDesc(env));
+        await this.renderer.draw(this.frameDesc(env), quick);
         mark('first frame submitted');
         const gl = this.renderer.gl;
         gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4)); // wait for it
         this.frameMs = performance.now() - t0;
+        if (!quick) this.sharpMs = this.frameMs;
+        mark('first frame');
+        if (!quick) mark('first anti-aliased frame');
         this.frames += 1;
         this.listeners.forEach((f) => f('frame'));
+        if (this.again) quick = this.quickFirst();
+        else if (quick) [quick, this.again] = [false, true];
       } while (this.again);
     })();
     try { await this.drawing; } finally { this.drawing = null; }

@@ -75,6 +75,8 @@ export class Renderer {
       rb(gl.DEPTH_COMPONENT24, this.samples));
     this.check('frame');
     [this.resolveFbo, this.resolved] = this.floatTarget(w, h, false);
+    // A single-sample target for the quick frames of progressive anti-aliasing (main.js).
+    [this.quickFbo, this.quick] = this.samples ? this.floatTarget(w, h, true) : [null, null];
     this.targets = new Map(); // edge and back-face pre-passes, made when first drawn
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
   }
@@ -262,13 +264,16 @@ export class Renderer {
 
   // One frame. frame: {objects, env, eye, view, proj, background: 'env' | 'none' | [r,g,b],
   // exposure, tonemap, envRotation (row-major 3x3 world -> env), envIntensity, envToWorld};
-  // every object {mesh, model, shader, params, binding, rampTextures}.
-  async draw(frame) {
+  // every object {mesh, model, shader, params, binding, rampTextures}. quick: without the
+  // multisampling (where there is any), into the single-sample target.
+  async draw(frame, quick = false) {
     const gl = this.gl, [w, h] = this.size;
     const P = await this.programsFor(frame);
     const vp = M.mul(frame.proj, frame.view);
+    quick = quick && this.quickFbo !== null;
+    this.frameFbo = quick ? this.quickFbo : this.fbo;
     gl.frontFace(gl.CCW);
-    gl.bindFramebuffer(gl.FRAMEBUFFER, this.fbo);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, this.frameFbo);
     gl.viewport(0, 0, w, h);
     gl.clearColor(0, 0, 0, 0); // the sky covers it; else the coverage becomes alpha
     gl.clearDepth(1);
@@ -278,18 +283,20 @@ export class Renderer {
     this.drawOutlines(P.outline, frame.objects.filter((o) => o.params.outline > 0), vp);
     if (frame.background === 'env') this.drawSky(P.sky, frame);
     if (P.edged) this.drawEdges(P, P.edged.params, frame, vp);
-    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, this.fbo);
-    gl.bindFramebuffer(gl.DRAW_FRAMEBUFFER, this.resolveFbo);
-    gl.blitFramebuffer(0, 0, w, h, 0, 0, w, h, gl.COLOR_BUFFER_BIT, gl.NEAREST);
+    if (!quick) {
+      gl.bindFramebuffer(gl.READ_FRAMEBUFFER, this.fbo);
+      gl.bindFramebuffer(gl.DRAW_FRAMEBUFFER, this.resolveFbo);
+      gl.blitFramebuffer(0, 0, w, h, 0, 0, w, h, gl.COLOR_BUFFER_BIT, gl.NEAREST);
+    }
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
-    this.drawDisplay(P.display, frame);
+    this.drawDisplay(P.display, frame, quick ? this.quick : this.resolved);
   }
 
   drawObject(P, o, frame, vp) {
     const gl = this.gl, [w, h] = this.size;
     if (o.binding.needs.includes('backfaces')) {
       o.back = this.drawBackfaces(P.backface, o, frame, vp);
-      gl.bindFramebuffer(gl.FRAMEBUFFER, this.fbo);
+      gl.bindFramebuffer(gl.FRAMEBUFFER, this.frameFbo);
       gl.viewport(0, 0, w, h);
     }
     const p = P.mesh.get(o.shader);
@@ -380,7 +387,7 @@ export class Renderer {
     gl.useProgram(P.edgeBuf.program);
     this.set(P.edgeBuf, 'u_view_rot', [v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10]]);
     this.drawBuffer(P.edgeBuf, fbo, [w * ss, h * ss], frame.objects, frame, vp, null);
-    gl.bindFramebuffer(gl.FRAMEBUFFER, this.fbo);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, this.frameFbo);
     gl.viewport(0, 0, w, h);
     const p = P.edges;
     gl.useProgram(p.program);
@@ -400,10 +407,10 @@ export class Renderer {
 
   // Exposure, tone map and sRGB of the resolved frame; a background colour goes under it in
   // display space, 'none' writes straight alpha (compose.display_pixels).
-  drawDisplay(p, frame) {
+  drawDisplay(p, frame, source) {
     const gl = this.gl, bg = frame.background;
     gl.useProgram(p.program);
-    this.texture(p, 'u_frame', this.resolved);
+    this.texture(p, 'u_frame', source);
     this.set(p, 'u_exposure', frame.exposure);
     this.set(p, 'u_operator', TONEMAPS[frame.tonemap] ?? 2);
     this.set(p, 'u_background_mode', bg === 'env' ? 0 : bg === 'none' ? 2 : 1);
