@@ -52,11 +52,7 @@ def compact_solid_angles(layout: Layout, shape: Shape) -> F64:
     """Texel solid angles in a broadcastable shape: (1, H, 1) for lat-long (rows share them),
     (1, N, N) for the cube (faces share them), (P, H, W) otherwise."""
     w = layout.solid_angles(shape)
-    if layout.name == "latlong":
-        return w[:, :, :1]
-    if layout.name == "cube":
-        return w[:1]
-    return w
+    return w[:, :, :1] if layout.name == "latlong" else w[:1] if layout.name == "cube" else w
 
 
 def polar_bands(height: int, extra_halvings: int, aspect: float) -> list[slice]:
