@@ -24,12 +24,13 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.sparse._sparsetools import csr_matvecs  # (y += A X into a given y)
 
 from ..threads import run_parts, split
 from .layouts import Layout, Shape
 
-__all__ = ["Levels", "mip_chain", "halvings", "polar_bands", "weighted_mean", "power_scale",
-           "scale_rows"]  # fmt: skip
+__all__ = ["Levels", "mip_chain", "halvings", "polar_bands", "weighted_mean", "weighted_sum",
+           "power_scale", "scale_rows"]  # fmt: skip
 
 F32 = NDArray[np.float32]
 F64 = NDArray[np.float64]
@@ -117,22 +118,26 @@ def weighted_mean(texels: F32, w: F64) -> F64:
     """sum(omega L) / sum(omega), (C,) float64, of texels (P, H, W, C) with broadcastable solid
     angles ``w``: blocks of _MEAN_ROWS rows summed in float32, added in float64."""
     P, H, W, C = texels.shape
-    wf = w.astype(np.float32)
-    total = np.zeros(C)
+    wf, total = w.astype(np.float32), np.zeros(C)
     for r0 in range(0, H, _MEAN_ROWS):
         rows = slice(r0, r0 + _MEAN_ROWS)
-        block = (
-            texels[:, rows].sum(axis=0, keepdims=True) if wf.shape[0] == 1 < P else texels[:, rows]
-        )
-        shape = block.shape[:2]
-        if wf.shape[2] == 1:  # (rows share solid angles: each row's columns summed by einsum)
-            part = np.einsum("ph,phk->k", np.broadcast_to(wf[:, rows, 0], shape),
-                             block.reshape(shape + (W * C,)))  # fmt: skip
-            total += part.reshape(W, C).sum(axis=0, dtype=np.float64)
-        else:
-            weights = np.broadcast_to(wf[:, rows], shape + (W,)).reshape(-1)
-            total += weights @ block.reshape(-1, C)  # (BLAS: no einsum loops C long)
+        block = texels[:, rows]  # (planes that share solid angles summed first)
+        block = block.sum(axis=0, keepdims=True) if wf.shape[0] == 1 < P else block
+        shared = wf.shape[2] == 1  # (rows share solid angles: rows of W C values weighted)
+        weights = np.broadcast_to(wf[:, rows], block.shape[:2] + (1 if shared else W,))
+        part = weighted_sum(weights.reshape(-1), block.reshape(-1, W * C if shared else C))
+        total += part.reshape(-1, C).sum(axis=0, dtype=np.float64)
     return total / (float(w.sum()) * (P * H * W // w.size))  # (each w broadcast alike)
+
+
+def weighted_sum(weights: F32, values: F32) -> F32:
+    """weights . values, (n,) . (n, m) -> (m,) float32, as a one-row sparse product: not BLAS,
+    whose threads spin after a call and take the cores of the caller's own threads."""
+    n, m = values.shape
+    out, flat = np.zeros(m, np.float32), np.ascontiguousarray(values, np.float32).reshape(-1)
+    csr_matvecs(1, n, m, np.array([0, n], np.int32), np.arange(n, dtype=np.int32),
+                np.ascontiguousarray(weights, np.float32), flat, out)  # fmt: skip
+    return out
 
 
 def power_scale(source_mean: F64, mean: F64) -> F32 | None:

@@ -39,7 +39,7 @@ from scipy.sparse._sparsetools import csr_matvecs  # (y += A X into a given y)
 from ..threads import run_parts, split
 from . import taps as tp
 from .layouts import Layout, Shape, get_layout
-from .mips import compact_solid_angles, halvings, power_scale, scale_rows
+from .mips import compact_solid_angles, halvings, power_scale, scale_rows, weighted_sum
 
 __all__ = ["GROUP", "group_matrix", "actions", "symmetric_stencil", "Images"]
 
@@ -201,7 +201,6 @@ class Images:
         stored, flat0 = store.reshape(-1).view(item), level0.reshape(-1).view(item)
         sums = np.zeros((n_groups, C))
         values = [scratch(f"values{g}", (n_rep, k * C), np.float32, fresh) for g in range(n_groups)]
-        row, ramp = np.array([0, n_rep], np.int32), np.arange(n_rep, dtype=np.int32)
 
         def compute(run: slice) -> None:  # (the groups of a run, on one thread's scratch)
             stacked = scratch(f"stacked{run.start}", (n_box, k), item, fresh)
@@ -214,10 +213,8 @@ class Images:
                 product[...] = 0.0
                 csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
                             stacked.view(np.float32).reshape(-1), product)  # fmt: skip
-                if source_mean is not None:  # (weights . values, not BLAS: its threads spin)
-                    total = np.zeros(k * C, np.float32)
-                    csr_matvecs(1, n_rep, k * C, row, ramp, self.weights, product, total)
-                    sums[g] = total.reshape(k, C).sum(axis=0)
+                if source_mean is not None:
+                    sums[g] = weighted_sum(self.weights, values[g]).reshape(k, C).sum(axis=0)
 
         def place(run: slice) -> None:
             for g in range(n_groups)[run]:
