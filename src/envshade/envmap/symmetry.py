@@ -146,23 +146,23 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
         if planes[p].min() != p:
             continue  # another plane of this orbit holds the representatives
         here = [a for a, q in zip(acts, planes[p], strict=True) if q == p]
-        rows, cols = ({tuple(getattr(a, n)[p]) for a in here} for n in ("row", "col"))
-        pairs = {(tuple(a.row[p]), tuple(a.col[p])) for a in here}
-        separable = all(r[2] == 0 for r in rows) and all(c[1] == 0 for c in cols)
-        if separable and len(rows) * len(cols) == len(pairs):
-            # No transposes, every row map with every column map: the orbit's least texel has
-            # the least row and the least column (1-D minima).
+        flips = [a for a in here if a.row[p][2] == 0 and a.col[p][1] == 0]  # (no transposes)
+        rows, cols = ({tuple(getattr(a, n)[p]) for a in flips} for n in ("row", "col"))
+        rep = np.arange(H * W)
+        if len(rows) * len(cols) == len({(tuple(a.row[p]), tuple(a.col[p])) for a in flips}):
+            # Every row map with every column map: the least texel of a flips' orbit has the
+            # least row and the least column (1-D minima).
             wrap = here[0].wrap or 1 << 62
             j0 = np.min([r0 + rj * np.arange(H) for r0, rj, _ in rows], axis=0)
             i0 = np.min([(c0 + ci * np.arange(W)) % wrap for c0, _, ci in cols], axis=0)
             js, is_ = np.flatnonzero(j0 == np.arange(H)), np.flatnonzero(i0 == np.arange(W))
             rep = np.add.outer(js * W, is_).reshape(-1)
-        else:
-            least = np.empty(H * W, np.int32)  # (the least image of each texel, by chunks)
-            for t in np.array_split(np.arange(H * W), -(-H * W // tp.CHUNK)):
-                _, j2, i2 = _images(here, p, *np.divmod(t, W))
+        if len(flips) < len(here):  # (transposes: of those, the least of all their images)
+            least = np.empty(len(rep), np.int32)
+            for t in np.array_split(np.arange(len(rep)), -(-len(rep) // tp.CHUNK)):
+                _, j2, i2 = _images(here, p, *np.divmod(rep[t], W))
                 least[t] = (j2 * W + i2).min(axis=0)
-            rep = np.flatnonzero(least == np.arange(H * W))
+            rep = rep[least == rep]
         out.append(p * H * W + rep[dst.valid(shape)[p].reshape(-1)[rep]])
     return np.concatenate(out)
 
