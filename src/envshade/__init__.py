@@ -10,10 +10,13 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from .allocator import tune_malloc
 from .errors import EnvshadeError
 from .render import render  # the plain function (the package loads its parts on first use)
 
 __version__ = "0.1.0"
+
+tune_malloc()  # (glibc keeps plan-building temporaries in its heap: envshade.allocator)
 
 if TYPE_CHECKING:
     from .geom import Mesh, teapot, teapot_patches
