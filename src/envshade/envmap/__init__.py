@@ -40,7 +40,6 @@ from .maps import (
     default_size,
     make_env,
     rotate,
-    sample_latlong,
 )
 from .mips import Levels, mip_chain
 from .plan import PLANS, Plan, PlanCache, rotation_matrix
@@ -51,5 +50,5 @@ __all__ = ["ALL_LAYOUTS", "CUBE_ARRANGEMENTS", "CUBE_FILE_LAYOUTS", "IMAGE_LAYOU
            "SphereMap", "clear_plan_cache", "convert", "cube_direction", "cube_lookup",
            "cube_solid_angles", "cube_texel_directions", "default_size", "get_layout",
            "latlong_solid_angles", "latlong_texel_directions", "make_env", "mip_chain", "pack_cube",
-           "procedural", "rotate", "rotation_matrix", "sample_latlong", "symmetry",
+           "procedural", "rotate", "rotation_matrix", "symmetry",
            "unpack_cube"]  # fmt: skip

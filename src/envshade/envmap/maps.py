@@ -27,7 +27,7 @@ from .plan import PLANS, PlanCache, direction_plan, resample, rotation_key
 
 __all__ = ["EnvMap", "LatLongMap", "CubeMap", "MirrorBallMap", "AngularMap", "SphereMap",
            "ParaboloidMap", "OctahedralMap", "MAP_TYPES", "make_env", "default_size",
-           "sample_latlong", "convert", "rotate", "clear_plan_cache"]  # fmt: skip
+           "convert", "rotate", "clear_plan_cache"]  # fmt: skip
 
 E = TypeVar("E", bound="EnvMap")
 
@@ -197,9 +197,9 @@ class EnvMap:
         assert isinstance(out, LatLongMap)
         return out
 
-    def to_cube(self, size: int, supersample: int = 2, antialias: bool = True) -> CubeMap:
+    def to_cube(self, size: int, antialias: bool = True) -> CubeMap:
         """Resample to an OpenGL cube of ``size``^2 faces (anti-aliased, power-kept; without
-        ``antialias`` plain seamless bilinear). ``supersample`` is ignored (kept for callers)."""
+        ``antialias`` plain seamless bilinear)."""
         out = self.convert("cube", size, antialias=antialias)
         assert isinstance(out, CubeMap)
         return out
@@ -304,14 +304,6 @@ def default_size(env: EnvMap, layout: str) -> int:
     else:
         s = math.sqrt((4.0 / math.pi if geo.masked else 1.0) * n)
     return max(1, int(round(s)))
-
-
-def sample_latlong(
-    image: ArrayLike, dirs: ArrayLike, filter: str = "bilinear"
-) -> NDArray[np.float32]:
-    """Sample an (H, W, C) lat-long image in directions (..., 3) -> (..., C): the one sampler
-    (:meth:`EnvMap.sample`)."""
-    return LatLongMap(np.asarray(image)).sample(dirs, filter)
 
 
 def convert(env: EnvMap, layout: str, size: int | None = None, *, rotation: ArrayLike | None = None,

@@ -28,7 +28,7 @@ the circle of longitudes, not all of it (within 0.5 % on the shared panoramas).
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,16 +86,33 @@ def _on_level(acts: list[Action], a: int, b: int) -> list[Action]:
 
 
 def _images(acts: list[Action], q: int, j: NDArray, i: NDArray) -> tuple[NDArray, ...]:
-    """The images of texels (j, i) (n,) of plane q under every action: planes (E, 1), rows and
-    columns (E, n) int32 (terms with zero factors skipped: lat-long rows ignore columns)."""
+    """The images of texels (j, i) (n,) of plane q under every action, each distinct row or
+    column map made once (lat-long: 2 and 8 for 16 actions): the actions' planes (E,), the
+    rows (R, n) and columns (Q, n) int32, and which row and column each action takes (E,)."""
     j, i = j.astype(np.int32), i.astype(np.int32)
-    m = np.array([(a.row[q], a.col[q]) for a in acts], np.int32)[..., None]  # (E, 2, 3, 1)
-    j2, i2 = ([m[:, r, k] * v for k, v in ((1, j), (2, i)) if m[:, r, k].any()] for r in (0, 1))
-    j2, i2 = (np.add(t[0], m[:, r, 0] + sum(t[1:]), out=t[0]) for t, r in ((j2, 0), (i2, 1)))
-    if wrap := acts[0].wrap:  # (i2 in [-wrap, 2 wrap): no integer division, no int64 temporaries)
-        np.subtract(i2, wrap, out=i2, where=i2 >= wrap)
-        np.add(i2, wrap, out=i2, where=i2 < 0)
-    return np.array([a.plane[q] for a in acts], np.int32)[:, None], j2, i2
+    found: tuple[dict, dict] = ({}, {})  # (the distinct row and column maps)
+    m = np.array([(a.row[q], a.col[q]) for a in acts]).tolist()  # (E, 2, 3)
+    rsel, csel = (
+        np.array([f.setdefault(tuple(x[r]), len(f)) for x in m]) for r, f in enumerate(found)
+    )
+    rows, cols = (np.array([sum((c[t] * v for t, v in ((1, j), (2, i)) if c[t]),
+                                np.full(len(j), c[0], np.int32)) for c in f])
+                  for f in found)  # fmt: skip
+    if wrap := acts[0].wrap:  # (in [-wrap, 2 wrap): no integer division, no int64 temporaries)
+        np.subtract(cols, wrap, out=cols, where=cols >= wrap)
+        np.add(cols, wrap, out=cols, where=cols < 0)
+    return np.array([a.plane[q] for a in acts], np.int32), rows, cols, rsel, csel
+
+
+def _combine(images: tuple, row: int, plane: int, base: int, out: Sequence | NDArray) -> None:
+    """out[e] (n,) = row j' + i' + plane p' + base for the image (p', j', i') under action e of
+    :func:`_images` (flat indices; each row part made once)."""
+    planes, rows, cols, rsel, csel = images
+    parts: dict[tuple[int, int], NDArray] = {}
+    for e, key in enumerate(zip(planes.tolist(), rsel.tolist(), strict=True)):
+        if key not in parts:
+            parts[key] = rows[key[1]] * row + (key[0] * plane + base)
+        np.add(parts[key], cols[csel[e]], out=out[e])
 
 
 @functools.lru_cache(maxsize=64)
@@ -160,8 +177,9 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
         if len(flips) < len(here):  # (transposes: of those, the least of all their images)
             least = np.empty(len(rep), np.int32)
             for t in np.array_split(np.arange(len(rep)), -(-len(rep) // tp.CHUNK)):
-                _, j2, i2 = _images(here, p, *np.divmod(rep[t], W))
-                least[t] = (j2 * W + i2).min(axis=0)
+                flat = np.empty((len(here), len(t)), np.int32)
+                _combine(_images(here, p, *np.divmod(rep[t], W)), W, 0, 0, flat)
+                least[t] = flat.min(axis=0)
             rep = rep[least == rep]
         out.append(p * H * W + rep[dst.valid(shape)[p].reshape(-1)[rep]])
     return np.concatenate(out)
@@ -236,48 +254,44 @@ def _plane_chunks(planes: NDArray) -> list[tuple[int, slice]]:
             for c in range(planes[q], planes[q + 1], tp.CHUNK)]  # fmt: skip
 
 
-def _grouped(images: NDArray[np.int32], k: int) -> NDArray[np.int32]:
-    """Images (E, n) as (E / k, n, k): group-major (see :class:`Images`)."""
-    return images.reshape(len(images) // k, k, -1).transpose(0, 2, 1)
-
-
-def _source_images(grid: tp.SourceGrid, box: NDArray[np.int64], elements: list[int], k: int
+def _source_images(grid: tp.SourceGrid, box: NDArray[np.int32], elements: list[int], k: int
                    ) -> tuple[NDArray, NDArray, tuple]:  # fmt: skip
-    """The sources, raw texels and border fills of :class:`Images` for sorted ``box``."""
+    """The sources, raw texels and border fills of :class:`Images` for sorted ``box``, by
+    chunks of a plane of a level (one thread: two contend for the GIL over the small steps)."""
     level = np.searchsorted(grid.offset, box, side="right") - 1
     cuts = np.searchsorted(level, np.arange(len(grid.keys) + 1))
-    n_groups, n0 = len(elements) // k, int(cuts[1])
+    n_groups, n0, spots = (
+        len(elements) // k,
+        int(cuts[1]),
+        [divmod(e, k) for e in range(len(elements))],
+    )
     raw = np.empty((n_groups, n0, k), np.int32)
     out = np.empty((n_groups, len(box) - n0, k), np.int32)
-    level0, chunks, edges = _chosen(grid.layout, grid.shape, elements), [], []
-    for lev in np.flatnonzero(np.diff(cuts)):  # (chunks of a plane of a level: small arrays)
-        a, b = grid.keys[lev]
+    level0, edges = _chosen(grid.layout, grid.shape, elements), []
+    for lev in np.flatnonzero(np.diff(cuts)):
+        (a, b), off = grid.keys[lev], int(grid.offset[lev])
         P, H, W = grid.shape[0], grid.shape[1] >> b, grid.shape[2] >> a
-        p = (box[cuts[lev] : cuts[lev + 1]] - int(grid.offset[lev])) // ((H + 2) * (W + 2))
-        planes, acts = np.searchsorted(p, np.arange(P + 1)) + cuts[lev], _on_level(level0, a, b)
-        chunks += [(lev, acts, q, rows) for q, rows in _plane_chunks(planes)]
-
-    def make(some: slice) -> None:
-        for lev, acts, q, rows in chunks[some]:
-            (a, b), off = grid.keys[lev], int(grid.offset[lev])
-            H, W = grid.shape[1] >> b, grid.shape[2] >> a
+        p = (box[cuts[lev] : cuts[lev + 1]] - off) // ((H + 2) * (W + 2))
+        acts = _on_level(level0, a, b)
+        for q, rows in _plane_chunks(np.searchsorted(p, np.arange(P + 1)) + cuts[lev]):
             rest = (box[rows] - off) % ((H + 2) * (W + 2))
             j, i = (v - 1 for v in np.divmod(rest, W + 2))  # (padded: rows and columns from -1)
-            q2, j2, i2 = _images(acts, q, j, i)
-            padded = off + W + 3 + q2 * ((H + 2) * (W + 2))  # (+ j2 (W + 2) + i2)
+            images, plane = _images(acts, q, j, i), (H + 2) * (W + 2)
             if lev:
-                flat = j2 * (W + 2)  # ((E, n): long inner loops)
-                flat += i2 + padded
-                out[:, rows.start - n0 : rows.stop - n0] = _grouped(flat, k)
+                there = slice(rows.start - n0, rows.stop - n0)
+                _combine(images, W + 2, plane, off + W + 3, [out[g, there, c] for g, c in spots])
                 continue
-            inside = (j2 >= 0) & (j2 < H) & (i2 >= 0) & (i2 < W)
-            raw[:, rows] = _grouped(np.where(inside, (q2 * H + j2) * W + i2, -1), k)
-            e, n = np.nonzero(~inside)  # (images on level 0's border: read from its padding)
-            edges.append((e, n + rows.start, j2[e, n] * (W + 2) + i2[e, n] + padded[e, 0]))
-
-    run_parts(make, split(len(chunks)))
-    e, n, at = (np.concatenate([x[m] for x in edges] or [np.zeros(0, np.intp)]) for m in range(3))
-    fills = tuple((n[e // k == g], e[e // k == g] - g * k, at[e // k == g].astype(np.int32))
+            views = [raw[g, rows, c] for g, c in spots]
+            _combine(images, W, H * W, 0, views)
+            planes, j2, i2, rsel, csel = images  # (images on level 0's border: its padding)
+            bad = [[np.flatnonzero((v < 0) | (v >= n)) for v in x] for x, n in ((j2, H), (i2, W))]
+            for e, (r, c) in enumerate(zip(rsel, csel, strict=True)):
+                if len(cut := np.union1d(bad[0][r], bad[1][c])):
+                    views[e][cut] = -1
+                    padded = j2[r, cut] * (W + 2) + i2[c, cut] + (W + 3 + planes[e] * plane)
+                    edges.append((np.full(len(cut), e), cut + rows.start, padded))
+    el, n, at = (np.concatenate([x[m] for x in edges] or [np.zeros(0, np.intp)]) for m in range(3))
+    fills = tuple((n[el // k == g], el[el // k == g] - g * k, at[el // k == g].astype(np.int32))
                   for g in range(n_groups))  # fmt: skip
     return out, raw, fills
 
@@ -304,20 +318,18 @@ def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, tuple, Images] | None:
     taps = tp.Taps(src, src_shape, cap)
     reps = _representatives(dst, dst_shape, elements)
     idx, w = tp.centre_taps(taps, dst, dst_shape, reps, None, filter, antialias)
-    # The columns: the positions read, sorted (not marked in a table of every padded level:
-    # its pages grow with the source; np.unique hashes: several times slower).
+    # The columns: the positions read, sorted each with its tap's number, so that the ranks
+    # need no search (nor a table of every padded level: its pages grow with the source).
     used = w != 0
-    read = idx[used]
-    box = np.sort(read)
+    keys = idx[used].astype(np.int64) << 32
+    keys |= np.arange(len(keys))
+    keys.sort()
+    box = (keys >> 32).astype(np.int32)
     first = np.ones(len(box), bool)  # (the first of each run of equal positions)
     np.not_equal(box[1:], box[:-1], out=first[1:])
+    rank = np.empty(len(box), np.int32)
+    rank[keys & 0xFFFFFFFF] = np.cumsum(first, dtype=np.int32) - 1
     box = box[first]
-    rank = np.empty(len(read), np.int32)
-
-    def find(some: slice) -> None:
-        rank[some] = np.searchsorted(box, read[some])
-
-    run_parts(find, split(len(read)))
     indptr = np.zeros(len(idx) + 1, np.int32)
     np.cumsum(used.sum(axis=1), out=indptr[1:])
     matrix = sp.csr_matrix((w[used], rank, indptr), shape=(len(idx), len(box)))
@@ -333,8 +345,8 @@ def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, tuple, Images] | None:
 
     def place(some: slice) -> None:
         for q, pl in parts[some]:
-            q2, j2, i2 = _images(acts, q, j[pl], i[pl])
-            flat = (q2 * H + j2) * W + i2
+            flat = np.empty((n_g, pl.stop - pl.start), np.int32)
+            _combine(_images(acts, q, j[pl], i[pl]), W, H * W, 0, flat)
             # A texel fixed by an element is its representative's image under several: the
             # last writes it, the others the spare row n_dst (threads: one writer each).
             fixed = np.flatnonzero((flat[1:] == flat[0]).any(axis=0))
@@ -342,7 +354,7 @@ def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, tuple, Images] | None:
             stabiliser[pl][fixed] += (sub[1:] == sub[0]).sum(axis=0)
             sub[np.stack([(sub[g + 1 :] == sub[g]).any(axis=0) for g in range(n_g)])] = n_dst
             flat[:, fixed] = sub
-            targets[:, pl] = _grouped(flat, k)
+            targets[:, pl] = flat.reshape(n_g // k, k, -1).transpose(0, 2, 1)  # (group-major)
 
     run_parts(place, split(len(parts)))
     sources, raw, border = _source_images(taps.grid, box, elements, k)

@@ -281,8 +281,7 @@ def supersampling(src: Layout, src_shape: Shape, dst: Layout, dst_shape: Shape, 
     """Sub-samples per output texel edge (module docstring), within _SAMPLE_BUDGET in all."""
     n_src = float(np.count_nonzero(src.valid(src_shape)) if src.masked else np.prod(src_shape))
     want = max(4, math.ceil(1.5 * math.sqrt(n_src / max(n_dst, 1)))) if n_src > n_dst else 1
-    if dst.masked:
-        want = 16
+    want = 16 if dst.masked else want
     cap = int(math.sqrt(_SAMPLE_BUDGET / max(n_dst, 1)))
     return max(1, min(want, cap, _MAX_SUPERSAMPLE))
 
@@ -294,9 +293,7 @@ def subsampled_taps(taps: Taps, dst: Layout, dst_shape: Shape, rows: NDArray | N
     p, xc, yc = p3.reshape(-1), x3.reshape(-1), y3.reshape(-1)
     if rows is not None:
         p, xc, yc = p[rows], xc[rows], yc[rows]
-    parts_i, parts_w = [], []
-    total = np.zeros(len(xc))
-    h = 1.0 / ss
+    parts_i, parts_w, total, h = [], [], np.zeros(len(xc)), 1.0 / ss
     for oy in (np.arange(ss) + 0.5) * h - 0.5:
         for ox in (np.arange(ss) + 0.5) * h - 0.5:
             xq, yq = xc + ox, yc + oy
