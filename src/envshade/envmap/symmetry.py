@@ -211,41 +211,35 @@ class Images:
               source_mean: NDArray[np.float64] | None) -> None:  # fmt: skip
         """``out`` (n_dst, C) from level 0 (P, H, W, C) and the padded ``store`` (rows, C),
         through arrays from ``scratch(name, shape, dtype, fresh)``; with ``source_mean`` (C,)
-        power-matched (:func:`~envshade.envmap.mips.power_scale`) before the scatter. Texels
-        move as single C-float items (numpy's take and put of whole rows)."""
+        power-matched (:func:`~envshade.envmap.mips.power_scale`) afterwards. Texels move as
+        single C-float items (numpy's take and put of whole rows)."""
         C, (n_groups, n_rep, k) = store.shape[1], self.targets.shape
         n0, n_box = self.raw.shape[1], self.raw.shape[1] + self.sources.shape[1]
         item = np.dtype((np.void, 4 * C))
         stored, flat0 = store.reshape(-1).view(item), level0.reshape(-1).view(item)
         sums = np.zeros((n_groups, C))
-        values = [scratch(f"values{g}", (n_rep, k * C), np.float32, fresh) for g in range(n_groups)]
 
         def compute(run: slice) -> None:  # (the groups of a run, on one thread's scratch)
             stacked = scratch(f"stacked{run.start}", (n_box, k), item, fresh)
+            values = scratch(f"values{run.start}", (n_rep, k * C), np.float32, fresh)
             for g in range(n_groups)[run]:
                 np.take(flat0, self.raw[g], out=stacked[:n0], mode="clip")
                 rows, cols, positions = self.border[g]
                 stacked[rows, cols] = stored[positions]  # (often none)
                 np.take(stored, self.sources[g], out=stacked[n0:], mode="clip")
-                product = values[g].reshape(-1)
+                product = values.reshape(-1)
                 product[...] = 0.0
                 csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
                             stacked.view(np.float32).reshape(-1), product)  # fmt: skip
                 if source_mean is not None:
-                    sums[g] = weighted_sum(self.weights, values[g]).reshape(k, C).sum(axis=0)
-
-        def place(run: slice) -> None:
-            for g in range(n_groups)[run]:
-                if factors is not None:
-                    scale_rows(values[g], np.tile(factors, k))
-                np.put(out.view(item), self.targets[g], values[g].view(item), "clip")
+                    sums[g] = weighted_sum(self.weights, values).reshape(k, C).sum(axis=0)
+                np.put(out.view(item), self.targets[g], values.view(item), "clip")
 
         run_parts(compute, split(n_groups))
-        factors = None
         if source_mean is not None:
             total = n_groups * k * float(self.weights.sum(dtype=np.float64))
-            factors = power_scale(source_mean, sums.sum(axis=0) / total)
-        run_parts(place, split(n_groups))
+            if (factors := power_scale(source_mean, sums.sum(axis=0) / total)) is not None:
+                scale_rows(out[:-1], factors)  # (the spare last row: see symmetric_stencil)
 
 
 def _plane_chunks(planes: NDArray) -> list[tuple[int, slice]]:
