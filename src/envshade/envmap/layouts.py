@@ -121,9 +121,8 @@ class Layout:
         return np.asarray(self.texel_to_dir(p, x, y, shape)[1], bool)
 
     # -- derived, cached ---------------------------------------------------------------------
-    def centres(
-        self, shape: Shape, dtype: type = np.float64
-    ) -> tuple[NDArray[np.intp], Array, Array]:
+    def centres(self, shape: Shape, dtype: type = np.float64
+                ) -> tuple[NDArray[np.intp], Array, Array]:  # fmt: skip
         """Plane index and centre coordinates of every texel, each (P, H, W)."""
         axes = [np.arange(shape[0])] + [np.arange(n, dtype=dtype) + 0.5 for n in shape[1:]]
         p, y, x = np.meshgrid(*axes, indexing="ij")
@@ -194,9 +193,8 @@ class Layout:
             out = 0.5 * (out + out[:, :, ::-1])
         return out
 
-    def _integrate(
-        self, shape: Shape, where: NDArray[np.bool_] | None, k: int, count: bool = False
-    ) -> F64:
+    def _integrate(self, shape: Shape, where: NDArray[np.bool_] | None, k: int,
+                   count: bool = False) -> F64:  # fmt: skip
         """(P, H, W): the mean of the Jacobian (with ``count``: of :meth:`inside`) over k x k
         sub-samples of each texel in ``where`` (default all; 0 elsewhere). ``mirrored``
         layouts integrate the top-left quadrant and mirror it."""
@@ -225,9 +223,8 @@ class Layout:
 def _texel_directions(layout: Layout, shape: Shape, dtype: np.dtype) -> tuple[Array, NDArray]:
     p, x, y = layout.centres(shape, dtype.type)
     d, ok = layout.texel_to_dir(p, x, y, shape)
-    ok = np.asarray(ok, bool)
-    d.setflags(write=False)
-    ok.setflags(write=False)
+    for table in (d, ok := np.asarray(ok, bool)):
+        table.setflags(write=False)
     return d, ok
 
 

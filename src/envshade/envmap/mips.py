@@ -7,8 +7,8 @@ lat-long and cube maps, whose children partition the parent; disc layouts' texel
 disc have omega = 0 and never contribute). Cube and probe maps have square levels (a, a); a
 lat-long map also has the rip levels a > b (narrower in u than in v), which a resampler reads
 near the poles, where lat-long texels are narrow in u by sin(theta): they are built only over
-the polar bands that can be read (:func:`polar_bands`). All arithmetic is float32, in blocks of
-rows (no full-size temporaries, no float64 copy of the source).
+the rows a plan reads (:func:`rip_runs`). All arithmetic is float32, in blocks of rows (no
+full-size temporaries, no float64 copy of the source).
 
 A padded level (P, H + 2, W + 2, C) carries the layout's seamless border from its pad table
 (:meth:`envshade.envmap.layouts.Layout.pad_table`): the adjacent cube face, the mean of the three
@@ -29,7 +29,7 @@ from scipy.sparse._sparsetools import csr_matvecs  # (y += A X into a given y)
 from ..threads import run_parts, split
 from .layouts import Layout, Shape
 
-__all__ = ["Levels", "mip_chain", "halvings", "polar_bands", "weighted_mean", "weighted_sum",
+__all__ = ["Levels", "mip_chain", "halvings", "rip_runs", "weighted_mean", "weighted_sum",
            "power_scale", "scale_rows"]  # fmt: skip
 
 F32 = NDArray[np.float32]
@@ -56,17 +56,20 @@ def compact_solid_angles(layout: Layout, shape: Shape) -> F64:
     return w[:, :, :1] if layout.name == "latlong" else w[:1] if layout.name == "cube" else w
 
 
-def polar_bands(height: int, extra_halvings: int, aspect: float) -> list[slice]:
-    """Rows of a lat-long level whose u-level can exceed its v-level by ``extra_halvings``: a
-    resampler raises the u-level by round(log2(aspect / sin(theta))) at most (aspect = W / 2H
-    of level 0), so k extra halvings need sin(theta) <= aspect 2^(0.5 - k); two rows spare."""
-    if extra_halvings <= 0:
-        return [slice(0, height)]
-    theta = math.asin(min(1.0, aspect * 2.0 ** (0.6 - extra_halvings)))
-    j = min(height, int(math.ceil(theta / math.pi * height)) + 2)
-    if 2 * j >= height:
-        return [slice(0, height)]
-    return [slice(0, j), slice(height - j, height)]
+def rip_runs(reads: dict[tuple[int, int], NDArray[np.bool_]]) -> dict[tuple[int, int], list]:
+    """The rows (runs, as slices) to build of each lat-long rip level (a > b), from the padded
+    rows read of some levels (H' + 2,): those of the level and of the rip levels made from it,
+    (a + 1, b) on (the pole beyond the first or last row is the mean of that row)."""
+    runs: dict[tuple[int, int], list] = {}
+    for b in {b for a, b in reads if a > b}:
+        top = max(a for a, c in reads if c == b)
+        rows = np.zeros(len(reads[(top, b)]) - 2, bool)
+        for a in range(top, b, -1):
+            if (hit := reads.get((a, b))) is not None:
+                rows |= hit[1:-1]  # (a tap reads two rows: with a pole, the first or last)
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], rows.view(np.int8), [0]])))
+            runs[(a, b)] = [slice(int(s), int(e)) for s, e in edges.reshape(-1, 2)]
+    return runs
 
 
 @functools.lru_cache(maxsize=16)
@@ -162,11 +165,12 @@ class Levels:
     the map's texels: level 0 is never copied, except masked to zero outside a disc).
     slots : where level (a, b) is built, a padded (P, H' + 2, W' + 2, C) array (default new
     arrays); ``copy0``: level 0 is copied into its slot too (else only its border is filled).
+    reads : the padded rows read of each level (:func:`rip_runs`); default every row.
     """
 
     def __init__(self, layout: Layout, shape: Shape, data: F32,
-                 slots: Callable[[tuple[int, int]], F32] | None = None, copy0: bool = True
-                 ) -> None:  # fmt: skip
+                 slots: Callable[[tuple[int, int]], F32] | None = None, copy0: bool = True,
+                 reads: dict[tuple[int, int], NDArray] | None = None) -> None:  # fmt: skip
         self.layout, self.shape, self.slots, self.copy0 = layout, shape, slots, copy0
         P, H, W = shape
         self.latlong = layout.name == "latlong"
@@ -182,7 +186,8 @@ class Levels:
         self._levels: dict[tuple[int, int], tuple[F32, F64]] = {
             (0, 0): (data, compact_solid_angles(layout, shape))
         }
-        self._runs: dict[tuple[int, int], list[slice]] = {}  # rows built (default all)
+        # The rows built of the rip levels (default all; stale rows of a slot are never read).
+        self._runs = rip_runs(reads) if reads is not None and self.latlong else {}
 
     def mean(self) -> NDArray[np.float64]:
         """The solid-angle-weighted mean radiance (C,), from the coarsest square level built so
@@ -200,18 +205,16 @@ class Levels:
             elif a < b:  # (odd widths, capped u-levels) halve the rows of (a, b - 1)
                 data, w = self.level(a, b - 1)
                 rows, cols, runs = True, False, [slice(0, data.shape[1] // 2)]
-            else:  # a rip level: halve the columns of (a - 1, b), over the polar bands only
+            else:  # a rip level: halve the columns of (a - 1, b), over the rows read only
                 data, w = self.level(a - 1, b)
-                rows, cols = False, True
-                runs = polar_bands(data.shape[1], a - b, self.shape[2] / (2.0 * self.shape[1]))
+                rows, cols, runs = False, True, self._runs.get(key, [slice(0, data.shape[1])])
             P, H, W, C = data.shape
             shape = (P, H // 2 if rows else H, W // 2 if cols else W, C)
             if self.slots is not None:  # (rows outside the bands keep stale values: never read)
                 out = self.slots(key)[:, 1:-1, 1:-1]
             else:
-                out = (np.zeros if len(runs) > 1 else np.empty)(shape, np.float32)
+                out = (np.zeros if key in self._runs else np.empty)(shape, np.float32)
             self._levels[key] = (out, _halve(data, w, rows, cols, out, runs))
-            self._runs[key] = runs
         return self._levels[key]
 
     def padded(self, a: int, b: int) -> F32:
@@ -225,8 +228,8 @@ class Levels:
             out = np.empty((P, H + 2, W + 2, C), np.float32)
             out[:, 1:-1, 1:-1] = data
         if self.latlong:
-            out[:, 0] = data[:, 0].mean(axis=1, dtype=np.float64)[:, None].astype(np.float32)
-            out[:, -1] = data[:, -1].mean(axis=1, dtype=np.float64)[:, None].astype(np.float32)
+            poles = data[:, [0, -1]].mean(axis=2, dtype=np.float64)  # (P, 2, C)
+            out[:, [0, -1]] = poles[:, :, None].astype(np.float32)
             for run in self._runs.get((a, b), [slice(0, H)]):  # (only the rows built: pages)
                 out[:, run.start + 1 : run.stop + 1, [0, -1]] = data[:, run][:, :, [-1, 0]]
             return out

@@ -55,14 +55,14 @@ class Plan:
     """One resampling as a sparse stencil table (see the module docstring).
 
     matrix : (n_rows, grid.total) float32 CSR over the concatenated padded source levels.
-    levels : the levels (a, b) its columns read.  rows : the output texel of each matrix row
-    (None: all, in order).  n_dst : output texels.  images : the symmetric reduction (None, or
-    see :class:`envshade.envmap.symmetry.Images`).
+    levels : the levels (a, b) its columns read, each with its padded rows read.  rows : the
+    output texel of each matrix row (None: all, in order).  n_dst : output texels.  images : the
+    symmetric reduction (None, or see :class:`envshade.envmap.symmetry.Images`).
     """
 
     key: PlanKey
     matrix: sp.csr_matrix
-    levels: tuple[tuple[int, int], ...]
+    levels: dict[tuple[int, int], NDArray[np.bool_]]
     rows: NDArray[np.intp] | None
     n_dst: int
     images: symmetry.Images | None = None
@@ -100,7 +100,8 @@ class Plan:
             return store[off : off + P * (H + 2) * (W + 2)].reshape(P, H + 2, W + 2, lanes)
 
         C = data.shape[-1]
-        levels = Levels(layout, shape, data.reshape(shape + (C,)), slot, self.images is None)
+        levels = Levels(layout, shape, data.reshape(shape + (C,)), slot, self.images is None,
+                        self.levels)  # fmt: skip
         images = self.images  # (level 0 read in place: its border only if it is read)
         border = images is None or any(len(rows) for rows, _, _ in images.border)
         for a, b in self.levels:
@@ -160,7 +161,7 @@ def build_plan(key: PlanKey) -> Plan:
         texels = np.arange(n_rows) if rows is None else rows
         idx, w = tp.centre_taps(taps, dst, dst_shape, texels, rot, filter, antialias)
     matrix = tp.stencil_matrix(idx, w, taps.grid.total)
-    return Plan(key, matrix, taps.used_levels(), rows, int(np.prod(dst_shape)))
+    return Plan(key, matrix, taps.reads(), rows, int(np.prod(dst_shape)))
 
 
 def direction_plan(layout: Layout, shape: Shape, dirs: NDArray, filter: str) -> Plan:
@@ -174,7 +175,7 @@ def direction_plan(layout: Layout, shape: Shape, dirs: NDArray, filter: str) -> 
         part = slice(c0, c0 + tp.CHUNK)
         idx[part], w[part] = taps.read(d[part], filter, None)
     key: PlanKey = (layout.name, shape, "directions", (1, len(d), 1), None, filter, False)
-    return Plan(key, tp.stencil_matrix(idx, w, taps.grid.total), taps.used_levels(), None, len(d))
+    return Plan(key, tp.stencil_matrix(idx, w, taps.grid.total), taps.reads(), None, len(d))
 
 
 class PlanCache:

@@ -290,7 +290,7 @@ def _source_images(grid: tp.SourceGrid, box: NDArray[np.int32], elements: list[i
     return out, raw, fills
 
 
-def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, tuple, Images] | None:
+def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, dict, Images] | None:
     """The representatives' stencil matrix, the levels it reads and the images, for plan
     ``key`` by the reduction above; None where the reduction does not apply."""
     src_name, src_shape, dst_name, dst_shape, rotation, filter, antialias = key
@@ -355,4 +355,6 @@ def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, tuple, Images] | None:
     omega = compact_solid_angles(dst, dst_shape)  # (broadcastable: index 0 along its 1s)
     at = tuple(v if n > 1 else 0 for v, n in zip((p, j, i), omega.shape, strict=True))
     weights = omega[at].astype(np.float32) / stabiliser
-    return matrix, taps.used_levels(), Images(raw, sources, border, targets, weights)
+    flip = src.name == "latlong" and any(GROUP[n][1] for n in elements)  # (rows move under M)
+    reads = {key: hit | hit[::-1] if flip else hit for key, hit in taps.reads().items()}
+    return matrix, reads, Images(raw, sources, border, targets, weights)

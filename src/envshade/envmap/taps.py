@@ -82,11 +82,13 @@ class SourceGrid:
             raise ValueError("source too large for one resampling plan (2^31 texels)")
         self.offset = starts[:-1].astype(np.int32)
         self.total = int(starts[-1])
+        self.first_row = np.cumsum([0] + [h + 2 for _, h, _ in sizes])  # (a table of rows)
 
-    def bilinear(self, level: NDArray[np.int16], p: NDArray, x: F32, y: F32, scale: F32
-                 ) -> tuple[I32, F32]:  # fmt: skip
+    def bilinear(self, level: NDArray[np.int16], p: NDArray, x: F32, y: F32, scale: F32,
+                 hits: NDArray[np.bool_]) -> tuple[I32, F32]:  # fmt: skip
         """Seamless bilinear taps (n, 4) and weights (n, 4), times ``scale`` (n,), of points at
-        level-0 coordinates (x, y) on plane p, each read on its own level id ``level`` (n,)."""
+        level-0 coordinates (x, y) on plane p, each read on its own level id ``level`` (n,);
+        the padded rows read are set in ``hits`` (first_row[-1],)."""
         lev = level.astype(np.intp)
         xs = x * self.inv_a[lev] - np.float32(0.5)
         ys = y * self.inv_b[lev] - np.float32(0.5)
@@ -98,8 +100,9 @@ class SourceGrid:
         if self.latlong:  # towards the pole value over the half texel beyond the first row
             fy = np.where(y0 < 0, np.clip(2.0 * fy - 1.0, 0.0, 1.0), fy)
             fy = np.where(y0 >= h_l - 1, np.clip(2.0 * fy, 0.0, 1.0), fy)
-        row = self.row[lev]
-        base = (y0.astype(np.int32) + 1) * row + (x0.astype(np.int32) + 1) + self.offset[lev]
+        row, y0 = self.row[lev], y0.astype(np.int32) + 1
+        hits[y0 + self.first_row[lev]] = hits[y0 + self.first_row[lev] + 1] = True
+        base = y0 * row + (x0.astype(np.int32) + 1) + self.offset[lev]
         if self.shape[0] > 1:
             base += np.asarray(p, np.int32) * self.plane[lev]
         idx = np.empty((len(base), 4), np.int32)
@@ -137,17 +140,17 @@ class Taps:
             ones = Levels(layout, shape, np.ones(shape + (1,), np.float32))
             parts = [ones.padded(a, b).reshape(-1) > 0.5 for a, b in self.grid.keys]
             self.validity = np.concatenate(parts).astype(np.float32)
-        self.used = np.zeros(len(self.grid.keys), bool)
+        self.hits = np.zeros(int(self.grid.first_row[-1]), bool)  # (threads only set True)
 
-    def used_levels(self) -> tuple[tuple[int, int], ...]:
-        """The levels (a, b) that taps made so far read."""
-        return tuple(self.grid.keys[i] for i in np.flatnonzero(self.used))
+    def reads(self) -> dict[tuple[int, int], NDArray[np.bool_]]:
+        """The levels (a, b) that taps made so far read, each with its padded rows read."""
+        rows = np.split(self.hits, self.grid.first_row[1:-1])
+        return {key: hit for key, hit in zip(self.grid.keys, rows, strict=True) if hit.any()}
 
     def bilinear(self, level: NDArray[np.int16], p: NDArray, x: F32, y: F32, scale: F32
                  ) -> tuple[I32, F32]:  # fmt: skip
-        """:meth:`SourceGrid.bilinear`, recording the levels read."""
-        self.used[np.bincount(level, minlength=len(self.used)) > 0] = True  # (threads: no |=)
-        return self.grid.bilinear(level, p, x, y, scale)
+        """:meth:`SourceGrid.bilinear`, recording the rows read."""
+        return self.grid.bilinear(level, p, x, y, scale, self.hits)
 
     def coords(self, dirs: F32, sizes: bool) -> tuple[NDArray, F32, F32, F32 | None, F32 | None]:
         """Source plane, texel coordinates (level 0) and, with ``sizes``, the source texel's
@@ -171,7 +174,7 @@ class Taps:
         (nearest), 4 (bilinear: no ``footprint``) or 8 (trilinear at footprint edges (n,))."""
         p, x, y, sig_v, sig_u = self.coords(dirs, footprint is not None)
         if filter == "nearest":
-            self.used[0] = True
+            self.hits[0] = True  # (level 0)
             return self.grid.nearest(p, x, y)[:, None], np.ones((len(p), 1), np.float32)
         if footprint is None or sig_v is None:
             lev0 = np.zeros(len(p), np.int16)
@@ -224,7 +227,7 @@ class Taps:
             w[bad] = 0.0
             w[bad, 0] = 1.0
             idx[bad, 0] = self.grid.nearest(p[bad], x[bad], y[bad])
-            self.used[0] = True
+            self.hits[0] = True  # (level 0)
 
 
 # -- the target's texels ------------------------------------------------------------------------
