@@ -117,10 +117,13 @@ def _settled(d, after: int) -> None:
     )
 
 
-def _canvas(d, mode: str = "RGB") -> np.ndarray:
-    url = d.execute_script("return window.envshade.png()")
+def _png(url: str, mode: str = "RGB") -> np.ndarray:
     data = base64.b64decode(url.split(",", 1)[1])
     return np.asarray(Image.open(io.BytesIO(data)).convert(mode), np.float64)
+
+
+def _canvas(d, mode: str = "RGB") -> np.ndarray:
+    return _png(d.execute_script("return window.envshade.png()"), mode)
 
 
 def _render(command: str, tmp: Path, mode: str = "RGB") -> np.ndarray:
@@ -154,6 +157,15 @@ def test_first_frame_is_envshade_render(browser, viewer, tmp_path: Path) -> None
     )
     assert samples > 1 and frames >= 2
     assert marks["first frame"] < marks["first anti-aliased frame"]
+    # That quick first frame is itself the initial view within item 2's tolerance (it differs
+    # only along edges, which multisampling smooths).
+    quick = browser.execute_async_script(
+        "const done = arguments[arguments.length - 1], v = window.envshade.viewer;"
+        "v.env(v.envId, v.needs()).then((env) => v.renderer.draw(v.frameDesc(env), true))"
+        ".then(() => done(v.png()));"
+    )
+    quick = _png(quick)
+    assert 0 < _mad(quick, shot) and _mad(quick, want) <= 3.0
     # The panel is there, and ?ui=0 hides it: the canvas alone, at the requested size.
     assert browser.find_element("id", "shader").is_displayed()
     browser.get(viewer + "?ui=0")
