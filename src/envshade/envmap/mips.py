@@ -81,23 +81,38 @@ def _pairs(channels: int, weight: float) -> F32:
     return m
 
 
-def _halve(data: F32, w: F64, rows: bool, cols: bool, out: F32, row_runs: list[slice]) -> F64:
-    """Solid-angle-weighted means of pairs of rows and/or columns of ``data`` (P, H, W, C)
-    with broadcastable solid angles ``w``, into ``out`` (only the output rows in
-    ``row_runs``); returns the merged texels' solid angles."""
+def _halving(a: int, b: int) -> tuple[tuple[int, int], bool, bool]:
+    """The level (a, b) is made from; are rows, columns halved (a < b: odd widths, capped u)?"""
+    if a == b:  # (2 x 2 boxes)
+        return (a - 1, b - 1), True, True
+    return ((a, b - 1), True, False) if a < b else ((a - 1, b), False, True)
+
+
+@functools.lru_cache(maxsize=16)
+def _weights(layout: Layout, shape: Shape, key: tuple[int, int], C: int) -> tuple[F64, F32 | None]:
+    """Level ``key``'s broadcastable solid angles; each texel's share of its merged texel on the
+    level it is made from, float32 per channel (None: halves). Cached: geometry alone."""
+    (a, b), rows, cols = _halving(*key)
+    w = _weights(layout, shape, (a, b), C)[0] if a or b else compact_solid_angles(layout, shape)
     ws = w[:, 0::2] + w[:, 1::2] if rows and w.shape[1] > 1 else w
     if cols:
         ws = ws[:, :, 0::2] + ws[:, :, 1::2] if w.shape[2] > 1 else 2.0 * ws
-    P, H, W, C = data.shape
-    share: F32 | None = None  # each texel's part of its merged texel (None: one half each)
+    share: F32 | None = None
     if rows or w.shape[2] > 1:  # children's solid angles over their parent's, per channel
         kr, kc = (2 if rows and w.shape[1] > 1 else 1), (2 if cols and w.shape[2] > 1 else 1)
         kids, parent = w.reshape(w.shape[0], w.shape[1] // kr, kr, -1, kc), ws[:, :, None, :, None]
         share = np.divide(kids, parent, out=np.zeros(kids.shape), where=parent > 0).reshape(w.shape)
         share = np.repeat(share.astype(np.float32)[..., None], C if w.shape[2] > 1 else 1, axis=3)
+    return ws, share
+
+
+def _halve(data: F32, share: F32 | None, rows: bool, cols: bool, out: F32, runs: list) -> None:
+    """Solid-angle-weighted means of pairs of rows and/or columns of ``data`` (P, H, W, C)
+    (``share``: :func:`_weights`) into ``out`` (only the output rows in ``runs``)."""
+    P, H, W, C = data.shape
     pairs = _pairs(C, 1.0 if share is not None else 0.5)
     step = max(1, _BLOCK_FLOATS // (W * C * P * (2 if rows else 1)))
-    blocks = [(r0, min(r0 + step, run.stop)) for run in row_runs
+    blocks = [(r0, min(r0 + step, run.stop)) for run in runs
               for r0 in range(run.start, run.stop, step)]  # fmt: skip
 
     def halve_blocks(some: slice) -> None:
@@ -114,7 +129,6 @@ def _halve(data: F32, w: F64, rows: bool, cols: bool, out: F32, row_runs: list[s
                 out[:, r0:r1] = part
 
     run_parts(halve_blocks, split(len(blocks)) if len(blocks) >= 4 else [slice(None)])
-    return ws
 
 
 def weighted_mean(texels: F32, w: F64) -> F64:
@@ -172,20 +186,15 @@ class Levels:
                  slots: Callable[[tuple[int, int]], F32] | None = None, copy0: bool = True,
                  reads: dict[tuple[int, int], NDArray] | None = None) -> None:  # fmt: skip
         self.layout, self.shape, self.slots, self.copy0 = layout, shape, slots, copy0
-        P, H, W = shape
         self.latlong = layout.name == "latlong"
-        self.max_v = halvings(H) if self.latlong else min(halvings(H), halvings(W))
-        self.max_u = halvings(W) if self.latlong else self.max_v
         data = np.asarray(data, np.float32)
         if layout.masked:
             data = np.where(layout.valid(shape)[..., None], data, np.float32(0.0))
         if slots is not None and copy0:  # level 0 copied into its padded slot
-            inner = slots((0, 0))[:, 1:-1, 1:-1]
-            inner[...] = data
+            np.copyto(inner := slots((0, 0))[:, 1:-1, 1:-1], data)
             data = inner
-        self._levels: dict[tuple[int, int], tuple[F32, F64]] = {
-            (0, 0): (data, compact_solid_angles(layout, shape))
-        }
+        w0 = compact_solid_angles(layout, shape)
+        self._levels: dict[tuple[int, int], tuple[F32, F64]] = {(0, 0): (data, w0)}
         # The rows built of the rip levels (default all; stale rows of a slot are never read).
         self._runs = rip_runs(reads) if reads is not None and self.latlong else {}
 
@@ -199,22 +208,17 @@ class Levels:
         """Level (a, b): texels (P, H', W', C) float32 and broadcastable solid angles."""
         key = (a, b)
         if key not in self._levels:
-            if a == b:  # a square level from the one below (2 x 2 boxes)
-                data, w = self.level(a - 1, b - 1)
-                rows, cols, runs = True, True, [slice(0, data.shape[1] // 2)]
-            elif a < b:  # (odd widths, capped u-levels) halve the rows of (a, b - 1)
-                data, w = self.level(a, b - 1)
-                rows, cols, runs = True, False, [slice(0, data.shape[1] // 2)]
-            else:  # a rip level: halve the columns of (a - 1, b), over the rows read only
-                data, w = self.level(a - 1, b)
-                rows, cols, runs = False, True, self._runs.get(key, [slice(0, data.shape[1])])
+            parent, rows, cols = _halving(a, b)
+            data = self.level(*parent)[0]
             P, H, W, C = data.shape
             shape = (P, H // 2 if rows else H, W // 2 if cols else W, C)
-            if self.slots is not None:  # (rows outside the bands keep stale values: never read)
+            if self.slots is not None:  # (rows outside the runs keep stale values: never read)
                 out = self.slots(key)[:, 1:-1, 1:-1]
             else:
                 out = (np.zeros if key in self._runs else np.empty)(shape, np.float32)
-            self._levels[key] = (out, _halve(data, w, rows, cols, out, runs))
+            ws, share = _weights(self.layout, self.shape, key, C)
+            _halve(data, share, rows, cols, out, self._runs.get(key, [slice(0, shape[1])]))
+            self._levels[key] = (out, ws)
         return self._levels[key]
 
     def padded(self, a: int, b: int) -> F32:

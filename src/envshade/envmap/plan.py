@@ -102,9 +102,8 @@ class Plan:
         C = data.shape[-1]
         levels = Levels(layout, shape, data.reshape(shape + (C,)), slot, self.images is None,
                         self.levels)  # fmt: skip
-        images = self.images  # (level 0 read in place: its border only if it is read)
-        border = images is None or any(len(rows) for rows, _, _ in images.border)
-        for a, b in self.levels:
+        border = self.images is None or any(len(r) for r, _, _ in self.images.border)
+        for a, b in self.levels:  # (level 0 read in place: its border only if it is read)
             if (a, b) != (0, 0) or border:
                 levels.padded(a, b)
         return store, levels

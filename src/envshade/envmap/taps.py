@@ -67,13 +67,10 @@ class SourceGrid:
             keys = [(a, a) for a in range(self.max_v + 1)]
         self.keys = keys
         self.ids = np.full((self.max_u + 1, self.max_v + 1), -1, np.int16)
+        self.ids[tuple(np.array(keys).T)] = np.arange(len(keys))
         sizes = [(P, H >> b, W >> a) for a, b in keys]
-        for i, (a, b) in enumerate(keys):
-            self.ids[a, b] = i
-        self.inv_a = np.array([1.0 / (1 << a) for a, _ in keys], np.float32)
-        self.inv_b = np.array([1.0 / (1 << b) for _, b in keys], np.float32)
-        self.width = np.array([w for _, _, w in sizes], np.float32)
-        self.height = np.array([h for _, h, _ in sizes], np.float32)
+        self.inv_a, self.inv_b = (np.array([0.5 ** k[i] for k in keys], np.float32) for i in (0, 1))
+        self.width, self.height = (np.array([s[i] for s in sizes], np.float32) for i in (2, 1))
         self.row = np.array([w + 2 for _, _, w in sizes], np.int32)
         self.plane = np.array([(h + 2) * (w + 2) for _, h, w in sizes], np.int32)
         lengths = [p * (h + 2) * (w + 2) for p, h, w in sizes]
