@@ -18,7 +18,7 @@ plane's stabiliser), and :meth:`Images.apply` computes
 1. S (n_box, k C) for each group of k elements: the source's padded levels at the images of
    the positions the taps of F read (one gather of C-float texels), 2. R = M S, one CSR
    product with k C right-hand columns (several times faster per tap than with C columns),
-   3. R's k column groups, power-matched, written to the images of F (one scatter).
+   3. R's k column groups written to the images of F (one scatter); then the power match.
 
 A lat-long source's u-levels then stop where the level's width is a multiple of 4 (W / 4
 texels for 2048 columns), so the few output texels nearest the poles average over a quarter of
