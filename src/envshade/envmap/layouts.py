@@ -346,11 +346,14 @@ class CubeLayout(Layout):
 
     def _solid(self, shape: Shape) -> F64:
         n = shape[1]  # corners at e = k / n, k = 2 i - n; the area is odd in x and in y
-        k = 2 * np.arange(n + 1) - n
-        x, y = np.meshgrid(np.arange(n % 2, n + 1, 2) / n, np.arange(n % 2, n + 1, 2) / n)
-        quadrant = np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))  # (at |e|: a quarter)
-        area = np.sign(k)[:, None] * np.sign(k) * quadrant[np.ix_(abs(k) // 2, abs(k) // 2)]
-        w = area[1:, 1:] - area[:-1, 1:] - area[1:, :-1] + area[:-1, :-1]
+        k, c = 2 * np.arange(n + 1) - n, np.arange(n % 2, n + 1, 2) / n
+        quadrant = np.arctan2(c[:, None] * c, np.sqrt(c[:, None] ** 2 + c * c + 1.0))  # (at |e|)
+        area = quadrant[abs(k) // 2][:, abs(k) // 2]  # (then in place: fresh pages are slow)
+        area *= np.sign(k)[:, None]
+        area *= np.sign(k)
+        w = area[1:, 1:] - area[:-1, 1:]
+        w -= area[1:, :-1]
+        w += area[:-1, :-1]
         return np.broadcast_to(np.ascontiguousarray(w.T), shape)  # (one face, shared)
 
     def _pad(self, shape: Shape) -> NDArray[np.int64]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar, TypeVar
+from typing import ClassVar, TypeVar, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -187,22 +187,16 @@ class EnvMap:
 
     def rotated(self: E, rotation: ArrayLike) -> E:
         """The environment turned by a 3x3 rotation: radiance from d moves to R d."""
-        out = self.convert(self.layout, self.size, rotation=rotation)
-        assert isinstance(out, type(self))
-        return out
+        return cast(E, self.convert(self.layout, self.size, rotation=rotation))
 
     def to_latlong(self, height: int | None = None) -> LatLongMap:
         """Resample to a lat-long map of ``height`` rows (default: about this map's detail)."""
-        out = self.convert("latlong", height)
-        assert isinstance(out, LatLongMap)
-        return out
+        return cast(LatLongMap, self.convert("latlong", height))
 
     def to_cube(self, size: int, antialias: bool = True) -> CubeMap:
         """Resample to an OpenGL cube of ``size``^2 faces (anti-aliased, power-kept; without
         ``antialias`` plain seamless bilinear)."""
-        out = self.convert("cube", size, antialias=antialias)
-        assert isinstance(out, CubeMap)
-        return out
+        return cast(CubeMap, self.convert("cube", size, antialias=antialias))
 
     # -- display -------------------------------------------------------------------------------
     def _repr_png_(self) -> bytes:
