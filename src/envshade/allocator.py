@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import sys
 
 __all__ = ["MMAP_THRESHOLD", "TRIM_THRESHOLD", "tune_malloc"]
 
@@ -30,15 +31,16 @@ _USER_VARS = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "MALLOC_TOP_PA
 
 def tune_malloc() -> bool:
     """Set the thresholds (see the module docstring); True where they were set."""
-    if os.environ.get("ENVSHADE_MALLOC", "") == "default" or any(
+    user = os.environ.get("ENVSHADE_MALLOC", "") == "default" or any(
         v in os.environ for v in _USER_VARS
-    ):
+    )
+    if user or not sys.platform.startswith("linux"):
         return False
     try:
         libc = ctypes.CDLL(None)
         mallopt = libc.mallopt
         libc.gnu_get_libc_version  # noqa: B018  (glibc only)
-    except (OSError, AttributeError):
+    except (OSError, AttributeError):  # (musl and others)
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD) and
