@@ -92,6 +92,35 @@ def test_symmetric_plans_equal_full_plans_under_a_sun(source: str, layout: str, 
     np.testing.assert_allclose(fast.power(), env.power(), rtol=2e-3)
 
 
+@pytest.mark.parametrize("shape", [(3, 6), (5, 10), (6, 12), (12, 24)])
+def test_half_turns_only_cap_the_u_levels(shape: tuple[int, int]) -> None:
+    # Widths of 2 mod 4 admit the half turn but not the quarter turns: the u-levels a
+    # symmetric plan reads stop where the half turn still permutes columns (a 3 x 6 source
+    # into lat-long 61 once failed an assertion).
+    rng = np.random.default_rng(sum(shape))
+    data = rng.random(shape + (3,)).astype(np.float32)
+    data[shape[0] // 3, shape[1] // 5] = 4e3  # (a sun)
+    env = LatLongMap(data)
+    for layout, size in (("latlong", 61), ("cube", 40), ("latlong", 3)):
+        fast, full = convert(env, layout, size, plans=PlanCache()), _general(env, layout, size)
+        rel = np.abs(fast.data - full.data) / np.abs(full.data).max()
+        assert rel.max() < 2e-3, (layout, size, rel.max())
+        np.testing.assert_allclose(fast.power(), env.power(), rtol=2e-3)
+
+
+def test_widths_with_few_halvings_keep_the_polar_filtering() -> None:
+    # 300 columns halve twice: under quarter turns the u-levels would stop at level 0, and the
+    # texels far from the equator would be filtered too little in u; the plan then uses the
+    # mirrors alone, and every texel matches the full plan's (once 13 % were off by over 1 %).
+    env = convert(sunset(), "latlong", 150)
+    plans = PlanCache()
+    fast = convert(env, "cube", 128, plans=plans)
+    assert next(iter(plans._plans.values())).images is not None  # (still a reduced plan)
+    full = _general(env, "cube", 128)
+    own = np.abs(fast.data - full.data).max(axis=-1) / np.abs(full.data).max(axis=-1)
+    assert own.max() < 1e-3, own.max()
+
+
 def test_sampling_a_sun_at_texel_centres_returns_the_texels() -> None:
     for layout in ("cube", "latlong", "spheremap", "octahedral"):
         env = convert(sunset(), layout, 64)

@@ -22,7 +22,9 @@ plane's stabiliser), and :meth:`Images.apply` computes
 
 A lat-long source's u-levels then stop where the level's width is a multiple of 4 (W / 4
 texels for 2048 columns), so the few output texels nearest the poles average over a quarter of
-the circle of longitudes, not all of it (within 0.5 % on the shared panoramas).
+the circle of longitudes, not all of it (within 0.5 % on the shared panoramas). With under 5
+u-halvings left (or the v-levels less one), the mirrors alone: texels with sin(theta) < 2^-cap
+would be filtered too little in u (1500 columns: 18 % of a cube off by over 1 %).
 """
 
 from __future__ import annotations
@@ -306,8 +308,9 @@ def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, dict, Images] | None:
         return None
     cap = None
     if src.name == "latlong" and any(GROUP[n][0] for n in elements):
-        cap = halvings(src_shape[2]) - 2  # (turns permute columns of widths 4 n only)
-        if cap < halvings(src_shape[1]) - 1:  # (too few u-levels left: the mirrors alone)
+        quarter = any(GROUP[n][0] % 2 for n in elements)  # (quarter turns: widths 4 n; half: 2 n)
+        cap = halvings(src_shape[2]) - (2 if quarter else 1)
+        if cap < max(halvings(src_shape[1]) - 1, 5):  # (too few u-levels left: mirrors alone)
             elements, cap = [n for n in elements if GROUP[n][0] == 0], None
     taps = tp.Taps(src, src_shape, cap)
     reps = _representatives(dst, dst_shape, elements)
