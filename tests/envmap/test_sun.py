@@ -121,6 +121,26 @@ def test_widths_with_few_halvings_keep_the_polar_filtering() -> None:
     assert own.max() < 1e-3, own.max()
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_symmetric_plans_equal_full_plans_fuzzed(seed: int) -> None:
+    # Random shapes of the layouts with symmetries, a sun in each, into random targets (disc
+    # probes into odd cubes aside: -Z is their whole rim, a singular direction).
+    rng = np.random.default_rng(seed)
+    for _ in range(6):
+        h = int(rng.integers(1, 40))
+        data = rng.random((h, 2 * h, 3)).astype(np.float32)
+        data[rng.integers(0, h), rng.integers(0, 2 * h)] = 1e3
+        env = LatLongMap(data)
+        source = str(rng.choice(["latlong", "cube", "octahedral"]))
+        if source != "latlong":
+            env = convert(env, source, int(rng.integers(1, 40)), plans=PlanCache())
+        layout = str(rng.choice(["cube", "latlong", "mirrorball", "octahedral", "paraboloid"]))
+        size = int(rng.integers(1, 70))
+        fast, full = convert(env, layout, size, plans=PlanCache()), _general(env, layout, size)
+        rel = np.abs(fast.data - full.data).max() / np.abs(full.data).max()
+        assert rel < 1e-4, (source, env.data.shape, layout, size, rel)
+
+
 def test_sampling_a_sun_at_texel_centres_returns_the_texels() -> None:
     for layout in ("cube", "latlong", "spheremap", "octahedral"):
         env = convert(sunset(), layout, 64)
