@@ -111,7 +111,7 @@ def test_half_turns_only_cap_the_u_levels(shape: tuple[int, int]) -> None:
 def test_widths_with_few_halvings_keep_the_polar_filtering() -> None:
     # 300 columns halve twice: under quarter turns the u-levels would stop at level 0, and the
     # texels far from the equator would be filtered too little in u; the plan then uses the
-    # mirrors alone, and every texel matches the full plan's (once 13 % were off by over 1 %).
+    # mirrors alone, and every texel matches the full plan's (under the old rule: up to 23 % off).
     env = convert(sunset(), "latlong", 150)
     plans = PlanCache()
     fast = convert(env, "cube", 128, plans=plans)
