@@ -38,13 +38,13 @@ def _faulted_mb(what: str, **env: str) -> float:
 def _glibc() -> bool:
     import ctypes
 
-    return hasattr(ctypes.CDLL(None), "gnu_get_libc_version")
+    return sys.platform.startswith("linux") and hasattr(ctypes.CDLL(None), "gnu_get_libc_version")
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc only")
 def test_import_keeps_temporaries_in_the_heap() -> None:
-    if not _glibc():
-        pytest.skip("not glibc")
+    if not _glibc():  # (elsewhere malloc is left alone)
+        assert tune_malloc() is False
+        return
     assert tune_malloc() is True  # (in this process too: the values glibc adopts itself)
     plain, tuned = _faulted_mb("numpy"), _faulted_mb("envshade")
     assert plain > 15.0 and tuned < 6.0, (plain, tuned)
