@@ -57,10 +57,10 @@ def compact_solid_angles(layout: Layout, shape: Shape) -> F64:
 
 
 def rip_runs(reads: dict[tuple[int, int], NDArray[np.bool_]]) -> dict[tuple[int, int], list]:
-    """The rows (runs, as slices) to build of each lat-long rip level (a > b), from the padded
-    rows read of some levels (H' + 2,): those of the level and of the rip levels made from it,
-    (a + 1, b) on (the pole beyond the first or last row is the mean of that row)."""
-    runs: dict[tuple[int, int], list] = {}
+    """The rows (runs, as slices) to build of each level read, from its padded rows read (H' +
+    2,): all rows but of a lat-long's rip levels (a > b), there those of the level and of the rip
+    levels made from it, (a + 1, b) on (the pole beyond the first or last row: that row's mean)."""
+    runs = {key: [slice(0, len(hit) - 2)] for key, hit in reads.items()}
     for b in {b for a, b in reads if a > b}:
         top = max(a for a, c in reads if c == b)
         rows = np.zeros(len(reads[(top, b)]) - 2, bool)
@@ -179,12 +179,12 @@ class Levels:
     the map's texels: level 0 is never copied, except masked to zero outside a disc).
     slots : where level (a, b) is built, a padded (P, H' + 2, W' + 2, C) array (default new
     arrays); ``copy0``: level 0 is copied into its slot too (else only its border is filled).
-    reads : the padded rows read of each level (:func:`rip_runs`); default every row.
+    runs : the rows to build of some levels (:func:`rip_runs`); default every row.
     """
 
     def __init__(self, layout: Layout, shape: Shape, data: F32,
                  slots: Callable[[tuple[int, int]], F32] | None = None, copy0: bool = True,
-                 reads: dict[tuple[int, int], NDArray] | None = None) -> None:  # fmt: skip
+                 runs: dict[tuple[int, int], list] | None = None) -> None:  # fmt: skip
         self.layout, self.shape, self.slots, self.copy0 = layout, shape, slots, copy0
         self.latlong = layout.name == "latlong"
         data = np.asarray(data, np.float32)
@@ -195,8 +195,7 @@ class Levels:
             data = inner
         w0 = compact_solid_angles(layout, shape)
         self._levels: dict[tuple[int, int], tuple[F32, F64]] = {(0, 0): (data, w0)}
-        # The rows built of the rip levels (default all; stale rows of a slot are never read).
-        self._runs = rip_runs(reads) if reads is not None and self.latlong else {}
+        self._runs = runs or {}  # (the rows built; default all. Stale rows are never read)
 
     def mean(self) -> NDArray[np.float64]:
         """The solid-angle-weighted mean radiance (C,), from the coarsest square level built so

@@ -38,7 +38,7 @@ from ..errors import EnvshadeError
 from . import symmetry
 from . import taps as tp
 from .layouts import Layout, Shape, get_layout
-from .mips import Levels, compact_solid_angles, power_scale, scale_rows, weighted_mean
+from .mips import Levels, compact_solid_angles, power_scale, rip_runs, scale_rows, weighted_mean
 
 __all__ = ["Plan", "PlanCache", "PlanKey", "PLANS", "build_plan", "direction_plan", "resample",
            "rotation_matrix"]  # fmt: skip
@@ -55,14 +55,14 @@ class Plan:
     """One resampling as a sparse stencil table (see the module docstring).
 
     matrix : (n_rows, grid.total) float32 CSR over the concatenated padded source levels.
-    levels : the levels (a, b) its columns read, each with its padded rows read.  rows : the
+    levels : the levels (a, b) its columns read, each with the rows to build.  rows : the
     output texel of each matrix row (None: all, in order).  n_dst : output texels.  images : the
     symmetric reduction (None, or see :class:`envshade.envmap.symmetry.Images`).
     """
 
     key: PlanKey
     matrix: sp.csr_matrix
-    levels: dict[tuple[int, int], NDArray[np.bool_]]
+    levels: dict[tuple[int, int], list[slice]]
     rows: NDArray[np.intp] | None
     n_dst: int
     images: symmetry.Images | None = None
@@ -160,7 +160,7 @@ def build_plan(key: PlanKey) -> Plan:
         texels = np.arange(n_rows) if rows is None else rows
         idx, w = tp.centre_taps(taps, dst, dst_shape, texels, rot, filter, antialias)
     matrix = tp.stencil_matrix(idx, w, taps.grid.total)
-    return Plan(key, matrix, taps.reads(), rows, int(np.prod(dst_shape)))
+    return Plan(key, matrix, rip_runs(taps.reads()), rows, int(np.prod(dst_shape)))
 
 
 def direction_plan(layout: Layout, shape: Shape, dirs: NDArray, filter: str) -> Plan:
@@ -174,7 +174,8 @@ def direction_plan(layout: Layout, shape: Shape, dirs: NDArray, filter: str) -> 
         part = slice(c0, c0 + tp.CHUNK)
         idx[part], w[part] = taps.read(d[part], filter, None)
     key: PlanKey = (layout.name, shape, "directions", (1, len(d), 1), None, filter, False)
-    return Plan(key, tp.stencil_matrix(idx, w, taps.grid.total), taps.reads(), None, len(d))
+    levels = rip_runs(taps.reads())
+    return Plan(key, tp.stencil_matrix(idx, w, taps.grid.total), levels, None, len(d))
 
 
 class PlanCache:

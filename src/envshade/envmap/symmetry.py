@@ -41,7 +41,7 @@ from scipy.sparse._sparsetools import csr_matvecs  # (y += A X into a given y)
 from ..threads import run_parts, split
 from . import taps as tp
 from .layouts import Layout, Shape, get_layout
-from .mips import compact_solid_angles, halvings, power_scale, scale_rows, weighted_sum
+from .mips import compact_solid_angles, halvings, power_scale, rip_runs, scale_rows, weighted_sum
 
 __all__ = ["GROUP", "group_matrix", "actions", "symmetric_stencil", "Images"]
 
@@ -360,4 +360,4 @@ def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, dict, Images] | None:
     weights = omega[at].astype(np.float32) / stabiliser
     flip = src.name == "latlong" and any(GROUP[n][1] for n in elements)  # (rows move under M)
     reads = {key: hit | hit[::-1] if flip else hit for key, hit in taps.reads().items()}
-    return matrix, reads, Images(raw, sources, border, targets, weights)
+    return matrix, rip_runs(reads), Images(raw, sources, border, targets, weights)
