@@ -6,9 +6,13 @@ columns (sunset.hdr repeated), the same input for both tools.
 
 * first call: one conversion in a fresh Python process (imports and reading the input not
   counted), the way ``envshade convert`` runs; py360convert likewise (its first call builds its
-  lru-cached coordinate tables). Medians over fresh processes, the kinds run in turn.
-* warm: medians of alternating calls in this process (py360convert's tables cached,
-  envshade's plan cached).
+  lru-cached coordinate tables). Rounds of fresh processes, envshade and py360convert back to
+  back, the one that goes first alternating between rounds.
+* warm: calls in this process (py360convert's tables cached, envshade's plan cached), in pairs
+  whose order alternates (ABBA), so that a drift of the machine's speed hits both alike.
+* ratio: the median of the per-pair (per-round) ratios envshade / py360convert, with their
+  quartiles: this 2-core VM's speed drifts by up to 2x within minutes, and a ratio of two
+  separate medians carries that drift, a ratio within a pair much less of it.
 * probes (envshade only: py360convert has none): lat-long 2048 x 1024 -> each probe layout at
   512 and back to lat-long 2048 x 1024, first calls in fresh processes.
 
@@ -84,32 +88,42 @@ def _run(*args: str) -> list[float]:
     return [float(v) for v in res.stdout.split()]
 
 
-def fresh(kinds: list[tuple[str, int]], runs: int, folder: str) -> dict[tuple[str, int], list]:
-    """Median first-call (wall, CPU) times over ``runs`` fresh processes of each kind, in turn."""
-    times: dict[tuple[str, int], list[list[float]]] = {k: [] for k in kinds}
-    for _ in range(runs):
-        for what, width in kinds:
-            times[(what, width)].append(_run("--first", what, str(width), folder))
-    return {k: [statistics.median(c) for c in zip(*v, strict=True)] for k, v in times.items()}
+def fresh(pairs: list[tuple[str, str, int]], runs: int, folder: str) -> dict:
+    """For each (ours, peer, width): per-round first-call (wall, CPU) times of both, over
+    ``runs`` rounds of fresh processes; within a round, who goes first alternates."""
+    times: dict = {p: ([], []) for p in pairs}
+    for r in range(runs):
+        for ours, peer, width in pairs:
+            order = ((0, ours), (1, peer)) if r % 2 == 0 else ((1, peer), (0, ours))
+            for k, what in order:
+                times[(ours, peer, width)][k].append(_run("--first", what, str(width), folder))
+    return times
 
 
-def alternate(a: Callable[[], object], b: Callable[[], object], repeat: int) -> list[float]:
-    """Median wall and CPU times of a and b (a wall, b wall, a CPU, b CPU), run alternately so
-    that machine load hits both alike."""
+def alternate(a: Callable[[], object], b: Callable[[], object], repeat: int) -> tuple:
+    """Wall and CPU times of ``repeat`` pairs of calls of a and b, in ABBA order (each list
+    [(wall, CPU), ...]), after one call of each."""
     a()
     b()
-    times: list[list[float]] = [[], [], [], []]
-    for _ in range(repeat):
-        for k, f in enumerate((a, b)):
+    times: tuple[list, list] = ([], [])
+    for r in range(repeat):
+        for k in (0, 1) if r % 2 == 0 else (1, 0):
             t0, c0 = time.perf_counter(), time.process_time()
-            f()
-            times[k].append(time.perf_counter() - t0)
-            times[k + 2].append(time.process_time() - c0)
-    return [statistics.median(t) for t in times]
+            (a, b)[k]()
+            times[k].append((time.perf_counter() - t0, time.process_time() - c0))
+    return times
 
 
-def _ratio(ours: float, peer: float) -> str:
-    return f"{ours / peer:.2f}"
+def _cells(ours: list, peer: list) -> str:
+    """Median wall (s) of both, median (quartiles) of the pair ratios; then the same of CPU."""
+    out = []
+    for m in (0, 1):
+        o, p = [t[m] for t in ours], [t[m] for t in peer]
+        q = statistics.quantiles([x / y for x, y in zip(o, p, strict=True)], n=4)
+        med = statistics.median([x / y for x, y in zip(o, p, strict=True)])
+        out.append(f"{statistics.median(o):.3f} / {statistics.median(p):.3f} | {med:.2f} "
+                   f"({q[0]:.2f}-{q[2]:.2f})")  # fmt: skip
+    return " | ".join(out)
 
 
 def main(quick: bool) -> int:
@@ -118,7 +132,7 @@ def main(quick: bool) -> int:
 
     from envshade.envmap import LatLongMap, convert
 
-    runs = 3 if quick else 7
+    runs = 3 if quick else 9
     widths = WIDTHS[:1] if quick else WIDTHS
     rows = []
     with tempfile.TemporaryDirectory() as folder:
@@ -127,9 +141,8 @@ def main(quick: bool) -> int:
             np.save(Path(folder) / f"src{w}.npy", s)
         cube = convert(LatLongMap(srcs[2048]), "cube", 512)
         np.save(Path(folder) / "cube.npy", np.asarray(cube.data))
-        kinds = [(k, w) for w in widths for k in ("e2c", "peer-e2c")]
-        kinds += [("c2e", 2048), ("peer-c2e", 2048)]
-        first = fresh(kinds, runs, folder)
+        pairs = [("e2c", "peer-e2c", w) for w in widths] + [("c2e", "peer-c2e", 2048)]
+        first = fresh(pairs, runs, folder)
         probes = {}
         for lay in PROBES:
             there_back = [_run("--probe", lay, folder) for _ in range(max(1, runs // 2))]
@@ -140,30 +153,27 @@ def main(quick: bool) -> int:
         warm = alternate(
             lambda env=env: convert(env, "cube", 512),
             lambda src=src: py360convert.e2c(src, 512, mode="bilinear", cube_format="list"),
-            3 if w > 4096 else 7,
+            {2048: 24, 4096: 12}.get(w, 6),
         )
-        name = f"lat-long {w}x{w // 2} -> cube 512"
-        rows.append((name, first[("e2c", w)], first[("peer-e2c", w)], warm))
+        rows.append((f"lat-long {w}x{w // 2} -> cube 512", first[pairs[widths.index(w)]], warm))
     warm = alternate(
         lambda: convert(cube, "latlong", 1024),
         lambda: py360convert.c2e(faces, 1024, 2048, mode="bilinear", cube_format="list"),
-        7,
+        24,
     )
-    rows.append(("cube 512 -> lat-long 2048x1024", first[("c2e", 2048)],
-                 first[("peer-c2e", 2048)], warm))  # fmt: skip
+    rows.append(("cube 512 -> lat-long 2048x1024", first[pairs[-1]], warm))
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
-          f"load {load:.1f}; first call: median of {runs} fresh processes; warm: medians of "
-          "alternating runs; ratio = envshade / py360convert (under 1: faster); wall clock, "
-          "then CPU time (time.process_time) of the same runs")  # fmt: skip
+          f"load {load:.1f}; first call: {runs} rounds of fresh processes; warm: 24 pairs "
+          "(4096: 12, 8192: 6) of calls, ABBA; envshade / py360convert median times (s), "
+          "then the median (quartiles) of the per-pair ratios (under 1: envshade faster); "
+          "wall clock, then CPU time (time.process_time)")  # fmt: skip
     print()
-    print("| conversion | first: envshade / py360convert wall (s) | ratio | CPU (s) | ratio "
+    print("| conversion | first: wall (s) | ratio | CPU (s) | ratio "
           "| warm: wall (s) | ratio | CPU (s) | ratio |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, (fo, fo_cpu), (fp, fp_cpu), (wo, wp, wo_cpu, wp_cpu) in rows:
-        cells = [(fo, fp), (fo_cpu, fp_cpu), (wo, wp), (wo_cpu, wp_cpu)]
-        print(f"| {name} | " + " | ".join(f"{o:.3f} / {p:.3f} | {_ratio(o, p)}" for o, p in cells)
-              + " |")  # fmt: skip
+    for name, (first_ours, first_peer), (warm_ours, warm_peer) in rows:
+        print(f"| {name} | {_cells(first_ours, first_peer)} | {_cells(warm_ours, warm_peer)} |")
     print()
     print("| probe layout | lat-long 2048x1024 -> 512 (s) | 512 -> lat-long 2048x1024 (s) |")
     print("|---|---|---|")

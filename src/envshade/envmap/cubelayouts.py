@@ -28,9 +28,7 @@ __all__ = ["cube_lookup", "cube_direction", "cube_texel_directions", "cube_solid
            "CUBE_ARRANGEMENTS", "pack_cube", "unpack_cube", "arrangement_face_size"]  # fmt: skip
 
 
-def cube_lookup(
-    dirs: ArrayLike,
-) -> tuple[NDArray[np.intp], NDArray[np.floating], NDArray[np.floating]]:
+def cube_lookup(dirs: ArrayLike) -> tuple[NDArray[np.intp], NDArray, NDArray]:
     """Face and face coordinates of directions, by the OpenGL major-axis rule.
 
     dirs : (..., 3) float, need not be normalised (the zero vector maps to +X, s = t = 0.5).
@@ -67,12 +65,11 @@ CUBE_ARRANGEMENTS: dict[str, tuple[int, int, dict[int, tuple[int, int, int]]]] =
 
 
 def _arr(name: str) -> tuple[int, int, dict[int, tuple[int, int, int]]]:
-    try:
-        return CUBE_ARRANGEMENTS[name]
-    except KeyError:
+    if name not in CUBE_ARRANGEMENTS:
         raise ValueError(
             f"unknown cube arrangement {name!r}: use one of {', '.join(CUBE_ARRANGEMENTS)}"
-        ) from None
+        )
+    return CUBE_ARRANGEMENTS[name]
 
 
 def arrangement_face_size(name: str, height: int, width: int) -> int | None:

@@ -334,8 +334,7 @@ class CubeLayout(Layout):
         sign = np.where(major < 0, -1.0, 1.0).astype(d.dtype)
         sc = np.where(isx, -sign * z, np.where(isy, x, sign * x))
         tc = np.where(isy, sign * z, -y)
-        am = np.abs(major)
-        inv = 1.0 / np.where(am > 0, am, 1.0)
+        inv = 1.0 / np.where(major != 0, np.abs(major), 1.0)
         face = (2 * np.where(isx, 0, np.where(isy, 1, 2)) + (major < 0)).astype(np.intp)
         return face, (sc * inv + 1.0) * (0.5 * n), (tc * inv + 1.0) * (0.5 * n)
 
@@ -560,10 +559,8 @@ class ParaboloidLayout(Layout):
 
     def jacobian(self, p, x, y, shape):  # type: ignore[no-untyped-def]
         a, b, _ = self._split(x, y, shape)
-        r2 = a * a + b * b
-        return np.where(r2 <= 1.0, 4.0 / (1.0 + r2) ** 2, 0.0) * (
-            4.0 / ((shape[2] // 2) * shape[1])
-        )
+        r2, texel = a * a + b * b, 4.0 / ((shape[2] // 2) * shape[1])
+        return np.where(r2 <= 1.0, 4.0 / (1.0 + r2) ** 2, 0.0) * texel
 
     def inside(self, p, x, y, shape):  # type: ignore[no-untyped-def]
         a, b, _ = self._split(x, y, shape)

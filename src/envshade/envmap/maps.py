@@ -73,12 +73,9 @@ class EnvMap:
         object.__setattr__(self, "data", arr)
         geo = LAYOUTS.get(self.layout)
         if geo is not None:
-            want = 4 if geo.planes > 1 else 3
-            if arr.ndim != want:
-                raise EnvshadeError(
-                    f"a {self.layout} map is {'(6, N, N, C)' if want == 4 else '(H, W, C)'}, "
-                    f"got {arr.shape}"
-                )
+            if arr.ndim != (4 if geo.planes > 1 else 3):
+                form = "(6, N, N, C)" if geo.planes > 1 else "(H, W, C)"
+                raise EnvshadeError(f"a {self.layout} map is {form}, got {arr.shape}")
             geo.check_shape(self.plane_shape)
 
     # -- geometry ----------------------------------------------------------------------------
@@ -289,15 +286,10 @@ def default_size(env: EnvMap, layout: str) -> int:
     """A target ``size`` with about the same angular resolution as ``env``: as many texels
     (6 N^2 for a cube, 2 H^2 for lat-long and paraboloid, N^2 for the square layouts; the
     disc layouts get the edge whose disc holds as many)."""
-    n = float(np.count_nonzero(env.solid_angles()))
-    geo = get_layout(layout)
-    if geo.name == "cube":
-        s = math.sqrt(n / 6.0)
-    elif geo.name in ("latlong", "paraboloid"):
-        s = math.sqrt(n / 2.0)
-    else:
-        s = math.sqrt((4.0 / math.pi if geo.masked else 1.0) * n)
-    return max(1, int(round(s)))
+    n, geo = float(np.count_nonzero(env.solid_angles())), get_layout(layout)
+    per = {"cube": 6.0, "latlong": 2.0, "paraboloid": 2.0}.get(geo.name)  # (texels per size^2)
+    per = per or (math.pi / 4.0 if geo.masked else 1.0)  # (a disc holds pi / 4 of its square)
+    return max(1, int(round(math.sqrt(n / per))))
 
 
 def convert(env: EnvMap, layout: str, size: int | None = None, *, rotation: ArrayLike | None = None,

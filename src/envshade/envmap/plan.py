@@ -102,7 +102,8 @@ class Plan:
         C = data.shape[-1]
         levels = Levels(layout, shape, data.reshape(shape + (C,)), slot, self.images is None,
                         self.levels)  # fmt: skip
-        border = self.images is None or any(len(r) for r, _, _ in self.images.border)
+        images = self.images  # (level 0's border: only if an image lies there)
+        border = images is None or any(len(f[0]) for k in images.blocks for f in k.border)
         for a, b in self.levels:  # (level 0 read in place: its border only if it is read)
             if (a, b) != (0, 0) or border:
                 levels.padded(a, b)
@@ -170,8 +171,7 @@ def direction_plan(layout: Layout, shape: Shape, dirs: NDArray, filter: str) -> 
     d = np.asarray(dirs, np.float32).reshape(-1, 3)
     idx = np.empty((len(d), 1 if filter == "nearest" else 4), np.int32)
     w = np.empty(idx.shape, np.float32)
-    for c0 in range(0, len(d), tp.CHUNK):
-        part = slice(c0, c0 + tp.CHUNK)
+    for part in (slice(c0, c0 + tp.CHUNK) for c0 in range(0, len(d), tp.CHUNK)):
         idx[part], w[part] = taps.read(d[part], filter, None)
     key: PlanKey = (layout.name, shape, "directions", (1, len(d), 1), None, filter, False)
     levels = rip_runs(taps.reads())

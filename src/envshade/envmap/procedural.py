@@ -27,6 +27,13 @@ __all__ = ["constant", "directional", "sky", "studio", "sun_direction"]
 
 F64 = NDArray[np.float64]
 
+#: Zenith chromaticities x, y: M [theta^3, theta^2, theta, 1] . [t^2, t, 1] (Preetham's table).
+_ZENITH_XY = np.array(
+    [[[0.00166, -0.00375, 0.00209, 0.0], [-0.02903, 0.06377, -0.03202, 0.00394],
+      [0.11693, -0.21196, 0.06052, 0.25886]],
+     [[0.00275, -0.00610, 0.00317, 0.0], [-0.04214, 0.08970, -0.04153, 0.00516],
+      [0.15346, -0.26756, 0.06670, 0.26688]]]
+)  # fmt: skip
 #: XYZ -> linear sRGB (Rec. 709 primaries, D65).
 _XYZ_TO_RGB = np.array(
     [[3.2404542, -1.5371385, -0.4985314], [-0.9692660, 1.8760108, 0.0415560],
@@ -36,11 +43,9 @@ _XYZ_TO_RGB = np.array(
 
 def _rgb3(rgb: ArrayLike) -> F64:
     a = np.asarray(rgb, dtype=np.float64).reshape(-1)
-    if a.size == 1:
-        a = np.repeat(a, 3)
-    if a.size != 3:
+    if a.size not in (1, 3):
         raise ValueError(f"rgb must be one or three numbers, got {a.size}")
-    return a
+    return np.broadcast_to(a, (3,)).copy()
 
 
 def constant(rgb: ArrayLike = 1.0, height: int = 32) -> LatLongMap:
@@ -110,17 +115,7 @@ def sky(sun_elevation: float = math.radians(30.0), turbidity: float = 3.0, heigh
     th = min(theta_s, math.pi / 2)
     chi = (4.0 / 9.0 - t / 120.0) * (math.pi - 2.0 * th)
     yz = max((4.0453 * t - 4.9710) * math.tan(chi) - 0.2155 * t + 2.4192, 0.0)
-    t3 = np.array([th**3, th**2, th, 1.0])
-    xz = (
-        t * t * (t3 @ [0.00166, -0.00375, 0.00209, 0.0])
-        + t * (t3 @ [-0.02903, 0.06377, -0.03202, 0.00394])
-        + (t3 @ [0.11693, -0.21196, 0.06052, 0.25886])
-    )
-    yzc = (
-        t * t * (t3 @ [0.00275, -0.00610, 0.00317, 0.0])
-        + t * (t3 @ [-0.04214, 0.08970, -0.04153, 0.00516])
-        + (t3 @ [0.15346, -0.26756, 0.06670, 0.26688])
-    )
+    xz, yzc = _ZENITH_XY @ np.array([th**3, th**2, th, 1.0]) @ np.array([t * t, t, 1.0])
     one = np.ones(1)
 
     def dist(coef: tuple[float, float, float, float, float], zen: float) -> F64:
@@ -192,12 +187,10 @@ def studio(height: int = 128) -> LatLongMap:
     y = dirs[..., 1:2]
     rgb = np.broadcast_to(0.03 + 0.09 * (0.5 + 0.5 * y), dirs.shape[:-1] + (3,)).copy()
     rgb *= np.array([1.0, 0.98, 0.95])
-    boxes = [
-        ((-0.7, 0.45, -0.55), (0.35, 0.25), (12.0, 11.5, 10.5)),
-        ((0.9, 0.15, -0.3), (0.25, 0.35), (3.0, 3.2, 3.6)),
-        ((0.2, 0.5, 0.85), (0.15, 0.4), (6.0, 6.0, 6.5)),
-        ((0.0, 1.0, 0.0), (0.3, 0.3), (2.0, 2.0, 2.0)),
-    ]
+    boxes = [((-0.7, 0.45, -0.55), (0.35, 0.25), (12.0, 11.5, 10.5)),
+             ((0.9, 0.15, -0.3), (0.25, 0.35), (3.0, 3.2, 3.6)),
+             ((0.2, 0.5, 0.85), (0.15, 0.4), (6.0, 6.0, 6.5)),
+             ((0.0, 1.0, 0.0), (0.3, 0.3), (2.0, 2.0, 2.0))]  # fmt: skip
     for centre, half, colour in boxes:
         rgb += _softbox(dirs, np.array(centre), half, 0.05)[..., None] * np.array(colour)
     return LatLongMap(rgb.astype(np.float32))

@@ -15,16 +15,16 @@ the taps of t. So the taps are made only for representative output texels F (one
 orbit: per plane orbit, the texels smallest in row-major order among their images under the
 plane's stabiliser), and :meth:`Images.apply` computes
 
-1. S (n_box, k C) for each group of k elements: the source's padded levels at the images of
-   the positions the taps of F read (one gather of C-float texels), 2. R = M S, one CSR
-   product with k C right-hand columns (several times faster per tap than with C columns),
-   3. R's k column groups written to the images of F (one scatter); then the power match.
+1. S (n_box, k C) for each group of k elements and each block of F (with columns of its own,
+   so that S and R stay in the CPU caches): the source's padded levels at the images of the
+   positions its taps read (one gather of C-float texels), 2. R = M S, one CSR product with
+   k C right-hand columns (several times faster per tap than with C columns), 3. R's k column
+   groups written to the images of the block (one scatter); then the power match.
 
-A lat-long source's u-levels then stop where the level's width is a multiple of 4 (W / 4
-texels for 2048 columns), so the few output texels nearest the poles average over a quarter of
-the circle of longitudes, not all of it (within 0.5 % on the shared panoramas). With under 5
-u-halvings left (or the v-levels less one), the mirrors alone: texels with sin(theta) < 2^-cap
-would be filtered too little in u (1500 columns: 18 % of a cube off by over 1 %).
+A lat-long source's u-levels then stop where the level's width is a multiple of 4, so the few
+output texels nearest the poles average over a quarter of the circle of longitudes (within
+0.5 % on the shared panoramas). With under 5 u-halvings left (or the v-levels less one), the
+mirrors alone: texels with sin(theta) < 2^-cap would be filtered too little in u.
 """
 
 from __future__ import annotations
@@ -43,7 +43,9 @@ from . import taps as tp
 from .layouts import Layout, Shape, get_layout
 from .mips import compact_solid_angles, halvings, power_scale, rip_runs, scale_rows, weighted_sum
 
-__all__ = ["GROUP", "group_matrix", "actions", "symmetric_stencil", "Images"]
+__all__ = ["GROUP", "group_matrix", "actions", "symmetric_stencil", "Block", "Images"]
+
+_BLOCK_ROWS = 16384  #: Representatives per block (about 100 bytes of scratch each).
 
 #: An element (k, f, m): g = M^f R^k X^m.
 GROUP: tuple[tuple[int, int, int], ...] = tuple(
@@ -187,26 +189,35 @@ def _representatives(dst: Layout, shape: Shape, elements: list[int]) -> NDArray[
     return np.concatenate(out)
 
 
+@dataclass(frozen=True)
+class Block:
+    """Representatives ``rows`` with columns of their own: raw (n_groups, n0, k) the map's own
+    texel of the images of the n0 positions read on level 0 (read in place), -1 on its border,
+    which border[g] = (rows, columns of stacked, store positions) fills; sources the store
+    positions of the images of the others."""
+
+    rows: slice
+    raw: NDArray[np.int32]
+    sources: NDArray[np.int32]
+    border: tuple[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int32]], ...]
+
+
 @dataclass(frozen=True, eq=False)
 class Images:
-    """The stacked images of a symmetric plan by groups g of k = min(|G|, 4) elements, int32,
-    each group's (n, k) block contiguous (take and put read strided indices slowly): raw[g]
-    the map's own texel of the images of the box positions on level 0 (read in place), -1 on
-    its border, which border[g] = (rows, columns of stacked, store positions) fill; sources[g]
-    the store positions of the images of the others; targets[g] (n_F, k) output texels;
-    weights (n_F,): each representative's solid angle over its stabiliser's order (the
-    output's weighted sum is sum_g weights . values_g, its solid angles |G| sum(weights))."""
+    """The stacked images of a symmetric plan by groups g of k = min(|G|, 4) elements and
+    blocks of representatives, int32, each group's (n, k) part contiguous (take and put read
+    strided indices slowly); targets[g] (n_F, k) output texels; weights (n_F,): each
+    representative's solid angle over its stabiliser's order (the output's weighted sum is
+    sum_g weights . values_g, its solid angles |G| sum(weights))."""
 
-    raw: NDArray[np.int32]  # (n_groups, n_level0, k)
-    sources: NDArray[np.int32]  # (n_groups, n_box - n_level0, k)
-    border: tuple[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int32]], ...]
+    blocks: tuple[Block, ...]
     targets: NDArray[np.int32]  # (n_groups, n_F, k)
     weights: NDArray[np.float32]
 
     @property
     def nbytes(self) -> int:
-        arrays = [self.raw, self.sources, self.targets, self.weights, *sum(self.border, ())]
-        return int(sum(a.nbytes for a in arrays))
+        arrays = [a for b in self.blocks for a in (b.raw, b.sources, *sum(b.border, ()))]
+        return int(sum(a.nbytes for a in [self.targets, self.weights, *arrays]))
 
     def apply(self, matrix: sp.csr_matrix, level0: NDArray, store: NDArray, out: NDArray,
               scratch: Callable[..., NDArray], fresh: bool,
@@ -215,33 +226,56 @@ class Images:
         through arrays from ``scratch(name, shape, dtype, fresh)``; with ``source_mean`` (C,)
         power-matched (:func:`~envshade.envmap.mips.power_scale`) afterwards. Texels move as
         single C-float items (numpy's take and put of whole rows)."""
-        C, (n_groups, n_rep, k) = store.shape[1], self.targets.shape
-        n0, n_box = self.raw.shape[1], self.raw.shape[1] + self.sources.shape[1]
+        C, (n_groups, _, k) = store.shape[1], self.targets.shape
         item = np.dtype((np.void, 4 * C))
         stored, flat0 = store.reshape(-1).view(item), level0.reshape(-1).view(item)
-        sums = np.zeros((n_groups, C))
+        jobs = [(g, b) for g in range(n_groups) for b in self.blocks]
+        sums = np.zeros((len(jobs), C))
+        n_box = max(b.raw.shape[1] + b.sources.shape[1] for b in self.blocks)
+        n_rows = max(b.rows.stop - b.rows.start for b in self.blocks)
 
-        def compute(run: slice) -> None:  # (the groups of a run, on one thread's scratch)
+        def compute(run: slice) -> None:  # (the jobs of a run, on one thread's scratch)
             stacked = scratch(f"stacked{run.start}", (n_box, k), item, fresh)
-            values = scratch(f"values{run.start}", (n_rep, k * C), np.float32, fresh)
-            for g in range(n_groups)[run]:
-                np.take(flat0, self.raw[g], out=stacked[:n0], mode="clip")
-                rows, cols, positions = self.border[g]
+            values = scratch(f"values{run.start}", (n_rows, k * C), np.float32, fresh)
+            for job, (g, block) in zip(range(len(jobs))[run], jobs[run], strict=True):
+                r, n0 = block.rows, block.raw.shape[1]
+                n = n0 + block.sources.shape[1]
+                np.take(flat0, block.raw[g], out=stacked[:n0], mode="clip")
+                rows, cols, positions = block.border[g]
                 stacked[rows, cols] = stored[positions]  # (often none)
-                np.take(stored, self.sources[g], out=stacked[n0:], mode="clip")
-                product = values.reshape(-1)
-                product[...] = 0.0
-                csr_matvecs(n_rep, n_box, k * C, matrix.indptr, matrix.indices, matrix.data,
-                            stacked.view(np.float32).reshape(-1), product)  # fmt: skip
+                np.take(stored, block.sources[g], out=stacked[n0:n], mode="clip")
+                part = values[: r.stop - r.start]
+                part[...] = 0.0
+                csr_matvecs(len(part), n, k * C, matrix.indptr[r.start : r.stop + 1],
+                            matrix.indices, matrix.data, stacked[:n].view(np.float32).reshape(-1),
+                            part.reshape(-1))  # fmt: skip
                 if source_mean is not None:
-                    sums[g] = weighted_sum(self.weights, values).reshape(k, C).sum(axis=0)
-                np.put(out.view(item), self.targets[g], values.view(item), "clip")
+                    sums[job] = weighted_sum(self.weights[r], part).reshape(k, C).sum(axis=0)
+                np.put(out.view(item), self.targets[g, r], part.view(item), "clip")
 
-        run_parts(compute, split(n_groups))
+        run_parts(compute, split(len(jobs)))
         if source_mean is not None:
             total = n_groups * k * float(self.weights.sum(dtype=np.float64))
             if (factors := power_scale(source_mean, sums.sum(axis=0) / total)) is not None:
                 scale_rows(out[:-1], factors)  # (the spare last row: see symmetric_stencil)
+
+
+def _columns(read: NDArray[np.int32], indptr: NDArray[np.int32]) -> tuple[NDArray, list]:
+    """Per block of at most _BLOCK_ROWS rows (taps ``read``, rows ``indptr``): its rows and the
+    sorted positions they read; each tap's rank among them (sorted with the tap's number: no
+    search, nor a table of every padded level, whose pages grow with the source)."""
+    rank, blocks, n = np.empty(len(read), np.int32), [], len(indptr) - 1
+    for rows in split(n, -(-n // _BLOCK_ROWS)):
+        start, stop = int(indptr[rows.start]), int(indptr[rows.stop])
+        keys = read[start:stop].astype(np.int64) << 32
+        keys |= np.arange(stop - start)
+        keys.sort()
+        box = (keys >> 32).astype(np.int32)
+        first = np.ones(len(box), bool)  # (the first of each run of equal positions)
+        np.not_equal(box[1:], box[:-1], out=first[1:])
+        rank[start + (keys & 0xFFFFFFFF)] = np.cumsum(first, dtype=np.int32) - 1
+        blocks.append((rows, box[first]))
+    return rank, blocks
 
 
 def _plane_chunks(planes: NDArray) -> list[tuple[int, slice]]:
@@ -252,7 +286,7 @@ def _plane_chunks(planes: NDArray) -> list[tuple[int, slice]]:
 
 def _source_images(grid: tp.SourceGrid, box: NDArray[np.int32], elements: list[int], k: int
                    ) -> tuple[NDArray, NDArray, tuple]:  # fmt: skip
-    """The sources, raw texels and border fills of :class:`Images` for sorted ``box``, by
+    """The raw texels, sources and border fills of a :class:`Block` for sorted ``box``, by
     chunks of a plane of a level (one thread: two contend for the GIL over the small steps)."""
     level = np.searchsorted(grid.offset, box, side="right") - 1
     cuts = np.searchsorted(level, np.arange(len(grid.keys) + 1))
@@ -289,7 +323,7 @@ def _source_images(grid: tp.SourceGrid, box: NDArray[np.int32], elements: list[i
     el, n, at = (np.concatenate([x[m] for x in edges] or [np.zeros(0, np.intp)]) for m in range(3))
     fills = tuple((n[el // k == g], el[el // k == g] - g * k, at[el // k == g].astype(np.int32))
                   for g in range(n_groups))  # fmt: skip
-    return out, raw, fills
+    return raw, out, fills
 
 
 def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, dict, Images] | None:
@@ -315,21 +349,10 @@ def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, dict, Images] | None:
     taps = tp.Taps(src, src_shape, cap)
     reps = _representatives(dst, dst_shape, elements)
     idx, w = tp.centre_taps(taps, dst, dst_shape, reps, None, filter, antialias)
-    # The columns: the positions read, sorted each with its tap's number, so that the ranks
-    # need no search (nor a table of every padded level: its pages grow with the source).
     used = w != 0
-    keys = idx[used].astype(np.int64) << 32
-    keys |= np.arange(len(keys))
-    keys.sort()
-    box = (keys >> 32).astype(np.int32)
-    first = np.ones(len(box), bool)  # (the first of each run of equal positions)
-    np.not_equal(box[1:], box[:-1], out=first[1:])
-    rank = np.empty(len(box), np.int32)
-    rank[keys & 0xFFFFFFFF] = np.cumsum(first, dtype=np.int32) - 1
-    box = box[first]
     indptr = np.zeros(len(idx) + 1, np.int32)
     np.cumsum(used.sum(axis=1), out=indptr[1:])
-    matrix = sp.csr_matrix((w[used], rank, indptr), shape=(len(idx), len(box)))
+    rank, columns = _columns(idx[used], indptr)
     acts = _chosen(dst, dst_shape, elements)
     P, H, W = dst_shape
     p, rest = np.divmod(reps, H * W)
@@ -354,10 +377,12 @@ def symmetric_stencil(key: tuple) -> tuple[sp.csr_matrix, dict, Images] | None:
             targets[:, pl] = flat.reshape(n_g // k, k, -1).transpose(0, 2, 1)  # (group-major)
 
     run_parts(place, split(len(parts)))
-    sources, raw, border = _source_images(taps.grid, box, elements, k)
+    blocks = tuple(Block(r, *_source_images(taps.grid, box, elements, k)) for r, box in columns)
+    width = max(len(box) for _, box in columns)
+    matrix = sp.csr_matrix((w[used], rank, indptr), shape=(len(idx), width))
     omega = compact_solid_angles(dst, dst_shape)  # (broadcastable: index 0 along its 1s)
     at = tuple(v if n > 1 else 0 for v, n in zip((p, j, i), omega.shape, strict=True))
     weights = omega[at].astype(np.float32) / stabiliser
     flip = src.name == "latlong" and any(GROUP[n][1] for n in elements)  # (rows move under M)
     reads = {key: hit | hit[::-1] if flip else hit for key, hit in taps.reads().items()}
-    return matrix, rip_runs(reads), Images(raw, sources, border, targets, weights)
+    return matrix, rip_runs(reads), Images(blocks, targets, weights)

@@ -103,9 +103,7 @@ class SourceGrid:
         if self.shape[0] > 1:
             base += np.asarray(p, np.int32) * self.plane[lev]
         idx = np.empty((len(base), 4), np.int32)
-        idx[:, 0] = base
-        idx[:, 1] = base + 1
-        idx[:, 2] = base + row
+        idx[:, 0], idx[:, 1], idx[:, 2] = base, base + 1, base + row
         idx[:, 3] = idx[:, 2] + 1
         gx, gy = np.float32(1.0) - fx, (np.float32(1.0) - fy) * scale
         fy = fy * scale
@@ -174,8 +172,7 @@ class Taps:
             self.hits[0] = True  # (level 0)
             return self.grid.nearest(p, x, y)[:, None], np.ones((len(p), 1), np.float32)
         if footprint is None or sig_v is None:
-            lev0 = np.zeros(len(p), np.int16)
-            idx, w = self.bilinear(lev0, p, x, y, np.ones(len(p), np.float32))
+            idx, w = self.bilinear(np.zeros(len(p), np.int16), p, x, y, np.ones(len(p), np.float32))
         else:
             idx, w = self.trilinear(p, x, y, footprint, sig_v, sig_u)
         self.normalise(idx, w, p, x, y)
@@ -203,12 +200,10 @@ class Taps:
         w = np.empty((len(p), 8), np.float32)
         idx[:, :4], w[:, :4] = self.bilinear(grid.ids[a_lo, b_lo], p, x, y, np.float32(1.0) - t)
         idx[:, 4:], w[:, 4:] = idx[:, :4], 0.0
-        upper = np.flatnonzero(t > 0)
-        if len(upper):
-            lev = grid.ids[a_hi[upper], b_hi[upper]]
-            idx[upper, 4:], w[upper, 4:] = self.bilinear(
-                lev, p[upper], x[upper], y[upper], t[upper]
-            )
+        up = np.flatnonzero(t > 0)  # (the texels that read the upper level too)
+        if len(up):
+            lev = grid.ids[a_hi[up], b_hi[up]]
+            idx[up, 4:], w[up, 4:] = self.bilinear(lev, p[up], x[up], y[up], t[up])
         return idx, w
 
     def normalise(self, idx: I32, w: F32, p: NDArray, x: F32, y: F32) -> None:
