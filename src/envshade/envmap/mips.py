@@ -167,8 +167,9 @@ def power_scale(source_mean: F64, mean: F64) -> F32 | None:
 
 
 def scale_rows(values: F32, factors: F32) -> None:
-    """``values`` (n, m) *= ``factors`` (m,), as rows of many texels ((n, 3) * (3,) is slow)."""
-    rows = values.reshape(-1, math.gcd(len(values), 1024) * values.shape[1])
+    """``values`` (n, m) *= ``factors`` (m,), as rows of 256 texels ((n, 3) * (3,) is slow, and
+    rows of 1024 RGB texels, 12 KiB, ran 4-9x slower in some processes than rows of 3 KiB)."""
+    rows = values.reshape(-1, math.gcd(len(values), 256) * values.shape[1])
     rows *= np.tile(factors, rows.shape[1] // values.shape[1])
 
 
