@@ -121,10 +121,16 @@ def test_widths_with_few_halvings_keep_the_polar_filtering() -> None:
     assert own.max() < 1e-3, own.max()
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_symmetric_plans_equal_full_plans_fuzzed(seed: int) -> None:
+@pytest.mark.parametrize(("seed", "block"), [(0, None), (1, None), (2, None), (3, None), (4, 37),
+                                             (5, 37)])  # fmt: skip
+def test_symmetric_plans_equal_full_plans_fuzzed(
+    seed: int, block: int | None, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # Random shapes of the layouts with symmetries, a sun in each, into random targets (disc
-    # probes into odd cubes aside: -Z is their whole rim, a singular direction).
+    # probes into odd cubes aside: -Z is their whole rim, a singular direction). With ``block``
+    # the representatives come in blocks of 37, each with columns and border fills of its own.
+    if block is not None:
+        monkeypatch.setattr(symmetry, "_BLOCK_ROWS", block)
     rng = np.random.default_rng(seed)
     for _ in range(6):
         h = int(rng.integers(1, 40))
